@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 from rabbit_pin import load_biped
+from rabbit_pin.app.walk import walk
 from rabbit_pin.gait import GaitParameters
-from rabbit_pin_cli.walk import walk
 
 
 def main() -> None:

@@ -142,11 +142,11 @@ class IntegrationError(RabbitPinError):
     """The integrator stopped although the state and its derivative were finite.
 
     This is not an outcome of the walk, so it is raised rather than returned as a
-    :class:`sim.failure.Failure` (whose ``"non-finite"`` kind is kept for states that really are not
-    finite). For the smooth swing-phase dynamics of ``sim.swing`` it means that the
-    torque law is not smooth in ``(t, q, v)`` inside a sample interval (it must be a pure,
-    smooth function of its arguments and the held command, see
-    ``sim.controller``), or that the motion diverges.
+    :class:`rabbit_pin.sim.failure.Failure` (whose ``"non-finite"`` kind is kept for states
+    that really are not finite). For the smooth swing-phase dynamics of
+    ``rabbit_pin.sim.swing`` it means that the torque law is not smooth in ``(t, q, v)``
+    inside a sample interval (it must be a pure, smooth function of its arguments and the
+    held command, see ``rabbit_pin.sim.controller``), or that the motion diverges.
 
     Parameters
     ----------

@@ -4,9 +4,10 @@ Usage::
 
     python scripts/viewer_screenshot.py [--out docs/img/viewer.png] [--time-ms 1400]
 
-It exports the scripted kinematic walk of :mod:`viewer.demo` with
-:func:`viewer.export_html` and renders it with :func:`viewer.screenshot_html`, the same
-code as ``tests/test_viewer_browser.py``. Needs ``chromium`` on ``PATH``.
+It exports the scripted kinematic walk of :mod:`rabbit_pin.viewer.demo` with
+:func:`rabbit_pin.viewer.export_html` and renders it with
+:func:`rabbit_pin.viewer.screenshot_html`, the same code as ``tests/test_viewer_browser.py``.
+Needs ``chromium`` on ``PATH``.
 """
 
 from __future__ import annotations
@@ -16,11 +17,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-import viewer
+from rabbit_pin import viewer
+from rabbit_pin.app.walk import walk as run_walk
 from rabbit_pin.exceptions import RabbitPinError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import load_biped
-from rabbit_pin_cli.walk import walk as run_walk
 
 REPO = Path(__file__).resolve().parent.parent
 

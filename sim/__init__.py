@@ -3,7 +3,7 @@
 Quick start::
 
     from rabbit_pin import load_biped
-    from sim import PDPosture, SimulationOptions, pinned_initial_state, simulate
+    from rabbit_pin.sim import PDPosture, SimulationOptions, pinned_initial_state, simulate
 
     biped = load_biped()
     q0, v0 = pinned_initial_state(biped, z0, stance=0)

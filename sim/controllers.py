@@ -1,4 +1,4 @@
-r"""Simple controllers that follow :class:`sim.controller.Controller`, for tests and examples.
+r"""Simple controllers of the :class:`rabbit_pin.sim.controller.Controller` protocol, for tests.
 
 * :class:`ZeroTorque` — the passive robot, ``u = 0``.
 * :class:`PDPosture` — a joint-space PD law on the actuated coordinates (Xc order),

@@ -226,7 +226,7 @@ def check_point(
     """Test every event condition at one point; return ``(kind, message)`` or ``None``.
 
     Used at the start of each integration interval. Raises
-    :class:`~sim.swing.NonFiniteStateError` like :meth:`PinnedSwingModel.evaluate`.
+    :class:`~rabbit_pin.sim.swing.NonFiniteStateError` like :meth:`PinnedSwingModel.evaluate`.
     """
     swing.evaluate(t, z)
     if swing.swing_foot[1] + thr.ground_tolerance < 0.0:

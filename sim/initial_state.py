@@ -1,4 +1,4 @@
-"""Initial states for :func:`sim.simulate`: a controller state ``Z`` pinned to the ground."""
+"""Initial states for :func:`rabbit_pin.sim.simulate`: a state ``Z`` pinned to the ground."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def pinned_initial_state(
     """Pinocchio ``(q0, v0)`` of ``Z`` with the stance foot on the ground at ``foot_x``.
 
     ``q0 = K(Z1)`` and ``v0 = K'(Z1) Z2`` (:func:`rabbit_pin.conventions.state_from_z`), so
-    the stance foot is at ``(foot_x, 0)`` and still: exactly what :func:`sim.simulate`
+    the stance foot is at ``(foot_x, 0)`` and still: exactly what :func:`rabbit_pin.sim.simulate`
     requires.
 
     Parameters

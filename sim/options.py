@@ -17,7 +17,7 @@ NOMINAL_STEP_LENGTH = 0.158
 
 @dataclass(frozen=True)
 class SimulationOptions:
-    """Settings of :func:`sim.simulate`, checked on construction.
+    """Settings of :func:`rabbit_pin.sim.simulate`, checked on construction.
 
     Attributes
     ----------

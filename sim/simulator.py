@@ -3,11 +3,11 @@ r"""The hybrid simulator: swing phases in minimal coordinates, impacts, relabeli
 One run of :func:`simulate` alternates
 
 1. **swing phases**, integrated in the controller state ``Z`` (eq. 41) with the stance
-   foot pinned (:mod:`sim.swing`), by ``scipy.integrate.solve_ivp`` (DOP853,
+   foot pinned (:mod:`rabbit_pin.sim.swing`), by ``scipy.integrate.solve_ivp`` (DOP853,
    ``rtol = atol = options.tolerance``). The integration restarts at every controller
    sample ``t_step + k · sample_time``, where the held command — and so the torque — may
    jump;
-2. **events** located by ``solve_ivp``'s root finder (:mod:`sim.events`): touchdown (at
+2. **events** located by ``solve_ivp``'s root finder (:mod:`rabbit_pin.sim.events`): touchdown (at
    the true ground crossing ``z_sw = 0``, armed once the swing foot has risen above
    ``ground_tolerance``) or scuff, fall, stance lift-off, slip, torque limit; plus a
    non-finite state;
@@ -66,7 +66,7 @@ def _check_controller(controller: Any) -> str:
     if missing:
         raise SimulationInputError(
             f"controller {name} lacks {', '.join(missing)}; a controller needs sample_time, "
-            "start_step, update and torque (see sim.controller.Controller)"
+            "start_step, update and torque (see rabbit_pin.sim.controller.Controller)"
         )
     not_callable = [m for m in _CONTROLLER_METHODS if not callable(getattr(controller, m))]
     if not_callable:
@@ -142,14 +142,14 @@ def _check_inputs(
         raise SimulationInputError(
             f"initial state not in single support: stance foot (leg {st}) at height "
             f"{foot[1]:.3e} m, must be on the ground (|z| ≤ {INITIAL_CONTACT_TOLERANCE:g} m); "
-            "build the state with sim.pinned_initial_state"
+            "build the state with rabbit_pin.sim.pinned_initial_state"
         )
     foot_v = dyn.foot_velocity(q, v, st)
     if np.linalg.norm(foot_v) > INITIAL_VELOCITY_TOLERANCE:
         raise SimulationInputError(
             f"initial velocity moves the stance foot (leg {st}) at {foot_v} m/s; it must be "
             f"still (|ṗ| ≤ {INITIAL_VELOCITY_TOLERANCE:g} m/s); use v0 = K'(Z1)·Z2 "
-            "(sim.pinned_initial_state)"
+            "(rabbit_pin.sim.pinned_initial_state)"
         )
     swing_z = dyn.foot_position(q, 1 - st)[1]
     if swing_z < -options.ground_tolerance:
@@ -606,14 +606,14 @@ def simulate(
     biped
         The model.
     controller
-        Any object following :class:`sim.controller.Controller`. ``torque`` may be called
-        any number of times, at any time inside the current sample interval and not in time
+        Any object following :class:`rabbit_pin.sim.controller.Controller`. ``torque`` may be
+        called any number of times, at any time inside the current sample interval and not in time
         order (integrator stages, root finding, output samples): it must be a function of
         its arguments and of the held command only.
     q0, v0
         Initial Pinocchio state (true legs). The stance foot must be on the ground and
-        still (to 1e-9 m and 1e-9 m/s); :func:`sim.pinned_initial_state` builds one from
-        ``Z``.
+        still (to 1e-9 m and 1e-9 m/s); :func:`rabbit_pin.sim.pinned_initial_state` builds
+        one from ``Z``.
     stance
         True index of the initial stance leg, 0 or 1.
     duration

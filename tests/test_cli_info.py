@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from rabbit_pin import cli
+from rabbit_pin.app import cli
 from rabbit_pin.info import body_infos, format_info, standing_hip_height
 from rabbit_pin.resources import urdf_path
 
@@ -106,19 +106,19 @@ def test_a_registered_subcommand_is_dispatched(monkeypatch, capsys) -> None:
         print(f"walked {args.steps} steps")
         return 0
 
-    registry = {**cli.SUBCOMMANDS, "walk": cli.Subcommand(add, run, "simulate a walk")}
-    assert cli.main(["walk", "--steps", "5"], subcommands=registry) == 0
+    registry = {**cli.COMMANDS, "demo": cli.Subcommand(add, run, "simulate a walk")}
+    assert cli.main(["demo", "--steps", "5"], subcommands=registry) == 0
     assert capsys.readouterr().out == "walked 5 steps\n"
-    assert cli.main(["walk", "--steps", "-1"], subcommands=registry) == 2
+    assert cli.main(["demo", "--steps", "-1"], subcommands=registry) == 2
     assert capsys.readouterr().err == "rabbit-pin: error: steps=-1: must be non-negative\n"
-    assert cli.main(["info"], subcommands=registry) == 0  # the library's commands remain
+    assert cli.main(["info"], subcommands=registry) == 0  # the built-in commands remain
     assert "total mass: 32.0000 kg" in capsys.readouterr().out
     # the default registry is untouched
-    assert cli.main(["walk"]) == 2
-    assert "invalid choice: 'walk'" in capsys.readouterr().err
+    assert cli.main(["demo"]) == 2
+    assert "invalid choice: 'demo'" in capsys.readouterr().err
     # or, equivalently, by registering in the module's table
-    monkeypatch.setitem(cli.SUBCOMMANDS, "walk", registry["walk"])
-    assert cli.main(["walk", "--steps", "1"]) == 0
+    monkeypatch.setitem(cli.COMMANDS, "demo", registry["demo"])
+    assert cli.main(["demo", "--steps", "1"]) == 0
     assert capsys.readouterr().out == "walked 1 steps\n"
 
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from rabbit_pin_cli.main import main
+from rabbit_pin.app.cli import main
 
 KEYS = {"status", "failure", "robot", "gait", "steps", "mean_speed", "simulated_time",
         "wall_time"}

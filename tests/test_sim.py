@@ -9,11 +9,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-import sim.simulator
+import rabbit_pin.sim.simulator as sim_simulator
 from rabbit_pin import BipedDynamics, labeling, load_biped, pinned_configuration
 from rabbit_pin.conventions import Z_RELABEL, z_from_state
 from rabbit_pin.exceptions import ResultFileError
-from sim import (
+from rabbit_pin.sim import (
     CubicPosture,
     PDPosture,
     SimulationOptions,
@@ -23,8 +23,8 @@ from sim import (
     pinned_initial_state,
     simulate,
 )
-from sim.result import SAMPLED_ARRAYS
-from sim.swing import PinnedSwingModel
+from rabbit_pin.sim.result import SAMPLED_ARRAYS
+from rabbit_pin.sim.swing import PinnedSwingModel
 
 # Passive collapse from a perturbed upright pose: torso leaning 0.05 rad forward, stance
 # knee bent 0.2 rad, swing shank folded up (knee 2.8 rad, the foot 0.78 m up, by the hip).
@@ -99,7 +99,7 @@ def stepped_1(biped):
 # --- the minimal-coordinate right-hand side -------------------------------------------------
 @pytest.mark.parametrize("stance", [0, 1])
 def test_pinned_model_matches_library_dynamics(biped, dyn, stance):
-    """The fast path of sim.swing against pinned_configuration + swing_dynamics.
+    """The fast path of rabbit_pin.sim.swing against pinned_configuration + swing_dynamics.
 
     50 seeded random states per stance: configurations around the walking postures,
     velocities up to a few rad/s and torques up to the effort limits. Each quantity agrees
@@ -422,13 +422,13 @@ def test_held_command_restarts_integration(biped, monkeypatch):
     jump, and is the (continuous) law of the held command in between; the integration is
     restarted at every sample, and both sides of every jump are recorded."""
     spans = []
-    real_solve_ivp = sim.simulator.solve_ivp
+    real_solve_ivp = sim_simulator.solve_ivp
 
     def spy(fun, t_span, *args, **kwargs):
         spans.append(tuple(float(s) for s in t_span))
         return real_solve_ivp(fun, t_span, *args, **kwargs)
 
-    monkeypatch.setattr(sim.simulator, "solve_ivp", spy)
+    monkeypatch.setattr(sim_simulator, "solve_ivp", spy)
     ctrl = stepping_controller(biped, hold=True)
     res = run_step(biped, max_steps=2, controller=ctrl)
     # The second step (re-starting the same posture script from the post-impact state)

@@ -9,7 +9,7 @@ import pytest
 
 from rabbit_pin import BipedDynamics, labeling, load_biped
 from rabbit_pin.exceptions import ControllerOutputError, RabbitPinError, SimulationInputError
-from sim import (
+from rabbit_pin.sim import (
     FAILURE_KINDS,
     CubicPosture,
     Failure,

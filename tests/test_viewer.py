@@ -17,12 +17,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import viewer
+from rabbit_pin import viewer
 from rabbit_pin.exceptions import ParameterError, ResultFileError, ViewerError
 from rabbit_pin.model import Biped, load_biped
-from viewer.frames import frame_count, sample_configurations
-from viewer.geometry import visual_model
-from viewer.html import walk_html
+from rabbit_pin.viewer.frames import frame_count, sample_configurations
+from rabbit_pin.viewer.geometry import visual_model
+from rabbit_pin.viewer.html import walk_html
 
 meshcat = pytest.importorskip("meshcat")
 psutil = pytest.importorskip("psutil")
@@ -305,9 +305,9 @@ def test_default_shapes(bare_biped: Biped, tmp_path: Path) -> None:
 def test_import_without_meshcat_and_clear_error(tmp_path: Path) -> None:
     code = (
         "import sys; sys.modules['meshcat'] = None\n"
-        "import viewer\n"
+        "from rabbit_pin import viewer\n"
         "from rabbit_pin.model import load_biped\n"
-        "from viewer.demo import scripted_walk\n"
+        "from rabbit_pin.viewer.demo import scripted_walk\n"
         "from rabbit_pin.exceptions import ViewerError\n"
         "b = load_biped()\n"
         "try:\n"
@@ -452,8 +452,8 @@ def test_server_never_outlives_its_parent(signal_name: str) -> None:
 
     code = (
         "from rabbit_pin.model import load_biped\n"
-        "from viewer.demo import scripted_walk\n"
-        "import viewer\n"
+        "from rabbit_pin.viewer.demo import scripted_walk\n"
+        "from rabbit_pin import viewer\n"
         "b = load_biped()\n"
         "viewer.animate(b, scripted_walk(b, n_steps=2), print_fn=lambda s: print(s, flush=True))\n"
         "print('returned', flush=True)\n"
@@ -490,8 +490,8 @@ def test_server_never_outlives_its_parent(signal_name: str) -> None:
 @pytest.fixture(scope="module")
 def simulated_walk(biped: Biped):
     """Two steps of the real walk, through the simulator."""
+    from rabbit_pin.app.walk import walk
     from rabbit_pin.gait import GaitParameters
-    from rabbit_pin_cli.walk import walk
 
     return walk(biped, GaitParameters(), steps=2).result
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import viewer
+from rabbit_pin import viewer
 from rabbit_pin.model import load_biped
-from viewer.demo import scripted_walk
+from rabbit_pin.viewer.demo import scripted_walk
 
 pytest.importorskip("meshcat")
 image = pytest.importorskip("matplotlib.image")

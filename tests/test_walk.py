@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rabbit_pin.app.walk import walk
 from rabbit_pin.gait import GaitParameters
-from rabbit_pin_cli.walk import walk
 
 
 def _check_physics(w, gait, biped, friction_bound):

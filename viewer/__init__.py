@@ -53,7 +53,7 @@ def animation_frames(
     Frame ``k`` is displayed ``k / fps`` seconds after the start and shows the walk at
     ``t0 + k · rate / fps``; there are ``floor(duration · fps / rate) + 1`` frames. ``q`` is
     interpolated linearly between samples and takes the post-impact sample at a repeated
-    time (see :mod:`viewer.frames`).
+    time (see :mod:`rabbit_pin.viewer.frames`).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Entry point of the Meshcat server subprocess, bound to 127.0.0.1 only.
 
-``python -m viewer._server_main [--port PORT] [--parent-pid PID]``
+``python -m rabbit_pin.viewer._server_main [--port PORT] [--parent-pid PID]``
 
 meshcat's own ``meshcat.servers.zmqserver`` binds its ZeroMQ socket to 127.0.0.1 but its
 web server to every interface (``tornado.web.Application.listen(port)`` with no address).

@@ -20,7 +20,7 @@ from rabbit_pin.model import Biped
 
 @dataclass(frozen=True)
 class ScriptedWalk:
-    """A walk record satisfying :class:`~viewer.trajectory.WalkTrajectory`.
+    """A walk record satisfying :class:`~rabbit_pin.viewer.trajectory.WalkTrajectory`.
 
     Attributes
     ----------

@@ -146,7 +146,7 @@ def compute_frames(
     Parameters
     ----------
     trajectory
-        The checked walk record (:func:`viewer.trajectory.check_trajectory`).
+        The checked walk record (:func:`rabbit_pin.viewer.trajectory.check_trajectory`).
     rate
         Playback factor: 1 is real time, 2 twice as fast.
     fps

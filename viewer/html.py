@@ -129,7 +129,7 @@ def walk_html(
     biped
         The loaded biped.
     result
-        The walk record (:class:`~viewer.trajectory.WalkTrajectory`).
+        The walk record (:class:`~rabbit_pin.viewer.trajectory.WalkTrajectory`).
     rate
         Playback factor: 1 is real time, 2 twice as fast.
     loop
@@ -173,7 +173,7 @@ def export_html(
     biped
         The loaded biped.
     result
-        The walk record (:class:`~viewer.trajectory.WalkTrajectory`).
+        The walk record (:class:`~rabbit_pin.viewer.trajectory.WalkTrajectory`).
     path
         Output file.
     rate

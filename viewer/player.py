@@ -30,7 +30,7 @@ def animate(
 
     The server listens on 127.0.0.1 only; its URL is printed. Frames are shown at
     ``fps`` per second of wall-clock time, frame ``k`` showing walk time
-    ``t0 + k · rate / fps`` (see :mod:`viewer.frames`), so the walk plays at real time ×
+    ``t0 + k · rate / fps`` (see :mod:`rabbit_pin.viewer.frames`), so the walk plays at real time ×
     ``rate``. With ``loop=False`` the walk plays once and the last frame stays displayed.
     Whatever happens, the server subprocess is terminated before this function returns
     or raises.
@@ -40,7 +40,7 @@ def animate(
     biped
         The loaded biped.
     result
-        The walk record (:class:`~viewer.trajectory.WalkTrajectory`).
+        The walk record (:class:`~rabbit_pin.viewer.trajectory.WalkTrajectory`).
     rate
         Playback factor: 1 is real time, 2 twice as fast.
     loop

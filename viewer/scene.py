@@ -7,7 +7,7 @@ ground, the trace and the markers scroll past. Touchdown markers appear at their
 time.
 
 The scene works on any Meshcat visualizer: a live one connected to a server
-(:mod:`viewer.server`) or the offline recorder of :mod:`viewer.html`.
+(:mod:`rabbit_pin.viewer.server`) or the offline recorder of :mod:`rabbit_pin.viewer.html`.
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+import rabbit_pin
 from rabbit_pin.exceptions import ViewerError
 
 from ._meshcat import import_meshcat
@@ -81,11 +82,15 @@ class MeshcatServer:
         import_meshcat()
         if self.process is not None:
             return self
-        args = [sys.executable, "-u", "-m", "viewer._server_main", "--parent-pid", str(os.getpid())]
+        args = [
+            sys.executable, "-u", "-m", "rabbit_pin.viewer._server_main",
+            "--parent-pid", str(os.getpid()),
+        ]
         if self.requested_port is not None:
             args += ["--port", str(int(self.requested_port))]
         env = dict(os.environ)
-        package_parent = str(Path(__file__).resolve().parent.parent)
+        # the folder that ``rabbit_pin`` is imported from, for a child started from a checkout
+        package_parent = str(Path(rabbit_pin.__file__).resolve().parent.parent)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (package_parent, env.get("PYTHONPATH")) if p)
         self._stderr = tempfile.TemporaryFile()
         # A new session: Ctrl-C in the terminal reaches this process only, which then

@@ -18,7 +18,7 @@ from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
 from rabbit_pin.scenario import standing_start
-from sim import SimulationOptions, WalkResult, simulate
+from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
 
 #: Number of final steps over which the mean speed is measured.
 MEAN_SPEED_STEPS = 5
