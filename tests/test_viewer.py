@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import json
 import re
 import socket
 import subprocess
@@ -315,23 +316,38 @@ def test_import_without_meshcat_and_clear_error(tmp_path: Path) -> None:
         "except ViewerError as e:\n"
         "    print('ERR', e)\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path
+    )
     assert proc.returncode == 0, proc.stderr
     assert "ERR" in proc.stdout and "pip install rabbit-pin[viewer]" in proc.stdout
 
 
-def test_library_does_not_import_viewer() -> None:
+def test_library_does_not_import_viewer(tmp_path: Path) -> None:
+    """Imports flow one way: the model/control modules import neither the simulator, the
+    viewer, the application nor meshcat; the simulator imports neither the viewer nor the
+    application."""
     code = (
-        "import sys, importlib, pkgutil\n"
-        "import rabbit_pin, rabbit_pin.model\n"
-        "for m in pkgutil.iter_modules(rabbit_pin.__path__):\n"
-        "    try: importlib.import_module('rabbit_pin.' + m.name)\n"
-        "    except Exception: pass\n"
-        "print('viewer' in sys.modules, 'meshcat' in sys.modules)\n"
+        "import sys, importlib, json, pkgutil\n"
+        "import rabbit_pin\n"
+        "def above(*names):\n"
+        "    return sorted(k for k in sys.modules if k == 'meshcat'\n"
+        "                  or any(k.startswith('rabbit_pin.' + n) for n in names))\n"
+        "core = [m.name for m in pkgutil.iter_modules(rabbit_pin.__path__)\n"
+        "        if m.name not in ('sim', 'viewer', 'app', 'urdf')]\n"
+        "for name in core:\n"
+        "    importlib.import_module('rabbit_pin.' + name)\n"
+        "after_core = above('sim', 'viewer', 'app')\n"
+        "import rabbit_pin.sim\n"
+        "print(json.dumps([len(core), after_core, above('viewer', 'app')]))\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path
+    )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.split() == ["False", "False"]
+    n_core, after_core, after_sim = json.loads(proc.stdout)
+    assert n_core > 10  # the core modules were really imported
+    assert after_core == [] and after_sim == []
 
 
 # --- live server -----------------------------------------------------------------------
@@ -460,6 +476,7 @@ def test_server_never_outlives_its_parent(signal_name: str) -> None:
     )
     proc = subprocess.Popen(
         [sys.executable, "-u", "-c", code],
+        cwd=Path(__file__).parent,  # not the checkout root: its rabbit_pin/ shadows the install
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
