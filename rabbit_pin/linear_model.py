@@ -8,8 +8,9 @@ pose ``Z = 0`` (torso vertical, straight legs under the hip) the velocity terms 
 .. math:: \ddot q_1 = a\,q_1 - L_0 X_c + L_2 v \qquad (20)
 
 The numbers are the Jacobian of the loaded model's own dynamics at that pose: this works
-for any planar biped URDF. ``f`` is affine in ``v`` (exactly), so ``L2`` is computed by
-unit inputs; the derivatives in ``Z1`` use fourth-order central differences.
+for any planar biped URDF. They are exact: :meth:`rabbit_pin.pinned.PinnedChain.linearize`
+differentiates the pinned dynamics analytically (Pinocchio's RNEA and centroidal
+derivatives), and ``f`` is exactly affine in ``v``.
 
 The same expansion of the stance-foot force gives the friction constraint along the swing
 (the faithful form of eq. 48–49, linear in the state and ``v``; the paper's ``D̄`` drops a
@@ -29,8 +30,7 @@ import numpy as np
 
 from .conventions import NZ1, pinned_configuration
 from .dynamics import BipedDynamics
-
-_FD_STEP = 1e-4
+from .pinned import LAM_N, LAM_T, QDD1, PinnedChain
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,12 @@ class TorsoLinearModel:
 def pinned_response(
     dyn: BipedDynamics, z: np.ndarray, xc_ddot: np.ndarray, stance: int = 0
 ) -> tuple[float, np.ndarray]:
-    """Exact ``q̈1`` and ``λ`` under input–output linearisation at controller state ``Z``."""
+    """Exact ``q̈1`` and ``λ`` under input–output linearisation at controller state ``Z``.
+
+    Computed on the floating-base model with the stance contact (the KKT solve of
+    :meth:`~rabbit_pin.dynamics.BipedDynamics.pinned_inverse_dynamics`): an independent
+    reference for :class:`~rabbit_pin.pinned.PinnedChain`, not used in the loop.
+    """
     q, K_prime = pinned_configuration(dyn.biped, dyn.data, z[:NZ1], stance, 0.0)
     v = K_prime @ z[NZ1:]
     sol = dyn.pinned_inverse_dynamics(q, v, xc_ddot, stance)
@@ -75,14 +80,15 @@ def pinned_response(
 
 
 def linearize_torso(dyn: BipedDynamics, z1_pose: np.ndarray | None = None) -> TorsoLinearModel:
-    """Linearise the pinned, input–output-linearised torso dynamics (eq. 20).
+    """Linearise the pinned, input–output-linearised torso dynamics (eq. 20), exactly.
 
     Parameters
     ----------
     dyn
         Dynamics workspace of the biped.
     z1_pose
-        Pose ``Z1`` of the expansion; default the upright pose ``0``.
+        Pose ``Z1`` of the expansion (zero velocities, ``v = 0``); default the upright
+        pose ``0``.
 
     Returns
     -------
@@ -92,40 +98,16 @@ def linearize_torso(dyn: BipedDynamics, z1_pose: np.ndarray | None = None) -> To
     z0 = np.zeros(2 * NZ1)
     if z1_pose is not None:
         z0[:NZ1] = z1_pose
-    zero_v = np.zeros(4)
-    f0, lam0 = pinned_response(dyn, z0, zero_v)
-
-    L2 = np.zeros(4)
-    lam_v = np.zeros((2, 4))
-    for i in range(4):
-        e = np.zeros(4)
-        e[i] = 1.0
-        fi, li = pinned_response(dyn, z0, e)
-        L2[i] = fi - f0
-        lam_v[:, i] = li - lam0
-
-    grad = np.zeros(NZ1)
-    lam_z = np.zeros((2, NZ1))
-    h = _FD_STEP
-    for i in range(NZ1):
-        vals = []
-        lams = []
-        for step in (-2.0, -1.0, 1.0, 2.0):
-            z = z0.copy()
-            z[i] += step * h
-            f, lam = pinned_response(dyn, z, zero_v)
-            vals.append(f)
-            lams.append(lam)
-        grad[i] = (vals[0] - 8 * vals[1] + 8 * vals[2] - vals[3]) / (12 * h)
-        lam_z[:, i] = (lams[0] - 8 * lams[1] + 8 * lams[2] - lams[3]) / (12 * h)
+    lin = PinnedChain(dyn.biped, 0).linearize(z0, np.zeros(4))
+    lam = [LAM_N, LAM_T]
     return TorsoLinearModel(
-        a=float(grad[0]),
-        L0=-grad[1:],
-        L2=L2,
-        c0=float(f0),
-        lam0=lam0,
-        lam_z=lam_z,
-        lam_v=lam_v,
+        a=float(lin.y_z[QDD1, 0]),
+        L0=-lin.y_z[QDD1, 1:NZ1].copy(),
+        L2=lin.y_v[QDD1].copy(),
+        c0=float(lin.y[QDD1]),
+        lam0=lin.y[lam].copy(),
+        lam_z=lin.y_z[lam, :NZ1].copy(),
+        lam_v=lin.y_v[lam].copy(),
     )
 
 
