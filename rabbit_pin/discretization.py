@@ -387,3 +387,44 @@ def transition_matrices(
     for arr in (Phi, Psi, gamma):
         arr.flags.writeable = False
     return Transitions(Phi=Phi, Psi=Psi, gamma=gamma)
+
+
+def intra_hold_maps(
+    A: np.ndarray, B: np.ndarray, tau: float, fractions: np.ndarray, d: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""The state at fractions ``s`` of one hold: ``Z(sτ) = Φ_s Z(0) + Γ_s v + γ_s``.
+
+    The zero-order hold (53) evaluated inside the sample: ``Φ_s = e^{A sτ}``,
+    ``Γ_s = ∫_0^{sτ} e^{Ar} dr B`` and ``γ_s`` likewise for the drift, by
+    :func:`zero_order_hold` at ``sτ`` (``s = 0`` gives ``I``, 0, 0).
+
+    Parameters
+    ----------
+    A, B, d
+        The continuous-time system (39)–(40), as for :func:`zero_order_hold`.
+    tau
+        Sample time [s].
+    fractions
+        ``s`` values in ``[0, 1]``, shape (c,).
+
+    Returns
+    -------
+    Phi, Gamma, gamma : numpy.ndarray
+        Shapes (c, n, n), (c, n, m), (c, n).
+    """
+    s = np.asarray(fractions, dtype=float)
+    if s.ndim != 1 or np.any(s < 0.0) or np.any(s > 1.0):
+        raise ProblemError(f"fractions must be a 1-D array in [0, 1], got {fractions!r}")
+    A = _matrix("A", A, None, None)
+    n, m = A.shape[0], np.asarray(B).shape[1]
+    Phi = np.empty((s.size, n, n))
+    Gamma = np.empty((s.size, n, m))
+    gamma = np.empty((s.size, n))
+    for i, si in enumerate(s):
+        if si == 0.0:
+            Phi[i], Gamma[i], gamma[i] = np.eye(n), 0.0, 0.0
+        else:
+            Phi[i], Gamma[i], gamma[i] = zero_order_hold(A, B, si * float(tau), d)
+    for arr in (Phi, Gamma, gamma):
+        arr.flags.writeable = False
+    return Phi, Gamma, gamma

@@ -18,12 +18,13 @@ The solver status is wrapped in :class:`QPSolution` and, on failure, in
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import piqp
+import scipy.linalg
 
 from .exceptions import NoSolutionFound, ParameterError, ProblemError
 
@@ -215,6 +216,26 @@ class QuadraticProgram:
             set_(self, "x_l", x_l)
             set_(self, "x_u", x_u)
 
+    @classmethod
+    def unchecked(
+        cls,
+        P: np.ndarray,
+        c: np.ndarray,
+        G: np.ndarray | None = None,
+        h_l: np.ndarray | None = None,
+        h_u: np.ndarray | None = None,
+    ) -> QuadraticProgram:
+        """Build without the checks of the constructor, for the controller's hot loop.
+
+        Only for arrays that are consistent by construction (the controller's ``P`` is
+        checked once, when it is built); a wrong shape here surfaces in PIQP.
+        """
+        problem = object.__new__(cls)
+        for name, value in (("P", P), ("c", c), ("A", None), ("b", None), ("G", G),
+                            ("h_l", h_l), ("h_u", h_u), ("x_l", None), ("x_u", None)):
+            object.__setattr__(problem, name, value)
+        return problem
+
     @property
     def n(self) -> int:
         """Number of variables."""
@@ -358,6 +379,9 @@ class QPSolution:
         :math:`½ x^T P x + c^T x` at ``x``.
     solve_time
         Wall-clock time of the ``setup``/``update`` and ``solve`` calls [s].
+    z_lower, z_upper
+        Multipliers of the rows of ``G`` at their lower and upper bounds (≥ 0), shape
+        (m,); zero for rows that were dropped (both bounds infinite).
     """
 
     x: np.ndarray
@@ -368,6 +392,8 @@ class QPSolution:
     dual_residual: float
     objective: float
     solve_time: float
+    z_lower: np.ndarray | None = None
+    z_upper: np.ndarray | None = None
 
     @property
     def detail(self) -> str:
@@ -381,7 +407,13 @@ def _status_name(status: Any) -> str:
 
 
 class QPWorkspace:
-    """One PIQP dense solver, set up once and updated for problems of the same size.
+    """PIQP dense solvers, each set up once and then updated for problems of its size.
+
+    A problem of a size (variables, equalities, inequality rows) seen before reuses the
+    solver of that size: ``update`` instead of ``setup``. The shrinking-horizon QP (54)
+    has one size per sample of the step, so a walk sets up each size once and updates it
+    at every later step. At most ``max_solvers`` sizes are kept (least recently used
+    first out).
 
     Parameters
     ----------
@@ -393,11 +425,13 @@ class QPWorkspace:
         Whether PIQP prints its iterations.
     settings
         Further PIQP settings by name (for example ``{"rho_init": 1e-6}``).
+    max_solvers
+        How many sizes to keep set up (>= 1).
 
     Attributes
     ----------
     setup_count, update_count
-        How many times the solver was set up from scratch and updated in place.
+        How many times a solver was set up from scratch and updated in place.
 
     Raises
     ------
@@ -412,14 +446,14 @@ class QPWorkspace:
         max_iter: int = 250,
         verbose: bool = False,
         settings: Mapping[str, Any] | None = None,
+        max_solvers: int = 64,
     ) -> None:
         for name, value in (("eps_abs", eps_abs), ("eps_rel", eps_rel)):
             if not np.isfinite(value) or value <= 0.0:
                 raise ParameterError(name, value, "must be finite and > 0")
-        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)):
-            raise ParameterError("max_iter", max_iter, "must be an integer >= 1")
-        if max_iter < 1:
-            raise ParameterError("max_iter", max_iter, "must be an integer >= 1")
+        for name, value in (("max_iter", max_iter), ("max_solvers", max_solvers)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ParameterError(name, value, "must be an integer >= 1")
         self._settings: dict[str, Any] = {
             "eps_abs": float(eps_abs),
             "eps_rel": float(eps_rel),
@@ -431,8 +465,8 @@ class QPWorkspace:
             if not hasattr(probe, key):
                 raise ParameterError("settings", key, "not a PIQP setting")
             self._settings[key] = value
-        self._solver: Any = None
-        self._signature: tuple[int, int, int] | None = None
+        self._solvers: dict[tuple[int, int, int], Any] = {}
+        self._max_solvers = int(max_solvers)
         self.setup_count = 0
         self.update_count = 0
 
@@ -443,12 +477,11 @@ class QPWorkspace:
         return solver
 
     def reset(self) -> None:
-        """Forget the solver, so that the next :meth:`solve` sets it up afresh."""
-        self._solver = None
-        self._signature = None
+        """Forget every solver, so that the next :meth:`solve` sets up afresh."""
+        self._solvers.clear()
 
     def solve(self, problem: QuadraticProgram) -> QPSolution:
-        """Solve a problem, reusing the solver when the dimensions are unchanged.
+        """Solve a problem, reusing the solver of its size when there is one.
 
         Rows of ``G`` with both bounds infinite are dropped before the solver sees them.
 
@@ -463,38 +496,54 @@ class QPWorkspace:
             The solution and solver report; check :attr:`QPSolution.found`.
         """
         n = problem.n
-        P = np.asfortranarray(problem.P)
+        P = problem.P
         c = problem.c
-        A = np.zeros((0, n), order="F") if problem.A is None else np.asfortranarray(problem.A)
+        A = np.zeros((0, n)) if problem.A is None else problem.A
         b = np.zeros(0) if problem.b is None else problem.b
+        keep: np.ndarray | None = None
         if problem.G is None or problem.h_l is None or problem.h_u is None:
-            G = np.zeros((0, n), order="F")
+            G = np.zeros((0, n))
             h_l = np.zeros(0)
             h_u = np.zeros(0)
+            m_all = 0
         else:
-            keep = np.isfinite(problem.h_l) | np.isfinite(problem.h_u)
-            G = np.asfortranarray(problem.G[keep])
-            h_l = problem.h_l[keep]
-            h_u = problem.h_u[keep]
+            m_all = problem.G.shape[0]
+            finite = np.isfinite(problem.h_l) | np.isfinite(problem.h_u)
+            if finite.all():
+                G, h_l, h_u = problem.G, problem.h_l, problem.h_u
+            else:
+                keep = finite
+                G, h_l, h_u = problem.G[keep], problem.h_l[keep], problem.h_u[keep]
         x_l = np.full(n, -np.inf) if problem.x_l is None else problem.x_l
         x_u = np.full(n, np.inf) if problem.x_u is None else problem.x_u
         signature = (n, A.shape[0], G.shape[0])
 
         start = time.perf_counter()
-        if self._solver is None or signature != self._signature:
-            self._solver = self._new_solver()
-            self._solver.setup(P, c, A, b, G, h_l, h_u, x_l, x_u)
-            self._signature = signature
+        solver = self._solvers.pop(signature, None)
+        if solver is None:
+            solver = self._new_solver()
+            solver.setup(P, c, A, b, G, h_l, h_u, x_l, x_u)
             self.setup_count += 1
+            while len(self._solvers) >= self._max_solvers:
+                self._solvers.pop(next(iter(self._solvers)))
         else:
-            self._solver.update(P=P, c=c, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=x_l, x_u=x_u)
+            solver.update(P=P, c=c, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=x_l, x_u=x_u)
             self.update_count += 1
-        status = self._solver.solve()
+        self._solvers[signature] = solver  # most recently used last
+        status = solver.solve()
         elapsed = time.perf_counter() - start
 
-        info = self._solver.result.info
+        result = solver.result
+        info = result.info
         name = _status_name(status)
-        x = np.array(self._solver.result.x, dtype=float)
+        x = np.array(result.x, dtype=float)
+        z_l = np.zeros(m_all)
+        z_u = np.zeros(m_all)
+        if m_all:
+            if keep is None:
+                z_l[:], z_u[:] = result.z_l, result.z_u
+            else:
+                z_l[keep], z_u[keep] = result.z_l, result.z_u
         found = status == piqp.PIQP_SOLVED
         objective = problem.objective(x) if np.all(np.isfinite(x)) else float("nan")
         return QPSolution(
@@ -506,7 +555,101 @@ class QPWorkspace:
             dual_residual=float(info.dual_res),
             objective=objective,
             solve_time=elapsed,
+            z_lower=z_l,
+            z_upper=z_u,
         )
+
+
+def polish(
+    problem: QuadraticProgram,
+    solution: QPSolution,
+    solve_P: Callable[[np.ndarray], np.ndarray] | None = None,
+    tol: float = 1e-9,
+    max_rounds: int = 8,
+) -> np.ndarray | None:
+    r"""The exact minimiser, found from the interior-point answer by an active-set search.
+
+    An interior-point solver stops a little inside its bounds, and along directions of
+    small curvature its answer can be far from the minimiser while its residuals already
+    meet the tolerances. Starting from the rows the answer makes active (a row whose
+    multiplier exceeds its slack), this solves the equality-constrained problem
+
+    .. math:: \min_x \tfrac12 x^T P x + c^T x \quad\text{s.t.}\quad G_a x = h_a
+
+    exactly through the Schur complement of ``P`` (``x = x_u − P^{-1}G_a^Tμ``,
+    ``G_a P^{-1} G_a^T μ = G_a x_u − h_a``, ``x_u = −P^{-1}c``), then adds the rows it
+    breaks and drops the rows whose multipliers have the wrong sign, until neither
+    happens (the KKT conditions hold to rounding) or ``max_rounds`` is reached. The
+    answer is a piecewise-smooth function of the data, accurate to machine precision.
+
+    Parameters
+    ----------
+    problem
+        A problem without equalities or box bounds (the controller's QP (54)).
+    solution
+        The solver's answer, with its multipliers.
+    solve_P
+        ``rhs ↦ P⁻¹ rhs`` if a factorisation is known (the controller's is built once per
+        sample index); a Cholesky factorisation of ``P`` otherwise.
+    tol
+        Feasibility and sign tolerance, relative to the scale of the rows.
+    max_rounds
+        Changes of the active set allowed.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The minimiser, or ``None`` when the search does not settle (keep the solver's).
+    """
+    if problem.A is not None or problem.x_l is not None or problem.x_u is not None:
+        return None
+    if solve_P is None:
+        try:
+            factor = scipy.linalg.cho_factor(problem.P, lower=True)
+        except np.linalg.LinAlgError:
+            return None
+
+        def solve_P(rhs: np.ndarray) -> np.ndarray:
+            return scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+
+    x_u = -solve_P(problem.c)
+    G, h_l, h_u = problem.G, problem.h_l, problem.h_u
+    if G is None or h_l is None or h_u is None or not len(G):
+        return x_u
+    assert solution.z_lower is not None and solution.z_upper is not None
+    g = G @ solution.x
+    upper = np.isfinite(h_u) & (solution.z_upper > h_u - g)
+    lower = np.isfinite(h_l) & (solution.z_lower > g - h_l) & ~upper
+    scale = 1.0 + np.maximum(np.abs(np.where(np.isfinite(h_l), h_l, 0.0)),
+                             np.abs(np.where(np.isfinite(h_u), h_u, 0.0)))
+    for _ in range(max_rounds):
+        active = np.flatnonzero(upper | lower)
+        if active.size:
+            Ga = G[active]
+            Y = solve_P(Ga.T)
+            bound = np.where(upper[active], h_u[active], h_l[active])
+            try:
+                mu = np.linalg.solve(Ga @ Y, Ga @ x_u - bound)
+            except np.linalg.LinAlgError:
+                return None
+            x = x_u - Y @ mu
+        else:
+            mu = np.zeros(0)
+            x = x_u
+        g = G @ x
+        # P x + c + G_aᵀ μ = 0: an upper-active row needs μ ≥ 0, a lower-active one μ ≤ 0
+        mu_scale = 1.0 + float(np.max(np.abs(mu), initial=0.0))
+        wrong = np.zeros(G.shape[0], dtype=bool)
+        if active.size:
+            bad = np.where(upper[active], mu < -tol * mu_scale, mu > tol * mu_scale)
+            wrong[active[bad]] = True
+        over = ~upper & (g > h_u + tol * scale)
+        under = ~lower & (g < h_l - tol * scale)
+        if not (wrong.any() or over.any() or under.any()):
+            return x if np.all(np.isfinite(x)) else None
+        upper = (upper & ~wrong) | over
+        lower = (lower & ~wrong) | under
+    return None
 
 
 def solve_qp(

@@ -196,3 +196,52 @@ def test_regularisation_makes_underdetermined_problem_unique() -> None:
     assert np.abs(loose.x - expected).max() <= 10 * max(loose.dual_residual, 1e-9) / eps
     np.testing.assert_allclose(sol.x, np.linalg.pinv(R) @ r, atol=1e-5)
     np.testing.assert_allclose(R @ sol.x, r, atol=1e-5)
+
+
+# --- the active-set polish ---------------------------------------------------------------
+
+
+def _random_qp(rng, n=30, m=25):
+    A = rng.standard_normal((n, n))
+    P = A @ A.T + 1e-2 * np.eye(n)
+    c = rng.standard_normal(n)
+    G = rng.standard_normal((m, n))
+    h_u = rng.uniform(0.1, 1.0, m)
+    h_l = np.where(rng.random(m) < 0.5, -np.inf, -rng.uniform(0.1, 1.0, m))
+    return QuadraticProgram(P=P, c=c, G=G, h_l=h_l, h_u=h_u)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_polish_meets_the_kkt_conditions_to_rounding(seed):
+    from rabbit_pin.qp import QPWorkspace, polish
+
+    rng = np.random.default_rng(seed)
+    qp = _random_qp(rng)
+    sol = QPWorkspace(eps_abs=1e-6, eps_rel=1e-6).solve(qp)
+    assert sol.found
+    x = polish(qp, sol)
+    assert x is not None
+    g = qp.G @ x
+    scale = 1.0 + np.abs(qp.h_u).max()
+    assert np.all(g <= qp.h_u + 1e-10 * scale) and np.all(g >= qp.h_l - 1e-10 * scale)
+    upper = np.isclose(g, qp.h_u, atol=1e-9)
+    lower = np.isclose(g, qp.h_l, atol=1e-9)
+    active = upper | lower
+    assert active.any(), "a useful test has active rows"
+    # stationarity on the active rows, with multipliers of the right sign
+    mu, *_ = np.linalg.lstsq(qp.G[active].T, -(qp.P @ x + qp.c), rcond=None)
+    residual = qp.P @ x + qp.c + qp.G[active].T @ mu
+    assert np.abs(residual).max() <= 1e-9 * (1 + np.abs(qp.c).max())
+    assert np.all(mu[upper[active]] >= -1e-9) and np.all(mu[lower[active]] <= 1e-9)
+    # and the loose interior-point answer was near it
+    assert np.abs(x - sol.x).max() < 1e-3
+
+
+def test_polish_without_rows_is_the_unconstrained_minimiser():
+    from rabbit_pin.qp import QPWorkspace, polish
+
+    rng = np.random.default_rng(9)
+    A = rng.standard_normal((6, 6))
+    qp = QuadraticProgram(P=A @ A.T + np.eye(6), c=rng.standard_normal(6))
+    x = polish(qp, QPWorkspace().solve(qp))
+    np.testing.assert_allclose(x, np.linalg.solve(qp.P, -qp.c), atol=1e-12)

@@ -1,0 +1,247 @@
+r"""The matrices of the shrinking-horizon QP (54) that depend on the sample index only.
+
+Built once per controller (the "MPC QP" of a condensed MPC): the exact zero-order-hold
+prediction of the linear torso system (39)–(40) (eq. 53), its response to a torso
+acceleration residual held over each sample, the states inside the applied hold, and
+for every sample ``k`` the Hessian of (54) and its inverse.
+
+Cost
+----
+At sample ``k``, with ``ṽ = (v_k … v_{N−1})`` and ``Z_{k+j} = Φ_j Z_k + Ψ_j ṽ + γ_j + R_j r``
+(``r`` the residual of each hold),
+
+.. math::
+
+    J = \sum_{j=1}^{N-k} (Z_{k+j} - \bar Z_{k+j})^T W_j (Z_{k+j} - \bar Z_{k+j})
+      + w_v \tau \|\tilde v - \tilde v^{ref}\|^2
+      + \frac{w_j}{\tau} \sum_{j} \|v_{k+j} - v_{k+j-1}\|^2,
+
+``W_j = τ·diag(w_θ, w_x·1_4, 0_5)`` plus ``W_f`` at ``j = N − k``, ``Z̄`` the reference
+(and ``Zf`` at the end). Written as ``½ṽᵀPṽ + cᵀṽ``: ``P = Ψᵀ W Ψ + w_v τ I + (w_j/τ) DᵀD``
+depends on ``k`` only; ``c`` is formed at every sample (:meth:`HorizonCost.linear_term`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .conventions import NZ1
+from .discretization import (
+    Transitions,
+    intra_hold_maps,
+    linear_torso_system,
+    transition_matrices,
+    zero_order_hold,
+)
+from .gait import GaitParameters
+from .linear_model import TorsoLinearModel
+
+_NX = 2 * NZ1
+_NU = 4
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """The linear model's predictions over one step (eq. 53), built once.
+
+    Attributes
+    ----------
+    transitions
+        ``Φ_i``, ``Ψ_i``, ``γ_i`` of eq. (53), ``i = 0 … N``.
+    residual
+        The same for a torso-acceleration residual ``r`` held over each sample (the input
+        ``e_{q̈1}``, one per sample).
+    fractions
+        Collocation points of the applied hold, as fractions of ``τ`` (0 and 1 included).
+    hold_phi, hold_gamma, hold_drift, hold_residual
+        ``Z(sτ) = Φ_s Z + Γ_s v + γ_s + ρ_s r`` inside a hold for a constant residual
+        ``r``, shapes (C, 10, 10), (C, 10, 4), (C, 10), (C, 10).
+    hold_profile
+        ``Z(sτ)`` for a residual linear between the collocation points, ``Σ_c R_{s,c} r_c``,
+        shape (C, 10, C): the residual's effect inside the applied hold, where it is known
+        at every point.
+    """
+
+    transitions: Transitions
+    residual: Transitions
+    fractions: np.ndarray
+    hold_phi: np.ndarray
+    hold_gamma: np.ndarray
+    hold_drift: np.ndarray
+    hold_residual: np.ndarray
+    hold_profile: np.ndarray
+
+    @classmethod
+    def build(cls, lm: TorsoLinearModel, gait: GaitParameters) -> Prediction:
+        """The predictions of (20) sampled at ``gait.sample_time`` over ``N`` samples."""
+        tau, N = gait.sample_time, gait.samples_per_step
+        A, B, d = linear_torso_system(lm.a, lm.L0, lm.L2, lm.c0)
+        Ad, Bd, dd = zero_order_hold(A, B, tau, d)
+        e_r = np.zeros((_NX, 1))
+        e_r[NZ1, 0] = 1.0  # a residual adds to q̈1
+        _, Er, _ = zero_order_hold(A, e_r, tau)
+        fractions = np.linspace(0.0, 1.0, gait.collocation_points)
+        phi, gamma, drift = intra_hold_maps(A, B, tau, fractions, d)
+        rho = intra_hold_maps(A, e_r, tau, fractions)[1][:, :, 0]
+        rho.flags.writeable = False
+        return cls(
+            hold_profile=_hat_response(lm.a, tau, fractions),
+            transitions=transition_matrices(Ad, Bd, N, dd),
+            residual=transition_matrices(Ad, Er, N),
+            fractions=fractions,
+            hold_phi=phi,
+            hold_gamma=gamma,
+            hold_drift=drift,
+            hold_residual=rho,
+        )
+
+    def hold_states(self, z: np.ndarray, v: np.ndarray, r: float | np.ndarray) -> np.ndarray:
+        """States at the collocation points of the applied hold, (C, 10).
+
+        ``r`` is the torso residual: one value for the hold, or its values at the
+        collocation points (C,), linear in between.
+        """
+        base = self.hold_phi @ z + self.hold_gamma @ v + self.hold_drift
+        if np.ndim(r) == 0:
+            return base + self.hold_residual * r
+        return base + self.hold_profile @ np.asarray(r)
+
+
+def _hat_response(a: float, tau: float, fractions: np.ndarray) -> np.ndarray:
+    r"""``R_{s,c}``: the state at ``sτ`` driven by the hat function ``φ_c`` on ``q̈1``.
+
+    A residual on ``q̈1`` moves only ``(q1, q̇1)``, through ``q̈1 = a q1 + r`` (the rows of
+    (40) for ``Xc`` do not depend on ``q1``), so ``R = ∫_0^{sτ} K(sτ − t) φ_c(t) dt`` with
+    ``K(u) = (sinh(√a u)/√a, cosh(√a u))`` (``(u, 1)`` for ``a = 0``, ``sin`` for ``a < 0``),
+    by Gauss–Legendre quadrature on every segment (exact to rounding: 16 nodes on a smooth
+    integrand).
+    """
+    C = fractions.size
+    out = np.zeros((C, _NX, C))
+    nodes, weights = np.polynomial.legendre.leggauss(16)
+    t_nodes = fractions * tau
+
+    def kernel(u: np.ndarray) -> np.ndarray:
+        if a > 0:
+            w = np.sqrt(a)
+            return np.vstack([np.sinh(w * u) / w, np.cosh(w * u)])
+        if a < 0:
+            w = np.sqrt(-a)
+            return np.vstack([np.sin(w * u) / w, np.cos(w * u)])
+        return np.vstack([u, np.ones_like(u)])
+
+    for si in range(1, C):
+        end = t_nodes[si]
+        for seg in range(si):
+            lo, hi = t_nodes[seg], t_nodes[seg + 1]
+            t = 0.5 * (hi - lo) * (nodes + 1.0) + lo
+            wq = 0.5 * (hi - lo) * weights
+            K = kernel(end - t)  # (2, 16)
+            left = (hi - t) / (hi - lo)  # hat of node seg on this segment
+            right = (t - lo) / (hi - lo)  # hat of node seg + 1
+            out[si, [0, NZ1], seg] += K @ (wq * left)
+            out[si, [0, NZ1], seg + 1] += K @ (wq * right)
+    out.flags.writeable = False
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class HorizonCost:
+    """The Hessians of (54) for every sample index, their inverses and ``WΨ``.
+
+    Index ``k = 0 … N−1`` is sample ``k`` with the input applied before it in the
+    smoothness term; index ``N`` is sample 0 of a step after an impact, which has no
+    input before it.
+
+    Attributes
+    ----------
+    hessian, hessian_chol, weighted_sv
+        Per index: ``P`` and its Cholesky factor (lower, for :func:`scipy.linalg.cho_solve`)
+        (4n × 4n), and ``WΨ`` (10n × 4n), ``n = N − k``.
+    w_input, w_smooth
+        The per-sample weights ``w_v τ`` and ``w_j/τ``.
+    """
+
+    hessian: tuple[np.ndarray, ...]
+    hessian_chol: tuple[np.ndarray, ...]
+    weighted_sv: tuple[np.ndarray, ...]
+    w_input: float
+    w_smooth: float
+
+    @classmethod
+    def build(cls, prediction: Prediction, gait: GaitParameters) -> HorizonCost:
+        """Hessians for every sample index (module docstring)."""
+        g, tau, N = gait, gait.sample_time, gait.samples_per_step
+        w = np.zeros(_NX)
+        w[0] = g.torso_weight * tau
+        w[1:NZ1] = g.tracking_weight * tau
+        w_input = g.input_weight * tau
+        w_smooth = g.smoothing_weight / tau
+        w_final = np.concatenate(
+            [np.full(NZ1, g.terminal_position_weight), np.full(NZ1, g.terminal_velocity_weight)]
+        )
+        hess, chol, ws = [], [], []
+        for index in range(N + 1):
+            k = 0 if index == N else index
+            n = N - k
+            W = np.tile(w, (n, 1))
+            W[-1] = W[-1] + w_final
+            S_v = prediction.transitions.stacked(k).S_v
+            WS = S_v * W.reshape(-1)[:, None]
+            m = _NU * n
+            D = np.eye(m) - np.eye(m, k=-_NU)  # its first row compares with the input before
+            if index == N:
+                D = D[_NU:]
+            P = S_v.T @ WS + w_input * np.eye(m) + w_smooth * (D.T @ D)
+            P = 0.5 * (P + P.T)
+            L = scipy.linalg.cholesky(P, lower=True)
+            for arr in (P, L, WS):
+                arr.flags.writeable = False
+            hess.append(P)
+            chol.append(L)
+            ws.append(WS)
+        return cls(hessian=tuple(hess), hessian_chol=tuple(chol), weighted_sv=tuple(ws),
+                   w_input=w_input, w_smooth=w_smooth)
+
+    def solve(self, index: int, rhs: np.ndarray) -> np.ndarray:
+        """``P⁻¹ rhs`` for the Hessian of ``index`` (Cholesky, backward stable)."""
+        return scipy.linalg.cho_solve((self.hessian_chol[index], True), rhs, check_finite=False)
+
+    def linear_term(
+        self,
+        index: int,
+        free: np.ndarray,
+        target: np.ndarray,
+        v_ref: np.ndarray,
+        v_before: np.ndarray | None,
+    ) -> np.ndarray:
+        """``c`` of ``½ṽᵀPṽ + cᵀṽ`` at a sample.
+
+        Parameters
+        ----------
+        index
+            The Hessian index (module docstring).
+        free
+            The prediction with ``ṽ = 0``, (10n,).
+        target
+            ``Z̄`` stacked, (10n,).
+        v_ref
+            The reference inputs, (4n,).
+        v_before
+            The input applied before (``None`` after an impact).
+        """
+        c = -(self.weighted_sv[index].T @ (target - free)) - self.w_input * v_ref
+        if v_before is not None:
+            c[:_NU] -= self.w_smooth * v_before
+        return c
+
+    @staticmethod
+    def estimated_bytes(gait: GaitParameters) -> int:
+        """Memory the matrices of :meth:`build` and of :class:`Prediction` take [bytes]."""
+        N = gait.samples_per_step
+        per_index = sum(2 * (4 * n) ** 2 + 10 * n * 4 * n for n in range(1, N + 1))
+        transitions = (N + 1) * (_NX * _NX + _NX * 4 * N + _NX + _NX * N)
+        return 8 * (per_index + (4 * N) ** 2 * 2 + 40 * N * N + transitions)

@@ -1,0 +1,187 @@
+r"""The constraint rows of the QP (54): one named layout, built for many points at once.
+
+At every point ``p`` where the controller enforces its constraints (a state ``Z_p`` and
+the input ``v_p`` held there), each row is linearised around ``(Z̄_p, v̄_p)``:
+
+.. math::
+
+    \ell_r \le a_{p,r} + G^Z_{p,r} Z_p + G^v_{p,r} v_p \le h_r .
+
+The layout (:data:`ROW_NAMES`), one row each:
+
+=============== ===================================================== =====================
+row             physical condition                                    linearisation
+=============== ===================================================== =====================
+``friction+``   ``λt − αμ0 λn ≤ 0`` (eq. 48–49, faithful form)         exact in ``v``, first
+``friction-``   ``−λt − αμ0 λn ≤ 0``                                   order in ``Z``
+``normal``      ``λn ≥ λ_min``                                        (analytical
+``u_hip_st`` …  ``|u_i| ≤ (1 − margin)·limit_i`` (four rows)          derivatives,
+                                                                      :mod:`~rabbit_pin.pinned`)
+``clearance``   swing-foot height ``≥ c·sin²(πt/t_f)``                first order in ``Z1``
+``range_hip_st`` …  ``lower_i + δ ≤ Xc_i ≤ upper_i − δ`` (four rows)  exact (linear in ``Z``)
+=============== ===================================================== =====================
+
+Each row is divided by its natural scale (``m g`` for forces, the effort limit for a
+torque, 1 cm for the clearance, 0.1 rad for a joint range) so that the QP's rows are of
+order one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .conventions import NZ1, XcLimits
+from .gait import GaitParameters
+from .pinned import LAM_N, LAM_T, N_OUTPUTS, TORQUES
+
+#: The row layout at every point.
+ROW_NAMES = (
+    "friction+",
+    "friction-",
+    "normal",
+    "u_hip_st",
+    "u_hip_sw",
+    "u_knee_st",
+    "u_knee_sw",
+    "clearance",
+    "range_hip_st",
+    "range_hip_sw",
+    "range_knee_st",
+    "range_knee_sw",
+)
+N_ROWS = len(ROW_NAMES)
+#: Rows that depend on the dynamics outputs ``y`` (the first seven).
+OUTPUT_ROWS = slice(0, 7)
+CLEARANCE = 7
+RANGES = slice(8, 12)
+#: Scale of a clearance row [m] and of a joint-range row [rad].
+CLEARANCE_SCALE = 0.01
+RANGE_SCALE = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class PointData:
+    """Linearisations at ``P`` points, stacked.
+
+    Attributes
+    ----------
+    z, v
+        Linearisation state and input, (P, 10) and (P, 4).
+    y, y_z, y_v
+        :class:`~rabbit_pin.pinned.PinnedLinearization` stacked: (P, 7), (P, 7, 10),
+        (P, 7, 4).
+    height, height_z1
+        Swing-foot height at ``z`` [m], (P,), and its gradient in ``Z1``, (P, 5).
+    clearance
+        Required clearance at each point [m], (P,); ``-inf`` where none applies.
+    """
+
+    z: np.ndarray
+    v: np.ndarray
+    y: np.ndarray
+    y_z: np.ndarray
+    y_v: np.ndarray
+    height: np.ndarray
+    height_z1: np.ndarray
+    clearance: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class RowBlock:
+    """Rows ``lo ≤ a + Gz Z + Gv v ≤ hi`` at ``P`` points, in the layout :data:`ROW_NAMES`.
+
+    Attributes
+    ----------
+    a
+        (P, R) constants.
+    Gz, Gv
+        (P, R, 10) and (P, R, 4).
+    lo, hi
+        (P, R) bounds, ``±inf`` where a side is free.
+    """
+
+    a: np.ndarray
+    Gz: np.ndarray
+    Gv: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def values(self, z: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Row values (P, R) at states ``z`` (P, 10) and inputs ``v`` (P, 4)."""
+        return (
+            self.a
+            + np.einsum("prk,pk->pr", self.Gz, z)
+            + np.einsum("prk,pk->pr", self.Gv, v)
+        )
+
+    def violation(self, values: np.ndarray) -> np.ndarray:
+        """How far each row is outside its bounds (P, R), 0 inside (scaled units)."""
+        return np.maximum(self.lo - values, 0.0) + np.maximum(values - self.hi, 0.0)
+
+    def margin(self, values: np.ndarray) -> np.ndarray:
+        """Distance of each row to its nearer bound (P, R), negative outside (scaled units)."""
+        return np.minimum(values - self.lo, self.hi - values)
+
+
+class ConstraintRows:
+    """The constant parts of the row layout for one stance leg.
+
+    Parameters
+    ----------
+    gait
+        For ``α``, ``μ0``, ``λ_min``, the torque margin and the range margin.
+    limits
+        The URDF limits in Xc order for this stance (:func:`~rabbit_pin.conventions.xc_limits`).
+    weight
+        ``m g`` [N], the scale of the force rows.
+    """
+
+    def __init__(self, gait: GaitParameters, limits: XcLimits, weight: float) -> None:
+        am = gait.alpha * gait.mu0
+        C = np.zeros((7, N_OUTPUTS))
+        C[0, LAM_T], C[0, LAM_N] = 1.0, -am
+        C[1, LAM_T], C[1, LAM_N] = -1.0, -am
+        C[2, LAM_N] = 1.0
+        C[3:7, TORQUES] = np.eye(4)
+        scale = np.concatenate([[weight] * 3, limits.effort])
+        self.C = C / scale[:, None]  # output rows per unit y, scaled
+        lo = np.full(N_ROWS, -np.inf)
+        hi = np.full(N_ROWS, np.inf)
+        hi[0:2] = 0.0
+        lo[2] = gait.min_normal_force_ratio  # λn/(m g) ≥ λ_min/(m g)
+        usable = 1.0 - gait.torque_margin
+        lo[3:7], hi[3:7] = -usable, usable
+        lo[RANGES] = (limits.lower + gait.range_margin) / RANGE_SCALE
+        hi[RANGES] = (limits.upper - gait.range_margin) / RANGE_SCALE
+        self.lo, self.hi = lo, hi
+        self.limits = limits
+        self.weight = float(weight)
+
+    def block(self, pts: PointData) -> RowBlock:
+        """The rows at every point of ``pts``, linearised there."""
+        P = pts.z.shape[0]
+        Gz = np.zeros((P, N_ROWS, 2 * NZ1))
+        Gv = np.zeros((P, N_ROWS, 4))
+        a = np.zeros((P, N_ROWS))
+        # dynamics rows: C (y + y_z (Z − z̄) + y_v (v − v̄))
+        Gz[:, OUTPUT_ROWS] = np.einsum("ry,pyk->prk", self.C, pts.y_z)
+        Gv[:, OUTPUT_ROWS] = np.einsum("ry,pyk->prk", self.C, pts.y_v)
+        y0 = (
+            pts.y
+            - np.einsum("pyk,pk->py", pts.y_z, pts.z)
+            - np.einsum("pyk,pk->py", pts.y_v, pts.v)
+        )
+        a[:, OUTPUT_ROWS] = y0 @ self.C.T
+        # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c
+        Gz[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE
+        a[:, CLEARANCE] = (
+            pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.z[:, :NZ1])
+        ) / CLEARANCE_SCALE
+        lo = np.broadcast_to(self.lo, (P, N_ROWS)).copy()
+        lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
+        # joint ranges: exact, Xc = Z[1:5]
+        Gz[:, RANGES, 1:NZ1] = np.eye(4) / RANGE_SCALE
+        hi = np.broadcast_to(self.hi, (P, N_ROWS)).copy()
+        return RowBlock(a=a, Gz=Gz, Gv=Gv, lo=lo, hi=hi)

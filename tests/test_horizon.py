@@ -1,0 +1,158 @@
+"""The QP (54) as built once per controller: its cost against an explicit sum, the states
+inside a hold, and the residual's response."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.integrate import solve_ivp
+
+from rabbit_pin.gait import GaitParameters
+from rabbit_pin.horizon import HorizonCost, Prediction
+from rabbit_pin.linear_model import linearize_torso
+
+
+@pytest.fixture(scope="module")
+def lm(dyn):
+    return linearize_torso(dyn)
+
+
+def _continuous(lm):
+    """(39)-(40) written out here, not taken from the library."""
+    A = np.zeros((10, 10))
+    A[0, 5] = 1.0
+    A[1:5, 6:10] = np.eye(4)
+    A[5, 0] = lm.a
+    A[5, 1:5] = -lm.L0
+    B = np.zeros((10, 4))
+    B[5] = lm.L2
+    B[6:10] = np.eye(4)
+    d = np.zeros(10)
+    d[5] = lm.c0
+    return A, B, d
+
+
+def _step(A, B, d, tau):
+    M = np.zeros((15, 15))
+    M[:10, :10], M[:10, 10:14], M[:10, 14] = A, B, d
+    E = scipy.linalg.expm(M * tau)
+    return E[:10, :10], E[:10, 10:14], E[:10, 14]
+
+
+@pytest.mark.parametrize("k", [0, 7, 13, 23])
+@pytest.mark.parametrize("has_before", [True, False])
+def test_cost_is_the_explicit_sum_of_54(lm, k, has_before):
+    """½xᵀPx + cᵀx equals half the cost (54) summed term by term against the reference,
+    up to a constant: compared as differences between random input sequences."""
+    gait = GaitParameters()
+    if not has_before and k != 0:
+        pytest.skip("only the first sample of a step can have no input before it")
+    pred = Prediction.build(lm, gait)
+    cost = HorizonCost.build(pred, gait)
+    N, tau = gait.samples_per_step, gait.sample_time
+    n = N - k
+    rng = np.random.default_rng(k)
+    z = 0.1 * rng.standard_normal(10)
+    target = 0.2 * rng.standard_normal((n, 10))
+    target[:, 5:] = 0.0
+    target[:-1, 0] = 0.0
+    v_ref = rng.standard_normal((n, 4))
+    v_before = rng.standard_normal(4) if has_before else None
+    index = k if has_before else N
+    Ad, Bd, dd = _step(*_continuous(lm), tau)
+    w = np.zeros(10)
+    w[0] = gait.torso_weight * tau
+    w[1:5] = gait.tracking_weight * tau
+    w_f = np.r_[np.full(5, gait.terminal_position_weight),
+                np.full(5, gait.terminal_velocity_weight)]
+
+    def explicit(x: np.ndarray) -> float:
+        V = x.reshape(n, 4)
+        Z, total = z.copy(), 0.0
+        for j in range(n):
+            Z = Ad @ Z + Bd @ V[j] + dd
+            W = w + (w_f if j == n - 1 else 0.0)
+            total += (Z - target[j]) @ (W * (Z - target[j]))
+        total += gait.input_weight * tau * np.sum((V - v_ref) ** 2)
+        prev = v_before
+        for j in range(n):
+            if prev is not None:
+                total += gait.smoothing_weight / tau * np.sum((V[j] - prev) ** 2)
+            prev = V[j]
+        return float(total)
+
+    S_z, S_v, s_d = pred.transitions.stacked(k)
+    free = S_z @ z + s_d
+    c = cost.linear_term(index, free, target.reshape(-1), v_ref.reshape(-1), v_before)
+    P = cost.hessian[index]
+
+    def qp(x: np.ndarray) -> float:
+        return float(0.5 * x @ P @ x + c @ x)
+
+    x0 = rng.standard_normal(4 * n)
+    for _ in range(3):
+        x1 = rng.standard_normal(4 * n)
+        lhs = qp(x1) - qp(x0)
+        rhs = 0.5 * (explicit(x1) - explicit(x0))
+        assert lhs == pytest.approx(rhs, rel=1e-9, abs=1e-6 * abs(rhs)), (lhs, rhs)
+    rhs = rng.standard_normal(4 * n)
+    np.testing.assert_allclose(cost.solve(index, rhs), np.linalg.solve(P, rhs), rtol=1e-6,
+                               atol=1e-9 * np.abs(np.linalg.solve(P, rhs)).max())
+
+
+def test_hold_states_follow_the_linear_model(lm):
+    gait = GaitParameters()
+    pred = Prediction.build(lm, gait)
+    A, B, d = _continuous(lm)
+    rng = np.random.default_rng(1)
+    z, v, r = 0.1 * rng.standard_normal(10), rng.standard_normal(4), 0.7
+    states = pred.hold_states(z, v, r)
+
+    def f(t, y):
+        dz = A @ y + B @ v + d
+        dz[5] += r
+        return dz
+
+    ts = pred.fractions * gait.sample_time
+    sol = solve_ivp(f, (0.0, ts[-1]), z, t_eval=ts, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(states, sol.y.T, atol=1e-11)
+
+
+def test_residual_profile_response(lm):
+    """A residual linear between the collocation points: the hat-function responses."""
+    gait = GaitParameters()
+    pred = Prediction.build(lm, gait)
+    A, B, d = _continuous(lm)
+    rng = np.random.default_rng(2)
+    z, v = 0.1 * rng.standard_normal(10), rng.standard_normal(4)
+    r_nodes = rng.standard_normal(pred.fractions.size)
+    ts = pred.fractions * gait.sample_time
+    states = pred.hold_states(z, v, r_nodes)
+
+    def f(t, y):
+        dz = A @ y + B @ v + d
+        dz[5] += np.interp(t, ts, r_nodes)
+        return dz
+
+    sol = solve_ivp(f, (0.0, ts[-1]), z, t_eval=ts, rtol=1e-12, atol=1e-14, max_step=1e-4)
+    np.testing.assert_allclose(states, sol.y.T, atol=1e-11)
+
+
+def test_residual_transitions_predict_a_held_residual(lm):
+    gait = GaitParameters()
+    pred = Prediction.build(lm, gait)
+    A, B, d = _continuous(lm)
+    N, tau = gait.samples_per_step, gait.sample_time
+    rng = np.random.default_rng(3)
+    z, V, r = 0.1 * rng.standard_normal(10), rng.standard_normal((N, 4)), rng.standard_normal(N)
+    S_z, S_v, s_d = pred.transitions.stacked(0)
+    S_r = pred.residual.stacked(0).S_v
+    pred_states = (S_z @ z + s_d + S_v @ V.reshape(-1) + S_r @ r).reshape(N, 10)
+    Z = z.copy()
+    for j in range(N):
+        drive = B @ V[j] + d + np.eye(10)[5] * r[j]
+        sol = solve_ivp(lambda t, y, drive=drive: A @ y + drive, (0.0, tau), Z,
+                        rtol=1e-12, atol=1e-14)
+        Z = sol.y[:, -1]
+        np.testing.assert_allclose(pred_states[j], Z, atol=1e-9 * (1 + np.abs(Z).max()))
