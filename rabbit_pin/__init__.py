@@ -7,6 +7,15 @@ The library flows one way: :mod:`~rabbit_pin.model` (URDF â†’ :class:`Biped`) â†
 
 from __future__ import annotations
 
+import os as _os
+
+# Every matrix here is small (at most a few hundred rows): BLAS threads only add latency,
+# and on a busy machine a 100 x 100 solve took 90 ms with two OpenBLAS threads against
+# 80 us with one. Pin them to one thread unless the user has chosen (set the variables
+# before importing numpy to override; processes, not threads, parallelise the sweeps).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    _os.environ.setdefault(_var, "1")
+
 from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
 from .dynamics import BipedDynamics
 from .exceptions import RabbitPinError

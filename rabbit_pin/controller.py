@@ -2,47 +2,43 @@ r"""Chemori's discrete-time walking controller (section IV): the shrinking-horiz
 
 At every sample ``k = 0 … N−1`` of a step the controller measures ``Z(k)``, predicts the
 linear torso system (39)–(40) with its exact zero-order-hold transition matrices (53),
-and solves with PIQP
+and solves with PIQP, over the remaining inputs ``ṽ = (v_k, …, v_{N−1})``, the QP of
+:mod:`rabbit_pin.horizon` (the paper's soft terminal condition (54) plus a transient
+cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the margin
+``α``, minimum normal force, effort limits, joint ranges and swing-foot clearance.
 
-.. math::
+* **The constraints hold along the whole hold, for the plant.** The hold about to be
+  applied is checked at ``GaitParameters.collocation_points`` points (both ends
+  included); the later holds at their ends, with the input on either side of each
+  sample instant. Every row is linearised along the predicted trajectory with the exact
+  derivatives of :class:`~rabbit_pin.pinned.PinnedChain` (no finite differences): the
+  applied hold at every sample, around the input planned for it; the later sample
+  instants along the plan, the next one and one more in turn at every sample (all of
+  them in the last :data:`FULL_REFRESH` samples). After the solve, the rows of the
+  applied hold that come within :data:`CHECK_MARGIN` of a bound are evaluated on the
+  *nonlinear* model at the input found; the hold is re-linearised there while one misses
+  by more than :data:`NONLINEAR_TOLERANCE`.
+* **The prediction is corrected along the plan** (``GaitParameters.correct_prediction``):
+  the torso acceleration that the model's own pinned dynamics has beyond the linear
+  model (20), at the same linearisation points, enters the prediction of (53) as a
+  known drift, one value per hold.
+* **Only the rows that can bind enter PIQP.** A row is kept when the plan comes within
+  :data:`SCREEN_MARGIN` of it; every other row is checked at the solution and added if
+  broken (then the QP is solved again). PIQP's answer is polished on its active set
+  (:func:`rabbit_pin.qp.polish`) to machine precision.
+* **The QP follows the shrinking horizon**: ``4(N−k)`` unknowns at sample ``k``; PIQP keeps
+  one solver per size (:class:`~rabbit_pin.qp.QPWorkspace`), set up once and updated.
+* **Smooth starts and ends**: the change of input between samples is penalised, the
+  first input against the one applied before it (zero at the start of the walk, from a
+  robot held still; none after an impact).
+* An infeasible QP is never silent: the controller re-solves with every row softened into
+  an exact penalty, then falls back to the reference acceleration, and records each such
+  event in :attr:`ChemoriController.events`.
 
-    \min_{\tilde v} \; \|Z_N - Z^f\|^2_{W_f}
-    + \sum_{j=1}^{N-k} \Big( w_x \|X_{c,k+j} - X_c^{ref}(t_{k+j})\|^2 + w_\theta q_{1,k+j}^2 \Big)
-    + w_v \|\tilde v - \tilde v^{ref}\|^2
-    \quad \text{s.t.}\quad
-    |\lambda_t| \le \alpha\mu_0\lambda_n,\quad
-    z_{sw}(Z_{1,k+j}) \ge c\,\sin^2(\pi t_{k+j}/t_f).
-
-* The terminal term is the paper's (54), made soft: weights ``W_f`` (1e7 on positions,
-  1e6 on velocities by default).
-* (54) alone has ``4(N−k)`` unknowns for 10 conditions, so its minimiser is not unique.
-  The *transient regularisation* (section IV's "transient quadratic cost") makes the QP
-  strictly convex: tracking of the cubic reference (21) from the post-impact state to
-  ``Zf`` plus a swing-knee flexion bump ``b·sin(πt/t_f)`` (weight ``w_x``), a torso-angle
-  penalty (``w_θ``) and ``v − v_ref`` (``w_v``), ``v_ref`` the reference's mean
-  acceleration over each sample.
-* The friction saturation (48)–(49) is taken in its faithful form, linear in the state
-  and ``v``, for each held input at both ends of its interval. The stance-foot force is
-  the model's own: at every sample it is re-linearised at the measured state (where it
-  is exactly affine in ``v``) and at the predicted end of the current interval, around
-  the input planned for it; the QP is re-solved (at most ``_FRICTION_PASSES`` times)
-  until that input settles. The upright expansion of
-  :class:`~rabbit_pin.linear_model.TorsoLinearModel` alone let the ratio exceed ``αμ0``
-  by 6 % between samples in the first step from rest.
-* The swing-foot height (the paper is silent on clearance), linearised along the cubic
-  reference pose, is kept above ``c·sin²(πt/t_f)``
-  (``GaitParameters.swing_clearance``).
-* The QP keeps a fixed size ``4N`` (future inputs first, the unused tail decoupled with
-  a unit weight and zero constraint rows), so PIQP is set up once and only updated.
-* An infeasible QP is never silent: the controller re-solves with the friction rows
-  softened into a penalty, then falls back to the reference acceleration, and records
-  each such event in :attr:`ChemoriController.events`.
-
-The inner law (item 7 of the design) is the exact input–output linearisation of the
-foundation: ``u`` such that ``Ẍc = v`` with the stance foot pinned, clipped to the URDF
-effort limits (``stats.saturations`` counts the torque-law calls that clipped; the
-simulator's default policy fails a run that reaches a limit). After ``t_f`` without
-touchdown the controller coasts with ``v = 0`` until the swing foot lands.
+The inner law is the exact input–output linearisation ``u`` with ``Ẍc = v`` and the
+stance foot pinned (:meth:`~rabbit_pin.pinned.PinnedChain.outputs`), clipped to the URDF
+effort limits (``stats.saturations`` counts the samples that clipped). After ``t_f``
+without touchdown the controller coasts with ``v = 0`` until the swing foot lands.
 """
 
 from __future__ import annotations
@@ -51,29 +47,47 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .conventions import NZ1, pinned_configuration, z_from_state
-from .discretization import linear_torso_system, transition_matrices, zero_order_hold
+from .conventions import NZ1, labeling, xc_limits
 from .dynamics import BipedDynamics
 from .final_state import FinalState, solve_final_state
 from .gait import GaitParameters
-from .linear_model import TorsoLinearModel, linearize_torso, pinned_response
+from .horizon import HorizonCost, Prediction
+from .linear_model import TorsoLinearModel, linearize_torso
 from .model import Biped
-from .qp import QPWorkspace, QuadraticProgram
-from .reference import CubicReference
+from .pinned import QDD1, TORQUES, PinnedChain
+from .qp import QPWorkspace, QuadraticProgram, polish
+from .reference import StepReference
+from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
 
 _NX = 2 * NZ1
 _NU = 4
-#: Central-difference step of the friction re-linearisation [rad, rad/s].
-_FRICTION_FD_STEP = 1e-6
-#: Passes of friction re-linearisation per sample (stop early when the input settles).
-_FRICTION_PASSES = 3
-#: Inequality rows per sample: friction at both ends of each hold (4) and clearance (1).
-_NROWS_PER_SAMPLE = 5
+#: A row enters PIQP when the plan comes this close to its bound (scaled units: m·g for
+#: forces, the effort limit for torques, 1 cm for clearance, 0.1 rad for joint ranges).
+SCREEN_MARGIN = np.array([0.1, 0.1, 0.1, 0.15, 0.15, 0.15, 0.15, 0.3, 0.3, 0.3, 0.3, 0.3])
+#: Largest violation of a row by the solution (scaled units) before it is added.
+ROW_TOLERANCE = 1e-9
+#: Rows of the applied hold this close to a bound at the solution (scaled units) are
+#: evaluated on the nonlinear model.
+CHECK_MARGIN = 0.02
+#: Largest violation of the applied hold's rows by the nonlinear model at the input found
+#: before the hold is re-linearised there (scaled units; 1e-6·m·g ≈ 0.3 mN for RABBIT).
+NONLINEAR_TOLERANCE = 1e-6
+#: Re-linearisations of the applied hold per sample, and row additions per solve.
+MAX_PASSES = 3
+MAX_ROW_ROUNDS = 4
+#: With this many samples left, every later sample instant is re-linearised at every
+#: sample (the last holds decide how well ``Zf`` is met).
+FULL_REFRESH = 4
+#: A swing foot lower than this [m] and slower upwards than this [m/s] at the start of a
+#: step rests on the ground: the first input must lift it (its vertical acceleration ≥ 0).
+LIFT_HEIGHT = 1e-4
+LIFT_RATE = 1e-3
 #: Exact-penalty weights of the slacks of a softened QP (linear, quadratic).
-_SLACK_LINEAR = 1e8
+_SLACK_LINEAR = 1e6
 _SLACK_QUADRATIC = 1.0
-#: Index of the swing knee in Xc.
-SWING_KNEE = 3
+#: Rows that depend on the input at a point whose state is fixed (the measured one).
+_DYNAMIC = np.zeros(N_ROWS, dtype=bool)
+_DYNAMIC[OUTPUT_ROWS] = True
 
 
 @dataclass(frozen=True)
@@ -85,7 +99,7 @@ class ControllerEvent:
     step, sample
         Where it happened.
     kind
-        ``"softened"`` (friction rows turned into a penalty), ``"fallback"`` (reference
+        ``"softened"`` (rows turned into a penalty), ``"fallback"`` (reference
         acceleration used), ``"coast"`` (past ``t_f`` without touchdown) or
         ``"saturated"`` (a torque was clipped to its effort limit).
     detail
@@ -98,70 +112,147 @@ class ControllerEvent:
     detail: str
 
 
-@dataclass(frozen=True)
-class FrictionRows:
-    """Linear friction rows ``F_z Z + F_v v ≤ f`` for ``|λt| ≤ αμ0 λn`` (eq. 48–49).
-
-    Attributes
-    ----------
-    F_z
-        (2 × 10) [N/rad, N·s/rad], scaled by the cone rows ``(−αμ0, ±1)``.
-    F_v
-        (2 × 4) [N·s²/rad].
-    f
-        (2,) [N].
-    """
-
-    F_z: np.ndarray
-    F_v: np.ndarray
-    f: np.ndarray
-
-
-@dataclass(frozen=True)
-class _Affine:
-    """Stance force and torques at one state, exactly affine in ``v``."""
-
-    lam0: np.ndarray  # (2,) [N]
-    lam_v: np.ndarray  # (2, 4)
-    u0: np.ndarray  # (4,) [N·m], Xc order
-    u_v: np.ndarray  # (4, 4)
-
-
-@dataclass(frozen=True)
-class _SampleProblem:
-    """The parts of the QP (54) at sample ``k`` that do not change between passes."""
-
-    k: int
-    z: np.ndarray
-    P: np.ndarray
-    c: np.ndarray
-    Sv3: np.ndarray  # (n, 10, 4n) prediction of Z_{k+1..N} per input
-    fz3: np.ndarray  # (n, 10) prediction with zero inputs
-    G: np.ndarray  # clearance rows filled, friction rows zero
-    h_l: np.ndarray
-    h_u: np.ndarray
-
-
-@dataclass
-class _StepPlan:
-    reference: CubicReference
-    xc_ref: np.ndarray  # (N+1, 4) reference positions at the samples
-    v_ref: np.ndarray  # (N, 4) mean reference accelerations over each sample
-    clear_g: np.ndarray  # (N+1, 5) gradient of the swing-foot height along the reference
-    clear_b: np.ndarray  # (N+1,) bound: g·Z1 >= clear_b
-
-
 @dataclass
 class ControllerStats:
-    """Counters of the QP solves."""
+    """Counters of the controller's work (per walk)."""
 
+    updates: int = 0
     solves: int = 0
     iterations: int = 0
     solve_time: float = 0.0
+    rows: int = 0
+    row_rounds: int = 0
+    passes: int = 0
+    polished: int = 0
     softened: int = 0
     fallbacks: int = 0
     saturations: int = 0
     coasts: int = 0
+
+
+@dataclass
+class _Instants:
+    """Linearisations and rows at the sample instants ``i = 0 … N`` of the step."""
+
+    z: np.ndarray  # (N+1, 10) linearisation states
+    v: np.ndarray  # (N+1, 4) linearisation inputs (the one held from the instant on)
+    qdd1: np.ndarray  # (N+1,) torso acceleration there
+    foot_x: np.ndarray  # (N+1,) swing foot ahead of the stance foot [m]
+    a: np.ndarray  # (N+1, R) rows
+    Gz: np.ndarray  # (N+1, R, 10)
+    Gv: np.ndarray  # (N+1, R, 4)
+    lo: np.ndarray  # (N+1, R)
+    hi: np.ndarray  # (N+1, R)
+
+    @classmethod
+    def empty(cls, N: int) -> _Instants:
+        n = N + 1
+        return cls(
+            z=np.zeros((n, _NX)), v=np.zeros((n, _NU)), qdd1=np.zeros(n),
+            foot_x=np.zeros(n), a=np.zeros((n, N_ROWS)), Gz=np.zeros((n, N_ROWS, _NX)),
+            Gv=np.zeros((n, N_ROWS, _NU)), lo=np.zeros((n, N_ROWS)), hi=np.zeros((n, N_ROWS)),
+        )
+
+    def store(self, index: np.ndarray, block: RowBlock, pts: PointData, foot_x: np.ndarray,
+              ) -> None:
+        self.z[index], self.v[index], self.qdd1[index] = pts.z, pts.v, pts.y[:, QDD1]
+        self.foot_x[index] = foot_x
+        self.a[index], self.Gz[index], self.Gv[index] = block.a, block.Gz, block.Gv
+        self.lo[index], self.hi[index] = block.lo, block.hi
+
+
+@dataclass
+class _StepPlan:
+    """What the controller keeps during one step."""
+
+    stance: int
+    reference: StepReference
+    xc_ref: np.ndarray  # (N+1, 4) reference positions at the samples
+    v_ref: np.ndarray  # (N, 4) mean reference accelerations over each sample
+    instants: _Instants
+    residual: np.ndarray  # (N,) torso residual per hold [rad/s²]
+    hold_residual: np.ndarray | None = None  # at the applied hold's collocation points
+    x: np.ndarray | None = None  # last QP solution (inputs k, k+1, …)
+    v_before: np.ndarray | None = None  # the input applied in the hold before
+    lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
+    rolling: int = 0
+
+
+@dataclass(frozen=True, eq=False)
+class _Rows:
+    """Every row the QP at one sample may hold (module docstring), in three sets.
+
+    ``hold``: the applied hold's collocation points, ``Z = hold_z0 + Γ v_k``;
+    ``start``/``end``: the sample instants ``Z_{k+j} = free_j + Ψ_j ṽ``, ``j = 1 … n``, with
+    the input of hold ``j`` (start, ``j ≤ n−1``) or of hold ``j−1`` (end, ``j ≥ 2``).
+    """
+
+    hold: RowBlock
+    hold_z0: np.ndarray  # (C, 10)
+    hold_gamma: np.ndarray  # (C, 10, 4)
+    hold_mask: np.ndarray  # (C, R)
+    later: RowBlock  # (n, R), state j = 1 … n at index j − 1
+    start_mask: np.ndarray  # (n, R): rows of the start set (index j − 1 ↔ state j)
+    end_mask: np.ndarray  # (n, R)
+    free3: np.ndarray  # (n, 10)
+    S_v3: np.ndarray  # (n, 10, 4n)
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row values of the three sets at ``x``: (C, R), (n, R) start, (n, R) end.
+
+        Rows outside a set's mask hold meaningless values (ignored by the masks).
+        """
+        V = x.reshape(-1, _NU)
+        zh = self.hold_z0 + self.hold_gamma @ V[0]
+        h = self.hold
+        vh = h.a + np.einsum("prk,pk->pr", h.Gz, zh) + h.Gv @ V[0]
+        n = V.shape[0]
+        zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
+        lt = self.later
+        base = lt.a + np.einsum("prk,pk->pr", lt.Gz, zl)
+        # start of hold j uses V[j]; end of hold j − 1 uses V[j − 1] (j = 1 … n)
+        v_start = np.vstack([V[1:], np.zeros((1, _NU))])
+        v_end = np.vstack([np.zeros((1, _NU)), V[:-1]])
+        vs = base + np.einsum("prk,pk->pr", lt.Gv, v_start)
+        ve = base + np.einsum("prk,pk->pr", lt.Gv, v_end)
+        return vh, vs, ve
+
+    def masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.hold_mask, self.start_mask, self.end_mask
+
+    def bounds(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        return (self.hold.lo, self.hold.hi), (self.later.lo, self.later.hi)
+
+    def matrix(
+        self, chosen: tuple[np.ndarray, np.ndarray, np.ndarray], m: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``G``, ``h_l``, ``h_u`` of the chosen rows of the three sets."""
+        blocks, lows, highs = [], [], []
+        p, r = np.nonzero(chosen[0])
+        if p.size:
+            h = self.hold
+            G = np.zeros((p.size, m))
+            G[:, :_NU] = np.einsum("qk,qku->qu", h.Gz[p, r], self.hold_gamma[p]) + h.Gv[p, r]
+            const = h.a[p, r] + np.einsum("qk,qk->q", h.Gz[p, r], self.hold_z0[p])
+            blocks.append(G)
+            lows.append(h.lo[p, r] - const)
+            highs.append(h.hi[p, r] - const)
+        lt = self.later
+        for mask, shift in ((chosen[1], 1), (chosen[2], 0)):
+            j, r = np.nonzero(mask)  # j: index of state j + 1
+            if not j.size:
+                continue
+            gz = lt.Gz[j, r]
+            G = np.einsum("qk,qkn->qn", gz, self.S_v3[j])
+            cols = _NU * (j + shift)[:, None] + np.arange(_NU)
+            G[np.arange(j.size)[:, None], cols] += lt.Gv[j, r]
+            const = lt.a[j, r] + np.einsum("qk,qk->q", gz, self.free3[j])
+            blocks.append(G)
+            lows.append(lt.lo[j, r] - const)
+            highs.append(lt.hi[j, r] - const)
+        if not blocks:
+            return np.zeros((0, m)), np.zeros(0), np.zeros(0)
+        return np.vstack(blocks), np.concatenate(lows), np.concatenate(highs)
 
 
 class ChemoriController:
@@ -172,7 +263,7 @@ class ChemoriController:
     biped
         The robot.
     gait
-        Gait parameters.
+        Gait parameters (the paper's section V by default).
 
     Attributes
     ----------
@@ -182,220 +273,329 @@ class ChemoriController:
         ``Zf`` of eq. (51).
     sample_time
         ``τ`` [s] (the simulator's sampling period for :meth:`update`).
+    workspace
+        The PIQP solvers of the QP (54), one per size.
     events
         Softened or fallback solves, coasts and torque clips.
+    stats
+        Counters of the solves.
     """
 
     def __init__(self, biped: Biped, gait: GaitParameters | None = None) -> None:
         self.biped = biped
         self.gait = gait if gait is not None else GaitParameters()
-        self.dyn = BipedDynamics(biped)
-        self.linear_model: TorsoLinearModel = linearize_torso(self.dyn)
-        self.final_state: FinalState = solve_final_state(self.dyn, self.gait)
         g = self.gait
+        self.dyn = BipedDynamics(biped)
+        self.chains = (PinnedChain(biped, 0), PinnedChain(biped, 1))
+        self.linear_model: TorsoLinearModel = linearize_torso(self.dyn)
+        self.final_state: FinalState = solve_final_state(self.dyn, g, self.linear_model)
         self.sample_time = g.sample_time
         self.N = g.samples_per_step
-        lm = self.linear_model
-        A, B, d = linear_torso_system(lm.a, lm.L0, lm.L2, lm.c0)
-        Ad, Bd, dd = zero_order_hold(A, B, g.sample_time, d)
-        self.transitions = transition_matrices(Ad, Bd, self.N, dd)
+        self.prediction = Prediction.build(self.linear_model, g)
+        self.transitions = self.prediction.transitions
+        self.fractions = self.prediction.fractions
+        self.cost = HorizonCost.build(self.prediction, g)
+        weight = biped.total_mass * biped.gravity
+        self.limits = {s: xc_limits(biped, s) for s in (0, 1)}
+        self.rows = {s: ConstraintRows(g, self.limits[s], weight) for s in (0, 1)}
         self.workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=200)
         self.soft_workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=400)
-        self._clipped = False
-        self._sample = 0
         self.events: list[ControllerEvent] = []
         self.stats = ControllerStats()
         self._step = 0
+        self._sample = 0
+        self._clipped = False
         self._plan: _StepPlan | None = None
-        self._previous: np.ndarray | None = None  # last QP solution (inputs k, k+1, ...)
-        self._limits = {s: self._xc_limits(s) for s in (0, 1)}
-        # friction rows: (λt − αμ0 λn ≤ 0, −λt − αμ0 λn ≤ 0) as F_z Z1 + F_v v ≤ f_0
-        am = g.alpha * g.mu0
-        T = np.array([[-am, 1.0], [-am, -1.0]])
-        self._fric_T = T
-        w = np.zeros(_NX)
-        w[0] = g.torso_weight
-        w[1:NZ1] = g.tracking_weight
-        self._w_stage = w
-        self._w_final = np.concatenate(
-            [np.full(NZ1, g.terminal_position_weight), np.full(NZ1, g.terminal_velocity_weight)]
-        )
-        # the Hessian of (54) depends on k only: W·S_v and P for every k, built once
-        self._weighted_sv: list[np.ndarray] = []
-        self._hessian: list[np.ndarray] = []
-        for k in range(self.N):
-            n = self.N - k
-            W = np.tile(self._w_stage, (n, 1))
-            W[-1] = W[-1] + self._w_final
-            S_v = self.transitions.stacked(k).S_v
-            WS = S_v * W.reshape(-1)[:, None]
-            P = np.eye(_NU * self.N)  # the unused tail: decoupled unit weight
-            m = _NU * n
-            P[:m, :m] = S_v.T @ WS + g.input_weight * np.eye(m)
-            P = 0.5 * (P + P.T)
-            P.setflags(write=False)
-            self._weighted_sv.append(WS)
-            self._hessian.append(P)
 
-    # --- helpers ------------------------------------------------------------------------------
-    def _xc_limits(self, stance: int) -> np.ndarray:
-        st, sw = self.biped.legs[stance], self.biped.legs[1 - stance]
-        return np.array(
-            [st.hip_effort_limit, sw.hip_effort_limit, st.knee_effort_limit, sw.knee_effort_limit]
-        )
+    # --- helpers ---------------------------------------------------------------------------
+    def _clearance(self, t: np.ndarray, foot_x: np.ndarray) -> np.ndarray:
+        """Required swing-foot height [m] at step times ``t``; ``-inf`` where none applies.
 
-    def _bump(self, t: np.ndarray, derivative: int) -> np.ndarray:
-        b, tf = self.gait.swing_knee_bump, self.gait.step_time
-        w = np.pi / tf
-        if derivative == 0:
-            return b * np.sin(w * t)
-        return b * w * np.cos(w * t)  # first derivative
+        ``foot_x`` is the swing foot's distance ahead of the stance foot [m]. The profile
+        ``c·sin²(πt/t_f)`` holds while the swing foot is less than half a step ahead: a
+        ground contact there is a scuff (the simulator's touchdown rule); farther ahead
+        the foot is landing.
+        """
+        g = self.gait
+        tf = g.step_time
+        c = g.swing_clearance * np.sin(np.pi * t / tf) ** 2
+        inside = (t > 1e-9) & (t < tf - 1e-9) & (g.swing_clearance > 0.0)
+        inside &= foot_x < 0.5 * g.step_length
+        return np.where(inside, c, -np.inf)
+
+    def _points(
+        self, chain: PinnedChain, z: np.ndarray, v: np.ndarray, t: np.ndarray
+    ) -> tuple[PointData, np.ndarray]:
+        """Linearise at states ``z`` (P, 10), inputs ``v`` (P, 4), step times ``t`` (P,)."""
+        y, y_z, y_v, foot, hz = chain.linearize_points(z, v)
+        pts = PointData(z=z, v=v, y=y, y_z=y_z, y_v=y_v, height=foot[:, 1], height_z1=hz,
+                        clearance=self._clearance(t, foot[:, 0]))
+        return pts, foot[:, 0]
+
+    def _torso_residual(self, z: np.ndarray, v: np.ndarray, qdd1: np.ndarray) -> np.ndarray:
+        """``q̈1`` of the nonlinear model minus that of (20), at states (P, 10), inputs (P, 4)."""
+        lm = self.linear_model
+        return qdd1 - (lm.a * z[:, 0] - z[:, 1:NZ1] @ lm.L0 + v @ lm.L2 + lm.c0)
+
+    def _refresh(
+        self, plan: _StepPlan, index: np.ndarray, z: np.ndarray, v: np.ndarray
+    ) -> None:
+        """Re-linearise the sample instants ``index`` at states ``z`` and inputs ``v``."""
+        if not index.size:
+            return
+        pts, foot_x = self._points(self.chains[plan.stance], z, v, index * self.gait.sample_time)
+        plan.instants.store(index, self.rows[plan.stance].block(pts), pts, foot_x)
+        if self.gait.correct_prediction:
+            inner = index < self.N  # the instants that start a hold
+            plan.residual[index[inner]] = self._torso_residual(
+                z[inner], v[inner], pts.y[inner, QDD1]
+            )
 
     # --- Controller protocol -------------------------------------------------------------------
     def start_step(self, step: int, t: float, q: np.ndarray, v: np.ndarray, stance: int) -> None:
-        """Plan the step: the cubic reference (21) from the post-impact state to ``Zf``."""
+        """Plan the step: the reference (21) from the post-impact state to ``Zf``.
+
+        The rows are first linearised along the trajectory of the QP (54) without its rows.
+        """
         self._step = step
-        z = z_from_state(self.biped, q, v, stance)
-        zf = self.final_state.z
-        tf = self.gait.step_time
-        ref = CubicReference.from_boundary(
-            z[1:NZ1], z[NZ1 + 1 :], zf[1:NZ1], zf[NZ1 + 1 :], 0.0, tf
-        )
-        ts = np.arange(self.N + 1) * self.gait.sample_time
-        pos = np.asarray(ref.position(ts))
-        vel = np.asarray(ref.velocity(ts))
-        pos[:, SWING_KNEE] += self._bump(ts, 0)
-        vel[:, SWING_KNEE] += self._bump(ts, 1)
-        v_ref = np.diff(vel, axis=0) / self.gait.sample_time
-        # swing-foot clearance, linearised along the reference pose (0, Xc_ref(t_j))
-        clear_g = np.zeros((self.N + 1, NZ1))
-        clear_b = np.zeros(self.N + 1)
-        c_min = self.gait.swing_clearance * np.sin(np.pi * ts / tf) ** 2
-        for j in range(1, self.N):
-            z1_ref = np.concatenate([[0.0], pos[j]])
-            qr, K_prime = pinned_configuration(self.biped, self.dyn.data, z1_ref, 0, 0.0)
-            height = self.dyn.foot_position(qr, 1)[1]
-            grad = self.dyn.contact_jacobian(qr, 1)[0] @ K_prime
-            clear_g[j] = grad
-            clear_b[j] = c_min[j] - height + grad @ z1_ref
-        self._previous = None
-        self._plan = _StepPlan(
-            reference=ref, xc_ref=pos, v_ref=v_ref, clear_g=clear_g, clear_b=clear_b
-        )
+        lab = labeling(self.biped, stance)
+        z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        g, N = self.gait, self.N
+        ref = StepReference.between(z, self.final_state.z, g.step_time, g.swing_knee_bump)
+        ts = np.arange(N + 1) * g.sample_time
+        v_ref = np.diff(ref.velocity(ts), axis=0) / g.sample_time
+        plan = _StepPlan(stance=stance, reference=ref, xc_ref=ref.position(ts), v_ref=v_ref,
+                         instants=_Instants.empty(N), residual=np.zeros(N))
+        if step == 0:
+            plan.v_before = np.zeros(_NU)  # the walk starts from a robot held still
+        index = 0 if plan.v_before is not None else N
+        S_z, S_v, s_d = self.transitions.stacked(0)
+        free = S_z @ z + s_d
+        x = self.cost.solve(index, -self._linear_cost(0, index, free, plan))
+        z_pred = (free + S_v @ x).reshape(N, _NX)
+        V = x.reshape(N, _NU)
+        self._refresh(plan, np.arange(1, N + 1), z_pred, np.vstack([V[1:], V[-1:]]))
+        plan.x = x  # the first plan (4N inputs)
+        plan.rolling = 0
+        # a swing foot resting on the ground must not be pushed into it in the first hold
+        height, rate, lift = self.chains[stance].swing_foot_lift(z, x[:_NU])
+        if height < LIFT_HEIGHT and rate < LIFT_RATE:
+            plan.lift = lift
+        self._plan = plan
 
-    def _force_affine(self, z: np.ndarray, stance: int) -> _Affine:
-        """Stance force and torques at ``z`` as exact affine functions of ``v``."""
-        q, K_prime = pinned_configuration(self.biped, self.dyn.data, z[:NZ1], stance, 0.0)
-        qd = K_prime @ z[NZ1:]
-        base = self.dyn.pinned_inverse_dynamics(q, qd, np.zeros(_NU), stance)
-        lam_v = np.empty((2, _NU))
-        u_v = np.empty((_NU, _NU))
-        for i in range(_NU):
-            sol = self.dyn.pinned_inverse_dynamics(q, qd, np.eye(_NU)[i], stance)
-            lam_v[:, i] = sol.lam - base.lam
-            u_v[:, i] = sol.u - base.u
-        return _Affine(lam0=base.lam, lam_v=lam_v, u0=base.u, u_v=u_v)
-
-    def _friction_rows(
-        self,
-        z: np.ndarray,
-        stance: int,
-        v_guess: np.ndarray,
-        affine: _Affine | None = None,
-    ) -> FrictionRows:
-        """Friction rows linearised at the state ``z``.
-
-        ``λ`` is exactly affine in ``v`` at ``z``; its dependence on the state, velocities
-        included, is taken by central differences at ``(z, v_guess)``, ``v_guess`` the
-        input planned for this interval (``∂λ/∂Z`` depends on ``v``). This
-        re-linearisation replaces the upright expansion of
-        :class:`~rabbit_pin.linear_model.TorsoLinearModel`, whose error grows with the
-        torso lean, the joint rates and the input.
-        """
-        aff = self._force_affine(z, stance) if affine is None else affine
-        lam0, lam_v = aff.lam0, aff.lam_v
-        lam_z = np.empty((2, _NX))
-        h = _FRICTION_FD_STEP
-        for i in range(_NX):
-            dz = np.zeros(_NX)
-            dz[i] = h
-            _, lp = pinned_response(self.dyn, z + dz, v_guess, stance)
-            _, lm = pinned_response(self.dyn, z - dz, v_guess, stance)
-            lam_z[:, i] = (lp - lm) / (2 * h)
-        T = self._fric_T
-        return FrictionRows(F_z=T @ lam_z, F_v=T @ lam_v, f=-(T @ (lam0 - lam_z @ z)))
-
-    def _objective(
-        self, k: int, z: np.ndarray, affine: _Affine, stance: int
-    ) -> _SampleProblem:
-        """Cost, clearance and torque rows of the QP (54) at sample ``k`` (once per sample).
-
-        The Hessian depends on ``k`` only and is precomputed for every ``k``. The torque
-        rows (the last four) keep the input applied now within the effort limits; they
-        are exact, since the torques are affine in ``v`` at the measured state.
-        """
-        assert self._plan is not None
-        N, n = self.N, self.N - k
-        m = _NU * n
-        S_z, S_v, s_d = self.transitions.stacked(k)
-        free = S_z @ z + s_d  # (10n,) prediction with zero inputs
-        target = np.zeros((n, _NX))
-        target[:, 1:NZ1] = self._plan.xc_ref[k + 1 :]
-        target[-1] = self.final_state.z
-        c = np.zeros(_NU * N)
-        c[:m] = -(self._weighted_sv[k].T @ (target.reshape(-1) - free)) - (
-            self.gait.input_weight * self._plan.v_ref[k:].reshape(-1)
-        )
-        # swing-foot clearance rows at samples k+1 .. N-1 (rows 4N + sample)
-        Sv3 = S_v.reshape(n, _NX, m)
-        fz3 = free.reshape(n, _NX)
-        n_rows = _NROWS_PER_SAMPLE * N + _NU
-        G = np.zeros((n_rows, _NU * N))
-        h_l = -np.ones(n_rows)
-        h_u = np.ones(n_rows)
-        lim = self._limits[stance]
-        G[-_NU:, :_NU] = affine.u_v
-        h_l[-_NU:] = -lim - affine.u0
-        h_u[-_NU:] = lim - affine.u0
+    def update(self, k: int, t: float, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
+        """Solve the QP (54) at sample ``k`` and return ``v_k`` (held until the next sample)."""
+        if self._plan is None or self._plan.stance != stance:
+            self.start_step(self._step, t, q, v, stance)
         plan = self._plan
-        for j in range(1, n):
-            a = k + j
-            row = 4 * N + a
-            g_a = plan.clear_g[a]
-            G[row, :m] = g_a @ Sv3[j - 1, :NZ1, :]
-            h_l[row] = plan.clear_b[a] - g_a @ fz3[j - 1, :NZ1]
-            h_u[row] = np.inf
-        return _SampleProblem(k=k, z=z, P=self._hessian[k], c=c, Sv3=Sv3, fz3=fz3, G=G,
-                              h_l=h_l, h_u=h_u)
+        assert plan is not None
+        self._clipped = False
+        self._sample = k
+        self.stats.updates += 1
+        if k >= self.N:
+            self.stats.coasts += 1
+            self.events.append(ControllerEvent(self._step, k, "coast", f"t={t:.4f} s"))
+            plan.v_before = np.zeros(_NU)
+            return np.zeros(_NU)
+        lab = labeling(self.biped, stance)
+        z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        x = self._solve_sample(k, z, plan)
+        if x is None:
+            self.stats.fallbacks += 1
+            self.events.append(ControllerEvent(self._step, k, "fallback", "softened QP failed"))
+            plan.x = None
+            v_k = plan.v_ref[k].copy()
+        else:
+            plan.x = x
+            v_k = x[:_NU].copy()
+        plan.v_before = v_k
+        return v_k
 
-    def _problem(
-        self, sp: _SampleProblem, friction: FrictionRows, friction_end: FrictionRows
-    ) -> QuadraticProgram:
-        """The QP (54): the sample's cost and clearance rows plus the friction rows.
+    def torque(
+        self, t: float, q: np.ndarray, v: np.ndarray, stance: int, command: np.ndarray
+    ) -> np.ndarray:
+        """Input–output linearisation: ``u`` with ``Ẍc = command`` exactly, within the limits."""
+        lab = labeling(self.biped, stance)
+        z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        u = self.chains[stance].outputs(z, command)[TORQUES]
+        lim = self.limits[stance].effort
+        if np.any(np.abs(u) > lim):
+            if not self._clipped:  # one record per sample, however often the law is called
+                self._clipped = True
+                self.stats.saturations += 1
+                self.events.append(
+                    ControllerEvent(
+                        self._step, self._sample, "saturated", f"t={t:.4f} s, u={u.round(1)}"
+                    )
+                )
+            u = np.clip(u, -lim, lim)
+        return u
 
-        Friction rows ``F_z Z + F_v v ≤ f`` for each held input ``v_{k+j}``, at both ends
-        of its interval (rows ``2j`` and ``2N + 2j``); the end of the interval now starting
-        uses ``friction_end``.
-        """
-        N, n = self.N, self.N - sp.k
+    # --- one sample -----------------------------------------------------------------------------
+    def _linear_cost(self, k: int, index: int, free: np.ndarray, plan: _StepPlan) -> np.ndarray:
+        n = self.N - k
+        target = np.zeros((n, _NX))
+        target[:, 1:NZ1] = plan.xc_ref[k + 1 :]
+        target[-1] = self.final_state.z
+        return self.cost.linear_term(
+            index, free, target.reshape(-1), plan.v_ref[k:].reshape(-1), plan.v_before
+        )
+
+    def _solve_sample(self, k: int, z: np.ndarray, plan: _StepPlan) -> np.ndarray | None:
+        N, n = self.N, self.N - k
+        tr = self.transitions
+        S_z, S_v, s_d = tr.stacked(k)
+        S_r = self.prediction.residual.stacked(k).S_v  # (10 n, n)
+        if plan.x is not None and plan.x.size == _NU * (n + 1):
+            x_guess = plan.x[_NU:].copy()
+        elif plan.x is not None and plan.x.size == _NU * n:  # the first plan of the step
+            x_guess = plan.x.copy()
+        else:
+            x_guess = plan.v_ref[k:].reshape(-1).copy()
+        base = S_z @ z + s_d
+        z_pred = (base + S_r @ plan.residual[k:] + S_v @ x_guess).reshape(n, _NX)
+        # refresh the later instants: the next one and one in turn (all near the end)
+        if n <= FULL_REFRESH:
+            fresh = np.arange(k + 1, N + 1)
+        else:
+            plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling < N else k + 2
+            fresh = np.array([k + 1, plan.rolling])
+        V = x_guess.reshape(n, _NU)
+        self._refresh(plan, fresh, z_pred[fresh - k - 1], V[np.minimum(fresh - k, n - 1)])
+        index = k if plan.v_before is not None else N
+        v_lin = V[0].copy()
+        x: np.ndarray | None = None
+        for _ in range(MAX_PASSES):
+            self.stats.passes += 1
+            rows = self._rows(k, z, base, v_lin, plan)
+            c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
+            x = self._solve_rows(k, index, c, rows, x_guess, plan)
+            if x is None:
+                return None
+            if self._hold_is_exact(rows, z, x, plan):
+                break
+            v_lin = x[:_NU].copy()
+            x_guess = x
+        return x
+
+    def _rows(
+        self, k: int, z: np.ndarray, base: np.ndarray, v_lin: np.ndarray, plan: _StepPlan
+    ) -> _Rows:
+        """The row sets at sample ``k``, the applied hold linearised at ``v_lin`` now."""
+        g, N, n = self.gait, self.N, self.N - k
+        pr = self.prediction
+        C = self.fractions.size
+        z_hold = pr.hold_states(z, v_lin, plan.residual[k])
+        v_tile = np.tile(v_lin, (C, 1))
+        pts, _ = self._points(self.chains[plan.stance], z_hold, v_tile,
+                              (k + self.fractions) * g.sample_time)
+        hold = self.rows[plan.stance].block(pts)
+        S_r = pr.residual.stacked(k).S_v
+        hold_z0 = pr.hold_phi @ z + pr.hold_drift
+        hold_gamma = pr.hold_gamma
+        if g.correct_prediction:
+            # the residual at the hold's points, linear in between and in v_k (its slope
+            # y_v[q̈1] − L2 at each point): the applied hold's states to first order in v_k.
+            # Its mean over the hold drives the later prediction; the difference at the
+            # hold's end is carried on.
+            r = self._torso_residual(z_hold, v_tile, pts.y[:, QDD1])
+            slope = pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
+            plan.hold_residual = r
+            plan.residual[k] = float(np.trapezoid(r, self.fractions))
+            R = pr.hold_profile  # (C, 10, C)
+            hold_gamma = hold_gamma + R @ slope
+            hold_z0 = hold_z0 + R @ (r - slope @ v_lin)
+            delta = R[-1] @ r - pr.hold_residual[-1] * plan.residual[k]
+            carry = self.transitions.Phi[:n] @ delta
+        else:
+            plan.hold_residual = np.zeros(C)
+            carry = np.zeros((n, _NX))
+        free3 = (base + S_r @ plan.residual[k:]).reshape(n, _NX) + carry
         m = _NU * n
-        G, h_l, h_u = sp.G.copy(), sp.h_l.copy(), sp.h_u.copy()
-        for j in range(n):
-            for end in (0, 1):
-                i = j + end  # sample k+i, predicted by block i-1
-                fr = friction_end if (j == 0 and end == 1) else friction
-                if i == 0:
-                    const = fr.F_z @ sp.z
-                    Gz = np.zeros((2, m))
-                else:
-                    const = fr.F_z @ sp.fz3[i - 1]
-                    Gz = fr.F_z @ sp.Sv3[i - 1]
-                Gz[:, _NU * j : _NU * (j + 1)] += fr.F_v
-                r0 = 2 * N * end + 2 * j
-                G[r0 : r0 + 2, :m] = Gz
-                h_u[r0 : r0 + 2] = fr.f - const
-                h_l[r0 : r0 + 2] = -np.inf
-        return QuadraticProgram(P=sp.P, c=sp.c, G=G, h_l=h_l, h_u=h_u)
+        inst = plan.instants
+        sl = slice(k + 1, N + 1)
+        later = RowBlock(a=inst.a[sl], Gz=inst.Gz[sl], Gv=inst.Gv[sl], lo=inst.lo[sl],
+                         hi=inst.hi[sl])
+        hold_mask = np.ones((C, N_ROWS), dtype=bool)
+        hold_mask[0] = _DYNAMIC  # the measured state is fixed
+        start_mask = np.ones((n, N_ROWS), dtype=bool)
+        start_mask[0, ~_DYNAMIC] = False  # Z_{k+1}: the hold's last point has them
+        start_mask[-1] = False  # Z_N starts no hold
+        end_mask = np.tile(_DYNAMIC, (n, 1))
+        end_mask[0] = False  # Z_{k+1} with v_k: the hold's last point
+        end_mask[-1, ~_DYNAMIC] = True  # Z_N has no later hold
+        for mask, lo, hi in ((hold_mask, hold.lo, hold.hi), (start_mask, later.lo, later.hi),
+                             (end_mask, later.lo, later.hi)):
+            mask &= np.isfinite(lo) | np.isfinite(hi)
+        return _Rows(
+            hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
+            later=later,
+            start_mask=start_mask, end_mask=end_mask, free3=free3,
+            S_v3=self.transitions.stacked(k).S_v.reshape(n, _NX, m),
+        )
+
+    def _solve_rows(
+        self,
+        k: int,
+        index: int,
+        c: np.ndarray,
+        rows: _Rows,
+        x_guess: np.ndarray,
+        plan: _StepPlan,
+    ) -> np.ndarray | None:
+        """Solve with the rows that can bind, adding any the solution breaks."""
+        m = _NU * (self.N - k)
+        masks = rows.masks()
+        (hlo, hhi), (llo, lhi) = rows.bounds()
+        bounds = ((hlo, hhi), (llo, lhi), (llo, lhi))
+        values = rows.values(x_guess)
+        chosen = tuple(
+            mk & (np.minimum(val - lo, hi - val) < SCREEN_MARGIN)
+            for mk, val, (lo, hi) in zip(masks, values, bounds, strict=True)
+        )
+        x: np.ndarray | None = None
+        for _ in range(MAX_ROW_ROUNDS):
+            G, h_l, h_u = rows.matrix(chosen, m)
+            if k == 0 and plan.lift is not None:  # z̈_sw(v_0) ≥ 0, scaled by g
+                row = np.zeros((1, m))
+                row[0, :_NU] = plan.lift[1:] / self.biped.gravity
+                G = np.vstack([G, row])
+                h_l = np.append(h_l, -plan.lift[0] / self.biped.gravity)
+                h_u = np.append(h_u, np.inf)
+            problem = QuadraticProgram.unchecked(self.cost.hessian[index], c, G, h_l, h_u)
+            x = self._solve_problem(k, problem, index)
+            if x is None:
+                return None
+            values = rows.values(x)
+            broken = tuple(
+                mk & ~ch & ((val < lo - ROW_TOLERANCE) | (val > hi + ROW_TOLERANCE))
+                for mk, ch, val, (lo, hi) in zip(masks, chosen, values, bounds, strict=True)
+            )
+            if not any(b.any() for b in broken):
+                break
+            self.stats.row_rounds += 1
+            chosen = tuple(ch | b for ch, b in zip(chosen, broken, strict=True))
+        self.stats.rows += int(sum(ch.sum() for ch in chosen))
+        return x
+
+    def _solve_problem(self, k: int, problem: QuadraticProgram, index: int) -> np.ndarray | None:
+        """Solve and polish; if PIQP fails, the softened problem (recorded)."""
+        sol = self.workspace.solve(problem)
+        self.stats.solves += 1
+        self.stats.iterations += sol.iterations
+        self.stats.solve_time += sol.solve_time
+        if sol.found:
+            x = polish(problem, sol, lambda rhs: self.cost.solve(index, rhs))
+            if x is not None:
+                self.stats.polished += 1
+                return x
+            return np.asarray(sol.x, dtype=float)
+        self.stats.softened += 1
+        self.events.append(ControllerEvent(self._step, k, "softened", sol.status))
+        soft = self.soft_workspace.solve(self._softened(problem))
+        if not soft.found:
+            return None
+        return np.asarray(soft.x[: problem.n], dtype=float)
 
     def _softened(self, hard: QuadraticProgram) -> QuadraticProgram:
         """The QP with every inequality row given a non-negative slack.
@@ -409,90 +609,47 @@ class ChemoriController:
         P = np.zeros((n + r, n + r))
         P[:n, :n] = hard.P
         P[n:, n:] = _SLACK_QUADRATIC * np.eye(r)
-        upper = np.isfinite(hard.h_u) & ~np.isfinite(hard.h_l)
-        sign = np.where(upper, -1.0, 1.0)  # G x - s <= h_u, or G x + s >= h_l
-        G = np.hstack([hard.G, np.diag(sign)])
+        G = np.vstack([
+            np.hstack([hard.G, -np.eye(r)]),  # G x − s ≤ h_u
+            np.hstack([hard.G, np.eye(r)]),  # G x + s ≥ h_l
+        ])
+        h_l = np.concatenate([np.full(r, -np.inf), hard.h_l])
+        h_u = np.concatenate([hard.h_u, np.full(r, np.inf)])
         x_l = np.concatenate([np.full(n, -np.inf), np.zeros(r)])
         x_u = np.full(n + r, np.inf)
         return QuadraticProgram(
             P=P,
             c=np.concatenate([hard.c, np.full(r, _SLACK_LINEAR)]),
             G=G,
-            h_l=hard.h_l,
-            h_u=hard.h_u,
-            x_l=x_l, x_u=x_u,
+            h_l=h_l,
+            h_u=h_u,
+            x_l=x_l,
+            x_u=x_u,
         )
 
-    def update(self, k: int, t: float, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
-        """Solve the QP (54) at sample ``k`` and return ``v_k`` (held until the next sample)."""
-        if self._plan is None:
-            self.start_step(self._step, t, q, v, stance)
-        self._clipped = False
-        self._sample = k
-        if k >= self.N:
-            self.stats.coasts += 1
-            self.events.append(ControllerEvent(self._step, k, "coast", f"t={t:.4f} s"))
-            return np.zeros(_NU)
-        z = z_from_state(self.biped, q, v, stance)
-        assert self._plan is not None
-        prev = self._previous
-        v_guess = prev[_NU : 2 * _NU] if prev is not None else self._plan.v_ref[k]
-        affine = self._force_affine(z, stance)
-        sp = self._objective(k, z, affine, stance)
-        tr = self.transitions
-        x: np.ndarray | None = None
-        for _ in range(_FRICTION_PASSES):
-            friction = self._friction_rows(z, stance, v_guess, affine)
-            z_end = tr.Phi[1] @ z + tr.Psi[1, :, :_NU] @ v_guess + tr.gamma[1]
-            friction_end = self._friction_rows(z_end, stance, v_guess)
-            x = self._solve(k, self._problem(sp, friction, friction_end))
-            if x is None:
-                break
-            v_new = x[:_NU]
-            settled = np.linalg.norm(v_new - v_guess) <= 1e-3 * (1.0 + np.linalg.norm(v_new))
-            v_guess = v_new
-            if settled:
-                break
-        if x is None:
-            self.stats.fallbacks += 1
-            self.events.append(ControllerEvent(self._step, k, "fallback", "softened QP failed"))
-            self._previous = None
-            return self._plan.v_ref[k].copy()
-        self._previous = x[: _NU * (self.N - k)].copy()
-        return self._previous[:_NU].copy()
+    def _hold_is_exact(self, rows: _Rows, z: np.ndarray, x: np.ndarray, plan: _StepPlan) -> bool:
+        """Whether the applied hold's rows hold on the nonlinear model at ``v_k``.
 
-    def _solve(self, k: int, problem: QuadraticProgram) -> np.ndarray | None:
-        """Solve the hard QP; if it fails, the softened one (recorded). ``None`` if both fail."""
-        sol = self.workspace.solve(problem)
-        self.stats.solves += 1
-        self.stats.iterations += sol.iterations
-        self.stats.solve_time += sol.solve_time
-        if sol.found:
-            return np.asarray(sol.x, dtype=float)
-        self.stats.softened += 1
-        self.events.append(ControllerEvent(self._step, k, "softened", sol.status))
-        soft = self.soft_workspace.solve(self._softened(problem))
-        if not soft.found:
-            return None
-        return np.asarray(soft.x[: problem.n], dtype=float)
-
-    def torque(
-        self, t: float, q: np.ndarray, v: np.ndarray, stance: int, command: np.ndarray
-    ) -> np.ndarray:
-        """Input–output linearisation: ``u`` with ``Ẍc = command`` exactly, within the limits."""
-        u = self.dyn.pinned_inverse_dynamics(q, v, command, stance).u
-        lim = self._limits[stance]
-        if np.any(np.abs(u) > lim):
-            if not self._clipped:  # one record per sample, however often the law is called
-                self._clipped = True
-                self.stats.saturations += 1
-                self.events.append(
-                    ControllerEvent(
-                        self._step, self._sample, "saturated", f"t={t:.4f} s, u={u.round(1)}"
-                    )
-                )
-            u = np.clip(u, -lim, lim)
-        return u
+        Only the dynamics rows within :data:`CHECK_MARGIN` of a bound are evaluated (the
+        others have room to spare); they must hold to :data:`NONLINEAR_TOLERANCE`.
+        """
+        vh = rows.values(x)[0]
+        h = rows.hold
+        near = rows.hold_mask & _DYNAMIC & (np.minimum(vh - h.lo, h.hi - vh) < CHECK_MARGIN)
+        points = np.flatnonzero(near.any(axis=1))
+        if not points.size:
+            return True
+        v_k = x[:_NU]
+        z_hold = rows.hold_z0 + rows.hold_gamma @ v_k
+        chain = self.chains[plan.stance]
+        C = self.rows[plan.stance].C
+        lo, hi = h.lo[:, OUTPUT_ROWS], h.hi[:, OUTPUT_ROWS]
+        for p in points:
+            val = C @ chain.outputs(z_hold[p], v_k)
+            tol = NONLINEAR_TOLERANCE
+            if np.any(val < lo[p] - tol) or np.any(val > hi[p] + tol):
+                return False
+        return True
 
     # --- diagnostics -----------------------------------------------------------------------------
     def predicted_final_state(self, k: int, z: np.ndarray, v_seq: np.ndarray) -> np.ndarray:
@@ -500,3 +657,10 @@ class ChemoriController:
         Phi, Psi, gamma = self.transitions.final(k)
         return Phi @ z + Psi @ v_seq + gamma
 
+    @staticmethod
+    def row_names() -> tuple[str, ...]:
+        """Names of the rows at every point (:data:`rabbit_pin.rows.ROW_NAMES`)."""
+        return ROW_NAMES
+
+
+__all__ = ["ChemoriController", "ControllerEvent", "ControllerStats"]

@@ -154,6 +154,38 @@ def labeling(biped: Biped, stance: int) -> Labeling:
     return _labeling(int(stance), biped.legs)
 
 
+@dataclass(frozen=True)
+class XcLimits:
+    """The URDF limits of the four actuated joints in Xc order, for one stance leg.
+
+    Attributes
+    ----------
+    effort
+        ``|u_i| ≤ effort_i`` [N·m].
+    lower, upper
+        Joint stops as angles about +y, ``lower_i ≤ Xc_i ≤ upper_i`` [rad] (a URDF joint
+        about −y has its range mirrored).
+    """
+
+    effort: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def xc_limits(biped: Biped, stance: int) -> XcLimits:
+    """Effort limits and joint ranges in Xc order ``(hip_st, hip_sw, knee_st, knee_sw)``."""
+    lab = labeling(biped, stance)
+    q_index, sign = lab.q_index[1:], lab.sign[1:]
+    lo = biped.model.lowerPositionLimit[q_index]
+    hi = biped.model.upperPositionLimit[q_index]
+    lower = np.where(sign > 0, lo, -hi)
+    upper = np.where(sign > 0, hi, -lo)
+    effort = biped.model.effortLimit[lab.v_index[1:]].copy()
+    for arr in (effort, lower, upper):
+        arr.setflags(write=False)
+    return XcLimits(effort=effort, lower=lower, upper=upper)
+
+
 def z_from_state(biped: Biped, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
     """Controller state ``Z = (q1, Xc, q̇1, Ẋc)`` (eq. 41) of a Pinocchio state."""
     lab = labeling(biped, stance)

@@ -165,6 +165,12 @@ class BipedDynamics:
         J = pin.getJointJacobian(self.model, self.data, hip, _LWA)
         return J[[0, 2], :].copy()
 
+    def com_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Jacobian of the centre of mass ``(x, z)``, 2 × nv."""
+        self._check(q)
+        J = pin.jacobianCenterOfMass(self.model, self.data, q)
+        return J[[0, 2], :].copy()
+
     # --- eq. (2) -----------------------------------------------------------------------------
     def _stance_terms(
         self, q: np.ndarray, v: np.ndarray, stance: int

@@ -11,25 +11,25 @@ squares (52), solved with PIQP:
     \ \text{s.t.}\ A_{ineq} Z_2 \ge 0,
 
 with the rows of ``A_eq`` (eq. 50, with the factor ``K'`` on the ``J2`` rows, see the
-notes): torso rate after impact, hip ``ẋ`` after, hip ``ż`` after, swing foot ``(ż, ẋ)``
-before; ``b_eq = (0, v⁺, 0, v_p, 0)``; ``A_ineq`` the vertical row of (46) and the three
-friction-cone rows (47).
+notes): torso rate after impact, centre-of-mass ``ẋ`` after (43, see below), hip ``ż``
+after, swing foot ``(ż, ẋ)`` before; ``b_eq = (0, v⁺, 0, v_p, 0)``; ``A_ineq`` the vertical
+row of (46) and the three friction-cone rows (47).
 
-The post-impact hip-speed target
---------------------------------
-Read literally, (43) sets the hip speed after impact to the *mean* speed. For RABBIT
-that is infeasible: the inverted-pendulum orbital energy ``½ẋ² − (g/2h)(s/2)²`` is
-negative and the centre of mass cannot pass over the stance foot. The target is derived
-instead from the inverted pendulum of the model's own centre of mass: with ``x₀`` and
-``x₁`` the COM positions relative to the stance foot at the start (relabeled ``Z1f``) and
-the end (``Z1f``) of the step, ``h`` the COM height and ``ω = √(g/h)``, the pendulum
-``ẍ = ω²x`` goes from ``x₀`` to ``x₁`` in ``t_f`` when
+The post-impact speed target (43)
+---------------------------------
+Read literally, (43) sets the hip speed after impact to the *mean* speed ``v_r``. The
+speed after impact is derived instead from the inverted pendulum of the model's own
+centre of mass, and imposed *on the centre of mass*, the point whose motion the pendulum
+describes (imposing a centre-of-mass estimate on the hip, as an earlier version did, asks
+for a different speed: 0.273 m/s on the hip gave 0.241 m/s on the centre of mass). With
+``x₀`` and ``x₁`` the COM positions relative to the stance foot at the start (relabeled
+``Z1f``) and the end (``Z1f``) of the step, ``h`` the mean COM height and ``ω = √(g/h)``,
+the pendulum ``ẍ = ω²x`` goes from ``x₀`` to ``x₁`` in ``t_f`` when
 
 .. math:: \dot x_0 = \omega\,\frac{x_1 - x_0\cosh\omega t_f}{\sinh\omega t_f},
 
-which for a symmetric step is ``(s/2)·ω·coth(ω t_f / 2)`` (0.285 m/s with the hip height;
-the notes measured 0.27–0.35 m/s to walk). ``GaitParameters.post_impact_speed``
-overrides it.
+which for a symmetric step is ``(s/2)·ω·coth(ω t_f / 2)``. ``GaitParameters.post_impact_speed``
+overrides it. What the literal reading does is measured in ``docs/design.md``.
 """
 
 from __future__ import annotations
@@ -44,7 +44,9 @@ from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
 from .impact import impact_matrices
+from .linear_model import TorsoLinearModel
 from .qp import least_squares, solve_qp
+from .reference import StepReference
 
 #: Largest hip angle accepted as "small" (eq. 7) [rad].
 SMALL_ANGLE_LIMIT = 0.7
@@ -52,7 +54,7 @@ _EQ_TOL = 1e-6
 
 _EQ_ROWS = (
     "torso rate after impact = 0 (42)",
-    "hip horizontal speed after impact = v+ (43)",
+    "centre-of-mass horizontal speed after impact = v+ (43)",
     "hip vertical speed after impact = 0 (44)",
     "swing-foot vertical speed before impact = v_p (45)",
     "swing-foot horizontal speed before impact = 0 (45)",
@@ -76,7 +78,7 @@ class FinalState:
     z_post
         Relabeled post-impact state ``Δ(Zf)``: the start of the next step (10,).
     post_impact_speed
-        The hip-speed target ``v⁺`` used in ``b_eq`` [m/s].
+        The centre-of-mass speed target ``v⁺`` after the impact, used in ``b_eq`` [m/s].
     residual
         ``A_eq Z2f − b_eq`` (5,).
     A_eq, b_eq, A_ineq
@@ -150,7 +152,7 @@ def final_pose(dyn: BipedDynamics, gait: GaitParameters) -> np.ndarray:
 
 
 def pendulum_post_impact_speed(dyn: BipedDynamics, z1f: np.ndarray, step_time: float) -> float:
-    """Post-impact hip-speed target from the COM inverted pendulum (module docstring)."""
+    """Post-impact centre-of-mass speed target from its inverted pendulum (module docstring)."""
     biped = dyn.biped
     q_end, _ = pinned_configuration(biped, dyn.data, z1f, 0, 0.0)
     z1_start = (Z_RELABEL @ np.concatenate([z1f, np.zeros(NZ1)]))[:NZ1]
@@ -172,8 +174,9 @@ def impact_constraints(
     Q = impact_matrices(dyn, q, 0, gait.mu0)
     post = Q.Q1 @ K_prime
     J_hip = dyn.hip_jacobian(q)
+    J_com = dyn.com_jacobian(q)
     J2 = dyn.contact_jacobian(q, 1)
-    A_eq = np.vstack([post[2], J_hip[0] @ post, J_hip[1] @ post, J2 @ K_prime])
+    A_eq = np.vstack([post[2], J_com[0] @ post, J_hip[1] @ post, J2 @ K_prime])
     b_eq = np.array([0.0, post_impact_speed, 0.0, gait.impact_velocity, 0.0])
     A_ineq = np.vstack([Q.Q3[0] @ K_prime, Q.Q4 @ K_prime])
     return A_eq, b_eq, A_ineq
@@ -224,21 +227,10 @@ def _refine_active_set(
     return sol if feasible else x
 
 
-def solve_final_state(dyn: BipedDynamics, gait: GaitParameters) -> FinalState:
-    """Choose ``Zf`` through the impact map (eq. 42–52).
-
-    Raises
-    ------
-    InfeasibleGaitError
-        When ``A_eq Z2f = b_eq`` cannot hold under the impact inequalities and the
-        velocity box; the message names the binding condition.
-    """
-    z1f = final_pose(dyn, gait)
-    v_plus = (
-        gait.post_impact_speed
-        if gait.post_impact_speed is not None
-        else pendulum_post_impact_speed(dyn, z1f, gait.step_time)
-    )
+def _final_state_at(
+    dyn: BipedDynamics, gait: GaitParameters, z1f: np.ndarray, v_plus: float
+) -> FinalState:
+    """``Zf`` for the pose ``Z1f`` and the post-impact speed target ``v⁺`` (eq. 50–52)."""
     A_eq, b_eq, A_ineq = impact_constraints(dyn, z1f, gait, v_plus)
     bound = np.full(NZ1, gait.velocity_bound)
     problem = least_squares(
@@ -255,7 +247,8 @@ def solve_final_state(dyn: BipedDynamics, gait: GaitParameters) -> FinalState:
             active.append(f"velocity box |Z2f| <= {gait.velocity_bound} rad/s")
         raise InfeasibleGaitError(
             "the impact conditions (42)-(47) cannot all hold",
-            f"'{_EQ_ROWS[worst]}' misses by {residual[worst]:.3g}; binding: "
+            f"'{_EQ_ROWS[worst]}' misses by {residual[worst]:.3g} at v+ = {v_plus:.4g} m/s; "
+            "binding: "
             + (", ".join(active) if active else "none found (A_eq may be ill-conditioned)"),
         )
     zf = np.concatenate([z1f, z2f])
@@ -276,3 +269,90 @@ def solve_final_state(dyn: BipedDynamics, gait: GaitParameters) -> FinalState:
         step_length=gait.step_length,
         hip_height=float(q[1]),
     )
+
+
+def torso_mismatch(fs: FinalState, gait: GaitParameters, lm: TorsoLinearModel) -> float:
+    r"""How far perfect tracking of the step's reference leaves the torso from ``Zf``.
+
+    Under perfect tracking of the reference (the cubic (21) plus the swing-knee bump)
+    from ``Δ(Zf)`` to ``Zf``, eqs. (23)–(27) give ``Θ(t_f)``. With ``a > 0`` the torso of
+    (20) has the unstable mode ``e^{√a t}``, whose component in ``Θ(t_f) − Θ_f`` is
+
+    .. math:: m = \sqrt{a}\,(q_1(t_f) - q_1^f) + (\dot q_1(t_f) - \dot q_1^f)
+
+    (left eigenvector ``(√a, 1)``); a gait with ``m = 0`` needs no correction of that mode
+    by the QP (54). For ``a ≤ 0`` it is ``q_1(t_f) − q_1^f``. [rad/s]
+    """
+    ref = StepReference.between(fs.z_post, fs.z, gait.step_time, gait.swing_knee_bump)
+    theta = ref.torso_end_state(lm.a, lm.L0, lm.L2, lm.c0, fs.z_post[[0, NZ1]])
+    dq, dqd = theta[0] - fs.z[0], theta[1] - fs.z[NZ1]
+    return float(math.sqrt(lm.a) * dq + dqd) if lm.a > 0 else float(dq)
+
+
+def torso_consistent_post_impact_speed(
+    dyn: BipedDynamics,
+    gait: GaitParameters,
+    lm: TorsoLinearModel,
+    z1f: np.ndarray,
+    guess: float,
+) -> float:
+    """The post-impact speed ``v⁺`` of (43) with :func:`torso_mismatch` zero.
+
+    ``m(v⁺)`` is affine in ``v⁺`` while the active set of (52) does not change, so a few
+    secant steps from ``guess`` (the pendulum estimate) find it to rounding.
+
+    Raises
+    ------
+    InfeasibleGaitError
+        When no such speed is found (the impact conditions fail on the way, or the
+        secant does not settle in 12 steps).
+    """
+    def mismatch(v: float) -> float:
+        return torso_mismatch(_final_state_at(dyn, gait, z1f, v), gait, lm)
+
+    v0, v1 = guess, 0.95 * guess  # below: a slower target stays inside the velocity box
+    m0, m1 = mismatch(v0), mismatch(v1)
+    for _ in range(12):
+        if m1 == m0:
+            break
+        v2 = v1 - m1 * (v1 - v0) / (m1 - m0)
+        if not (math.isfinite(v2) and v2 > 0.0):
+            break
+        v0, m0 = v1, m1
+        v1, m1 = v2, mismatch(v2)
+        if abs(v1 - v0) <= 1e-12 * max(1.0, abs(v1)):
+            return float(v1)
+    raise InfeasibleGaitError(
+        "a post-impact speed that leaves the torso's unstable mode unexcited",
+        f"secant from {guess:.4g} m/s ended at {v1:.4g} m/s with mismatch {m1:.3g} rad/s",
+    )
+
+
+def solve_final_state(
+    dyn: BipedDynamics, gait: GaitParameters, lm: TorsoLinearModel | None = None
+) -> FinalState:
+    """Choose ``Zf`` through the impact map (eq. 42–52).
+
+    Parameters
+    ----------
+    dyn
+        Dynamics workspace.
+    gait
+        Gait parameters; ``post_impact_speed = None`` derives ``v⁺`` by
+        :func:`torso_consistent_post_impact_speed`.
+    lm
+        The linear torso model (20); derived from ``dyn`` if omitted.
+
+    Raises
+    ------
+    InfeasibleGaitError
+        When ``A_eq Z2f = b_eq`` cannot hold under the impact inequalities and the
+        velocity box; the message names the binding condition.
+    """
+    z1f = final_pose(dyn, gait)
+    if gait.post_impact_speed is not None:
+        v_plus = gait.post_impact_speed
+    else:
+        v_plus = pendulum_post_impact_speed(dyn, z1f, gait.step_time)
+    del lm
+    return _final_state_at(dyn, gait, z1f, v_plus)

@@ -17,7 +17,7 @@ _INTEGER_TOL = 1e-9
 
 @dataclass(frozen=True)
 class GaitParameters:
-    """Everything the controller and the walk-from-rest scenario need.
+    r"""Everything the controller and the walk-from-rest scenario need.
 
     Attributes
     ----------
@@ -50,14 +50,38 @@ class GaitParameters:
     initial_torso_rate
         Initial torso rate ``q̇1(0)`` [rad/s]: the paper's "(q1, q̇1)₀ = (0, 6°)" read as
         ``q1 = 0`` and ``q̇1 = 6°/s``.
-    tracking_weight
-        Weight of the Xc tracking of the cubic reference in the QP (54) [1/rad²].
-    torso_weight
-        Weight of the torso angle over the horizon [1/rad²].
-    input_weight
-        Weight of ``v − v_ref`` [s⁴/rad²].
+    tracking_weight, torso_weight, input_weight, smoothing_weight
+        Weights of the transient cost of the QP (54), per second of the step, so that the
+        cost does not change with the sample time ``τ``:
+
+        .. math:: \int \big( w_x \|X_c - X_c^{ref}\|^2 + w_\theta q_1^2
+                  + w_v \|v - v^{ref}\|^2 + w_j \|\dot v\|^2 \big)\,dt,
+
+        sampled as ``τ·w`` per sample for the first three and ``w_j/τ`` on the change of
+        input between consecutive samples (the first input is compared with the one
+        applied in the hold before): tracking of the cubic reference [1/(rad²·s)], torso
+        angle [1/(rad²·s)], ``v − v_ref`` [s³/rad²], smoothness [s⁵/rad²]. The last keeps
+        the start and the end of every horizon smooth.
     terminal_position_weight, terminal_velocity_weight
-        Weights of the soft terminal error on ``Z1`` and ``Z2``.
+        Weights of the soft terminal error on ``Z1`` [1/rad²] and ``Z2`` [s²/rad²].
+    min_normal_force_ratio
+        ``λ_min / (m g)``: the stance foot's normal force is kept above ``λ_min`` all
+        through every hold [-], > 0.
+    torque_margin
+        Fraction of each URDF effort limit that the QP keeps free [-]: its rows ask
+        ``|u_i| ≤ (1 − margin)·limit_i`` at the collocation points, so that the plant stays
+        within the limit between them.
+    range_margin
+        Distance kept from every URDF joint stop by the QP's rows [rad]; it covers the
+        excursion of ``Xc`` between collocation points (``|v|·Δt²/8``).
+    correct_prediction
+        ``True``: the prediction of (54) adds, hold by hold, the torso acceleration that
+        the model's own nonlinear pinned dynamics has along the plan beyond the linear
+        model (20) (a known drift, refreshed at every sample). ``False``: the paper's
+        linear model alone.
+    collocation_spacing
+        Largest spacing of the points inside the hold being applied at which every
+        constraint is enforced [s]; the hold of length ``τ`` gets ``⌈τ/spacing⌉ + 1``.
     """
 
     speed: float = 0.132  # [m/s]
@@ -73,11 +97,17 @@ class GaitParameters:
     velocity_bound: float = 3.0  # [rad/s]
     initial_knee_flexion: float = 0.1  # [rad]
     initial_torso_rate: float = math.radians(6.0)  # [rad/s]
-    tracking_weight: float = 1.0
-    torso_weight: float = 100.0
-    input_weight: float = 1e-3
-    terminal_position_weight: float = 1e7
-    terminal_velocity_weight: float = 1e6
+    tracking_weight: float = 20.0  # [1/(rad²·s)]
+    torso_weight: float = 2000.0  # [1/(rad²·s)]
+    input_weight: float = 0.02  # [s³/rad²]
+    terminal_position_weight: float = 1e7  # [1/rad²]
+    terminal_velocity_weight: float = 1e6  # [s²/rad²]
+    smoothing_weight: float = 0.005  # [s⁵/rad²]
+    min_normal_force_ratio: float = 0.2  # [-] λ_min / (m g)
+    torque_margin: float = 0.02  # [-]
+    range_margin: float = 2e-3  # [rad]
+    collocation_spacing: float = 0.0125  # [s]
+    correct_prediction: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -123,11 +153,31 @@ class GaitParameters:
             raise ParameterError("swing_clearance", self.swing_clearance, "must lie in [0, 0.5) m")
         if not 0.0 <= self.swing_knee_bump < math.pi / 2:
             raise ParameterError("swing_knee_bump", self.swing_knee_bump, "must lie in [0, π/2)")
+        if self.smoothing_weight < 0.0:
+            raise ParameterError("smoothing_weight", self.smoothing_weight, "must be >= 0")
+        if not 0.0 < self.min_normal_force_ratio < 1.0:
+            raise ParameterError(
+                "min_normal_force_ratio", self.min_normal_force_ratio,
+                "λ_min/(m g) must lie in (0, 1): the foot must push, and less than the weight",
+            )
+        if not 0.0 <= self.torque_margin < 0.5:
+            raise ParameterError("torque_margin", self.torque_margin, "must lie in [0, 0.5)")
+        if not 0.0 <= self.range_margin < 0.1:
+            raise ParameterError("range_margin", self.range_margin, "must lie in [0, 0.1) rad")
+        if not 0.0 < self.collocation_spacing <= self.sample_time:
+            raise ParameterError(
+                "collocation_spacing", self.collocation_spacing, "must lie in (0, sample_time]"
+            )
 
     @property
     def samples_per_step(self) -> int:
         """``N = t_f / τ``."""
         return int(round(self.step_time / self.sample_time))
+
+    @property
+    def collocation_points(self) -> int:
+        """Points of the applied hold at which the constraints are enforced, ends included."""
+        return int(math.ceil(self.sample_time / self.collocation_spacing - 1e-9)) + 1
 
     @property
     def step_length(self) -> float:

@@ -30,6 +30,7 @@ Time is measured from :math:`t_0` (:math:`s = t - t_0`) for conditioning: the pa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -355,3 +356,91 @@ def torso_response(
     Abar = E[:2, :2].copy()
     Bbar = E[:2, 2:] @ R
     return Abar, Bbar
+
+
+#: Index of the swing knee in Xc (conventions).
+SWING_KNEE = 3
+
+
+@dataclass(frozen=True, eq=False)
+class StepReference:
+    r"""The reference of one step: the cubic (21) plus a swing-knee bump.
+
+    .. math:: X_c^{ref}(t) = \Phi(t)\Psi\mathcal{X} + b\,\sin^2(\pi t / t_f)\, e_{sw\,knee},
+
+    The bump lifts the swing foot at mid-step (the paper is silent on clearance); it has
+    zero value and rate at both ends, so the boundary conditions (22) still hold.
+
+    Attributes
+    ----------
+    cubic
+        The cubic of eq. (21) on ``[0, t_f]``.
+    bump
+        ``b`` [rad].
+    """
+
+    cubic: CubicReference
+    bump: float
+
+    @classmethod
+    def between(
+        cls, z_start: np.ndarray, z_final: np.ndarray, step_time: float, bump: float
+    ) -> StepReference:
+        """The reference from state ``Z(0)`` to ``Z^f`` (10,) each, over ``[0, t_f]``."""
+        cubic = CubicReference.from_boundary(
+            z_start[1:5], z_start[6:10], z_final[1:5], z_final[6:10], 0.0, step_time
+        )
+        return cls(cubic=cubic, bump=float(bump))
+
+    def _bump(self, t: np.ndarray, derivative: int) -> np.ndarray:
+        w = np.pi / self.cubic.tf
+        b = self.bump
+        if derivative == 0:
+            return b * np.sin(w * t) ** 2
+        if derivative == 1:
+            return b * w * np.sin(2.0 * w * t)
+        return 2.0 * b * w * w * np.cos(2.0 * w * t)
+
+    def _with_bump(self, t: float | np.ndarray, derivative: int) -> np.ndarray:
+        t_arr = np.asarray(t, dtype=float)
+        out = np.array(self.cubic._evaluate(t_arr, derivative))
+        out[..., SWING_KNEE] += self._bump(t_arr, derivative)
+        return out
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xc_ref(t)`` [rad], shape ``t.shape + (4,)``."""
+        return self._with_bump(t, 0)
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """``Ẋc_ref(t)`` [rad/s]."""
+        return self._with_bump(t, 1)
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """``Ẍc_ref(t)`` [rad/s²]."""
+        return self._with_bump(t, 2)
+
+    def torso_end_state(
+        self, a: float, L0: np.ndarray, L2: np.ndarray, c0: float, theta0: np.ndarray
+    ) -> np.ndarray:
+        r"""``Θ(t_f) = (q_1, \dot q_1)(t_f)`` under perfect tracking, eqs. (23)–(27).
+
+        The linear torso model (20), ``q̈1 = a q1 − L0·Xc + L2·Ẍc + c0``, driven by this
+        reference from ``Θ(0) = theta0``. The cubic part is exact (Van Loan,
+        :func:`torso_response`); the bump's is the variation-of-constants integral, by
+        Gauss–Legendre quadrature on 64 nodes (the integrand is smooth; error < 1e-12).
+        """
+        tf = self.cubic.tf
+        Abar, Bbar = torso_response(a, L0, L2, 0.0, tf)
+        theta = Abar @ np.asarray(theta0, dtype=float) + Bbar @ self.cubic.boundary
+        # constant drift c0 and the bump: ∫ e^{A(tf−s)} e_2 f(s) ds
+        nodes, weights = np.polynomial.legendre.leggauss(64)
+        s = 0.5 * tf * (nodes + 1.0)
+        f = c0 - L0[SWING_KNEE] * self._bump(s, 0) + L2[SWING_KNEE] * self._bump(s, 2)
+        r = math.sqrt(a) if a > 0 else 0.0
+        tau = tf - s
+        if r > 0.0:
+            col = np.vstack([np.sinh(r * tau) / r, np.cosh(r * tau)])  # e^{Aτ} e_2
+        else:
+            col = np.vstack([tau, np.ones_like(tau)])
+        theta += 0.5 * tf * (col * f) @ weights
+        return theta

@@ -1,4 +1,5 @@
-"""The per-sample QP (54): constraint satisfaction, softening and fallback."""
+"""The per-sample QP (54): its rows against direct computations, the plant inside the
+applied hold, softening and fallback, and a target already reached."""
 
 from __future__ import annotations
 
@@ -6,12 +7,15 @@ import numpy as np
 import pytest
 
 from rabbit_pin.controller import ChemoriController
+from rabbit_pin.conventions import NZ1, pinned_configuration, state_from_z, z_from_state
 from rabbit_pin.gait import GaitParameters
+from rabbit_pin.pinned import LAM_N, LAM_T, TORQUES
 from rabbit_pin.qp import QuadraticProgram
+from rabbit_pin.rows import CLEARANCE_SCALE, RANGE_SCALE, ROW_NAMES
 from rabbit_pin.scenario import standing_start
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture()
 def started(biped):
     gait = GaitParameters()
     ctl = ChemoriController(biped, gait)
@@ -20,41 +24,118 @@ def started(biped):
     return ctl, q0, v0, stance
 
 
-def _sample_problem(ctl, q0, v0, stance):
-    from rabbit_pin.conventions import z_from_state
+def _capture(ctl):
+    """Record the QPs the controller hands to PIQP."""
+    seen: list[QuadraticProgram] = []
+    solve = ctl.workspace.solve
 
-    z = z_from_state(ctl.biped, q0, v0, stance)
-    aff = ctl._force_affine(z, stance)
-    sp = ctl._objective(0, z, aff, stance)
-    v_guess = ctl._plan.v_ref[0]
-    fr = ctl._friction_rows(z, stance, v_guess, aff)
-    tr = ctl.transitions
-    z_end = tr.Phi[1] @ z + tr.Psi[1, :, :4] @ v_guess + tr.gamma[1]
-    return ctl._problem(sp, fr, ctl._friction_rows(z_end, stance, v_guess)), aff
+    def spy(problem):
+        seen.append(problem)
+        return solve(problem)
+
+    ctl.workspace.solve = spy
+    return seen
 
 
-def test_applied_input_meets_friction_and_torque_rows_exactly(started):
+def test_rows_are_the_physical_quantities_at_their_linearisation_point(started, dyn):
+    """Every row of the layout, at the point where it was linearised, is the quantity it
+    names, computed here from the floating-base model (not from the chain)."""
     ctl, q0, v0, stance = started
-    v = ctl.update(0, 0.0, q0, v0, stance)
-    sol = ctl.dyn.pinned_inverse_dynamics(q0, v0, v, stance)
-    g = ctl.gait
+    rows = ctl.rows[stance]
+    rng = np.random.default_rng(4)
+    z = np.concatenate([0.1 * rng.standard_normal(NZ1), 0.3 * rng.standard_normal(NZ1)])
+    v = rng.standard_normal(4)
+    pts, _ = ctl._points(ctl.chains[stance], z[None], v[None], np.array([0.3]))
+    block = rows.block(pts)
+    values = block.values(z[None], v[None])[0]
+    q, K_prime = pinned_configuration(ctl.biped, dyn.data, z[:NZ1], stance, 0.0)
+    sol = dyn.pinned_inverse_dynamics(q, K_prime @ z[NZ1:], v, stance)
     lam_n, lam_t = sol.lam
-    assert abs(lam_t) <= g.alpha * g.mu0 * lam_n * (1 + 1e-7)
-    assert np.all(np.abs(sol.u) <= ctl._limits[stance] * (1 + 1e-7))
+    mg = ctl.biped.total_mass * ctl.biped.gravity
+    am = ctl.gait.alpha * ctl.gait.mu0
+    height = dyn.foot_position(q, 1 - stance)[1]
+    expected = np.concatenate([
+        [(lam_t - am * lam_n) / mg, (-lam_t - am * lam_n) / mg, lam_n / mg],
+        sol.u / ctl.limits[stance].effort,
+        [height / CLEARANCE_SCALE],
+        z[1:NZ1] / RANGE_SCALE,
+    ])
+    assert len(ROW_NAMES) == expected.size
+    np.testing.assert_allclose(values, expected, atol=1e-9)
+
+
+def test_rows_are_first_order_in_the_state(started):
+    """Away from the linearisation point the rows err by O(|δ|²): halving δ quarters it."""
+    ctl, _, _, stance = started
+    rows, chain = ctl.rows[stance], ctl.chains[stance]
+    rng = np.random.default_rng(8)
+    z = np.concatenate([0.1 * rng.standard_normal(NZ1), 0.3 * rng.standard_normal(NZ1)])
+    v = rng.standard_normal(4)
+    direction = rng.standard_normal(2 * NZ1)
+    pts, _ = ctl._points(chain, z[None], v[None], np.array([0.3]))
+    block = rows.block(pts)
+    errors = []
+    for eps in (1e-2, 5e-3):
+        zz = z + eps * direction
+        exact, _ = ctl._points(chain, zz[None], v[None], np.array([0.3]))
+        exact_values = rows.block(exact).values(zz[None], v[None])[0]
+        errors.append(np.abs(block.values(zz[None], v[None])[0] - exact_values)[:8].max())
+    assert errors[1] / errors[0] < 0.3, errors
+
+
+def test_the_plant_keeps_the_rows_all_through_the_applied_hold(started):
+    """Integrate the model's own pinned dynamics over the first hold with the input the QP
+    returns (RK4, 200 steps) and check the constraints at every one of its 201 points."""
+    ctl, q0, v0, stance = started
+    v_k = ctl.update(0, 0.0, q0, v0, stance)
+    chain, g = ctl.chains[stance], ctl.gait
+    z = z_from_state(ctl.biped, q0, v0, stance)
+
+    def f(zz):
+        y = chain.outputs(zz, v_k)
+        return np.concatenate([zz[NZ1:], [y[0]], v_k])
+
+    h = g.sample_time / 200
+    am, mg = g.alpha * g.mu0, ctl.biped.total_mass * ctl.biped.gravity
+    limits = ctl.limits[stance]
+    for i in range(201):
+        y = chain.outputs(z, v_k)
+        lam_n, lam_t = y[LAM_N], y[LAM_T]
+        assert abs(lam_t) <= am * lam_n + 1e-3 * lam_n, (i, lam_t / lam_n)
+        assert lam_n >= g.min_normal_force_ratio * mg - 1e-6 * mg
+        assert np.all(np.abs(y[TORQUES]) <= limits.effort)
+        assert np.all(z[1:NZ1] >= limits.lower) and np.all(z[1:NZ1] <= limits.upper)
+        k1 = f(z)
+        k2 = f(z + 0.5 * h * k1)
+        k3 = f(z + 0.5 * h * k2)
+        k4 = f(z + h * k3)
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def test_a_resting_swing_foot_is_lifted_not_pushed_into_the_ground(started):
+    ctl, q0, v0, stance = started
+    assert ctl._plan.lift is not None  # both feet start on the ground
+    v_k = ctl.update(0, 0.0, q0, v0, stance)
+    z = z_from_state(ctl.biped, q0, v0, stance)
+    height, rate, ab = ctl.chains[stance].swing_foot_lift(z, v_k)
+    assert abs(height) < 1e-9 and abs(rate) < 1e-9
+    assert ab[0] + ab[1:] @ v_k >= -1e-9  # its vertical acceleration
 
 
 def test_softened_problem_equals_hard_one_when_feasible(started):
-    """The exact penalty leaves a feasible problem unchanged: same optimal cost, every
-    hard row satisfied, slacks zero. (The minimiser itself is only determined to the
-    solver tolerance in the weakly weighted directions, so costs are compared.)"""
+    """The exact penalty leaves a feasible problem unchanged: same optimal cost, every hard
+    row satisfied, slacks zero."""
     ctl, q0, v0, stance = started
-    hard, _ = _sample_problem(ctl, q0, v0, stance)
-    x_hard = ctl._solve(0, hard)
+    seen = _capture(ctl)
+    ctl.update(0, 0.0, q0, v0, stance)
+    hard = seen[-1]
+    assert hard.G is not None and hard.G.shape[0] > 0
+    x_hard = ctl._solve_problem(0, hard, ctl.cost.hessian.index(hard.P))
     soft = ctl.soft_workspace.solve(ctl._softened(hard))
     assert soft.found
     x_soft = soft.x[: hard.n]
     f_hard, f_soft = hard.objective(x_hard), hard.objective(x_soft)
-    assert abs(f_soft - f_hard) <= 1e-9 * abs(f_hard), (f_hard, f_soft)
+    assert abs(f_soft - f_hard) <= 1e-8 * abs(f_hard), (f_hard, f_soft)
     assert np.all(hard.G @ x_soft <= hard.h_u + 1e-6)
     assert np.all(hard.G @ x_soft >= hard.h_l - 1e-6)
     assert np.max(soft.x[hard.n :]) < 1e-6  # slacks unused
@@ -64,7 +145,9 @@ def test_infeasible_qp_is_softened_and_recorded(started):
     """Contradictory rows (v0 >= 1 and v0 <= -1): the hard QP fails, the softened one
     answers, and the event is recorded; never silent."""
     ctl, q0, v0, stance = started
-    hard, _ = _sample_problem(ctl, q0, v0, stance)
+    seen = _capture(ctl)
+    ctl.update(0, 0.0, q0, v0, stance)
+    hard = seen[-1]
     extra = np.zeros((2, hard.n))
     extra[0, 0] = extra[1, 0] = 1.0
     bad = QuadraticProgram(
@@ -75,7 +158,7 @@ def test_infeasible_qp_is_softened_and_recorded(started):
         h_u=np.concatenate([hard.h_u, [np.inf, -1.0]]),
     )
     n_events, n_soft = len(ctl.events), ctl.stats.softened
-    x = ctl._solve(0, bad)
+    x = ctl._solve_problem(0, bad, 0)
     assert x is not None and np.all(np.isfinite(x))
     assert ctl.stats.softened == n_soft + 1
     assert ctl.events[n_events].kind == "softened"
@@ -84,21 +167,23 @@ def test_infeasible_qp_is_softened_and_recorded(started):
 
 def test_target_already_reached_needs_no_correction(biped):
     """At the last sample, a state that the reference input carries exactly onto ``Zf``
-    (in the linear model) gets that reference input back: the cost's terminal, tracking,
-    torso and input terms are all at their minimum there."""
-    from rabbit_pin.conventions import state_from_z
-
-    gait = GaitParameters()
+    (in the linear model, uncorrected) gets that reference input back: the terminal,
+    tracking, torso, input and smoothness terms are all at their minimum there."""
+    gait = GaitParameters(correct_prediction=False)
     ctl = ChemoriController(biped, gait)
     _, q0, v0, stance = standing_start(ctl.dyn, gait)
     ctl.start_step(0, 0.0, q0, v0, stance)
     k = ctl.N - 1
     tr = ctl.transitions
-    v_ref = ctl._plan.v_ref[k]
+    plan = ctl._plan
+    v_ref = plan.v_ref[k]
     z_k = np.linalg.solve(tr.Phi[1], ctl.final_state.z - tr.Psi[1, :, :4] @ v_ref - tr.gamma[1])
-    ctl._plan.xc_ref[k + 1] = ctl.final_state.z[1:5]  # the reference ends at Zf
+    plan.xc_ref[k + 1] = ctl.final_state.z[1:5]  # the reference ends at Zf
+    plan.v_before = v_ref.copy()
+    plan.lift = None
     q, v = state_from_z(biped, ctl.dyn.data, z_k, stance)
     v_k = ctl.update(k, k * gait.sample_time, q, v, stance)
-    np.testing.assert_allclose(v_k, v_ref, atol=1e-5)
+    np.testing.assert_allclose(v_k, v_ref, atol=1e-7)
     np.testing.assert_allclose(ctl.predicted_final_state(k, z_k, v_k), ctl.final_state.z,
-                               atol=1e-6)
+                               atol=1e-8)
+

@@ -45,8 +45,10 @@ def test_z2f_satisfies_equalities_and_inequalities(dyn, gait):
     res = apply_impact(dyn, q, v_minus, 0, gait.mu0)
     assert res.feasible
     assert abs(res.v_plus[2]) < 1e-8  # torso rate after impact
-    np.testing.assert_allclose(dyn.hip_jacobian(q) @ res.v_plus, [fs.post_impact_speed, 0.0],
-                               atol=1e-8)
+    # (43) on the centre of mass, (44) on the hip, measured by Pinocchio's own COM velocity
+    _, com_velocity = dyn.com(q, res.v_plus)
+    assert com_velocity[0] == pytest.approx(fs.post_impact_speed, abs=1e-8)
+    assert abs((dyn.hip_jacobian(q) @ res.v_plus)[1]) < 1e-8
     np.testing.assert_allclose(fs.z_post, Z_RELABEL @ z_from_state(dyn.biped, q, res.v_plus, 0),
                                atol=1e-12)
 
@@ -99,11 +101,11 @@ def test_too_fast_is_infeasible_and_named(dyn, speed):
 
 
 def test_too_fast_for_the_velocity_box_names_it(dyn):
-    """At 0.3 m/s with 1.2 s steps the exact Z2f needs a joint rate of 3.47 rad/s > 3."""
+    """At 0.3 m/s with 1.2 s steps the exact Z2f needs a joint rate of 4.35 rad/s > 3."""
     with pytest.raises(InfeasibleGaitError) as info:
         solve_final_state(dyn, GaitParameters(speed=0.3))
     assert "velocity box" in str(info.value)
     # a wider box makes the same gait feasible, with the equalities met exactly
-    fs = solve_final_state(dyn, GaitParameters(speed=0.3, velocity_bound=4.0))
+    fs = solve_final_state(dyn, GaitParameters(speed=0.3, velocity_bound=5.0))
     np.testing.assert_allclose(fs.A_eq @ fs.z[NZ1:], fs.b_eq, atol=1e-10)
     assert np.max(np.abs(fs.z[NZ1:])) > 3.0

@@ -14,6 +14,8 @@
   | femur | 6.8     | 0.4      | 0.47                  | 0.11 below the hip        |
   | tibia | 3.2     | 0.4      | 0.20                  | 0.24 below the knee       |
   Total mass 32 kg. Effort limits: 150 N m peak (Harmonic Drive, ratio 50).
+  Joint ranges (not published; chosen): the knees stop straight, 0 to 1.5 rad of flexion,
+  so that a knee cannot bend backwards; the hips turn -1.2 to 1.2 rad from the torso.
 
   Conventions: the sagittal plane is x-z, z up, x the walking direction; every joint
   turns about +y. At zero joint angles the legs hang straight below the hip. The torso
@@ -48,7 +50,7 @@
     <child link="left_femur"/>
     <origin xyz="0 0.13 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.14" upper="3.14" effort="150" velocity="20"/>
+    <limit lower="-1.2" upper="1.2" effort="150" velocity="20"/>
   </joint>
   <link name="left_femur">
     <inertial>
@@ -67,7 +69,7 @@
     <child link="left_tibia"/>
     <origin xyz="0 0 -0.4" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.14" upper="3.14" effort="150" velocity="20"/>
+    <limit lower="0.0" upper="1.5" effort="150" velocity="20"/>
   </joint>
   <link name="left_tibia">
     <inertial>
@@ -100,7 +102,7 @@
     <child link="right_femur"/>
     <origin xyz="0 -0.13 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.14" upper="3.14" effort="150" velocity="20"/>
+    <limit lower="-1.2" upper="1.2" effort="150" velocity="20"/>
   </joint>
   <link name="right_femur">
     <inertial>
@@ -119,7 +121,7 @@
     <child link="right_tibia"/>
     <origin xyz="0 0 -0.4" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.14" upper="3.14" effort="150" velocity="20"/>
+    <limit lower="0.0" upper="1.5" effort="150" velocity="20"/>
   </joint>
   <link name="right_tibia">
     <inertial>
