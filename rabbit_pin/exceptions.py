@@ -7,7 +7,17 @@ message and exit status 2. Exceptions carry the data that caused them.
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = 60
+_REPR.maxother = 60
+
+
+def short_repr(value: Any) -> str:
+    """``repr(value)`` cut to about 60 characters, so that a message stays one short line."""
+    return _REPR.repr(value)
 
 
 class RabbitPinError(Exception):
@@ -43,20 +53,21 @@ class NotAPlanarBipedError(ModelError):
 
 
 class InertialParameterError(ModelError):
-    """A link has a non-positive mass or a non-positive-definite inertia.
+    """A mass or inertia is not a finite number, not positive, or physically absurd.
 
     Parameters
     ----------
     link
-        Name of the offending link.
+        Name of the offending link, or ``None`` when the model as a whole is at fault
+        (an ill-conditioned mass matrix).
     reason
         What was wrong with it.
     """
 
-    def __init__(self, link: str, reason: str) -> None:
+    def __init__(self, link: str | None, reason: str) -> None:
         self.link = link
         self.reason = reason
-        super().__init__(f"link {link!r}: {reason}")
+        super().__init__(f"link {link!r}: {reason}" if link is not None else reason)
 
 
 # --- parameters and states ----------------------------------------------------------------
@@ -79,7 +90,15 @@ class ParameterError(RabbitPinError, ValueError):
         self.name = name
         self.value = value
         self.reason = reason
-        super().__init__(f"{name}={value!r}: {reason}")
+        super().__init__(f"{name}={short_repr(value)}: {reason}")
+
+
+class ParameterTypeError(ParameterError, TypeError):
+    """An argument has the wrong type (a string where a number is wanted, ``True`` as a speed).
+
+    Raised by the checkers of :mod:`rabbit_pin.validation`; the message names the argument,
+    what it got and what it wants.
+    """
 
 
 class StateError(RabbitPinError, ValueError):
@@ -164,13 +183,40 @@ class IntegrationError(RabbitPinError):
         super().__init__(message)
 
 
-
 class ControllerOutputError(RabbitPinError):
     """A controller returned a command of the wrong shape or a non-finite value."""
 
 
 class ResultFileError(RabbitPinError):
     """A file is missing, unreadable, or not a rabbit-pin walk record."""
+
+
+class RobotMismatchError(ResultFileError):
+    """A walk record is not of the robot that would be drawn or used with it.
+
+    Parameters
+    ----------
+    recorded_path, recorded_sha256
+        The URDF the record names, and the SHA-256 of its text when the walk was run.
+    given_path, given_sha256
+        The URDF found or given now, and the SHA-256 of its text (``None`` if missing).
+    reason
+        What is wrong and what to do.
+    """
+
+    def __init__(
+        self,
+        recorded_path: str,
+        recorded_sha256: str,
+        given_path: str,
+        given_sha256: str | None,
+        reason: str,
+    ) -> None:
+        self.recorded_path = recorded_path
+        self.recorded_sha256 = recorded_sha256
+        self.given_path = given_path
+        self.given_sha256 = given_sha256
+        super().__init__(reason)
 
 
 class ViewerError(RabbitPinError):

@@ -11,8 +11,23 @@ import math
 from dataclasses import dataclass, fields
 
 from .exceptions import ParameterError
+from .validation import require_int, require_number
 
 _INTEGER_TOL = 1e-9
+
+#: Largest number of controller samples per step ``N = t_f / τ`` accepted.
+#:
+#: The QP (54) at sample ``k`` has ``4(N − k)`` inputs, and the controller keeps one dense
+#: ``4N × 4N`` Hessian (and the prediction matrices) per sample, built up front. Its
+#: memory grows as ``N³`` and the time of a step as ``N⁴``: measured on the paper's gait,
+#: ``N = 24`` (the paper's τ = 0.05 s) builds in 0.01 s and walks a step in 0.5 s; ``N = 96``
+#: needs 0.6 GB and 12 s a step; ``N = 160`` needs 1.1 GB before the first step, and
+#: ``N = 1200`` (τ = 1 ms) more than 17 GB. 120 (τ = 10 ms at t_f = 1.2 s, five times the
+#: paper's rate) keeps a walk under about 1 GB and 30 s a step on a laptop.
+MAX_SAMPLES_PER_STEP = 120
+
+#: Fields that may be ``None`` (derived when not given).
+_OPTIONAL = ("post_impact_speed",)
 
 
 @dataclass(frozen=True)
@@ -80,12 +95,16 @@ class GaitParameters:
     terminal_velocity_weight: float = 1e6
 
     def __post_init__(self) -> None:
+        # every numeric field: a finite real (NumPy scalars too, never a bool), kept as float
         for f in fields(self):
+            kind = str(f.type).replace(" ", "")
             value = getattr(self, f.name)
-            if value is None:
-                continue
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ParameterError(f.name, value, "must be a finite number")
+            if kind in ("float", "float|None"):
+                if value is None and (kind == "float|None" or f.name in _OPTIONAL):
+                    continue
+                object.__setattr__(self, f.name, require_number(value, f.name))
+            elif kind == "int":
+                object.__setattr__(self, f.name, require_int(value, f.name))
         positive = (
             "speed",
             "step_time",
@@ -102,6 +121,14 @@ class GaitParameters:
             if getattr(self, name) <= 0.0:
                 raise ParameterError(name, getattr(self, name), "must be > 0")
         ratio = self.step_time / self.sample_time
+        if not ratio < MAX_SAMPLES_PER_STEP + 0.5:
+            raise ParameterError(
+                "step_time/sample_time",
+                ratio,
+                f"at most {MAX_SAMPLES_PER_STEP} controller samples per step (the controller's "
+                f"memory grows as N³); use a sample_time of at least "
+                f"{self.step_time / MAX_SAMPLES_PER_STEP:.4g} s for step_time {self.step_time:g} s",
+            )
         if abs(ratio - round(ratio)) > _INTEGER_TOL * max(1.0, ratio) or round(ratio) < 2:
             raise ParameterError(
                 "step_time/sample_time",

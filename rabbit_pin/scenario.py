@@ -16,6 +16,8 @@ from .conventions import NZ1, pinned_configuration, state_from_z
 from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
+from .model import Biped
+from .validation import require_gait, require_instance
 
 #: The stance leg of the first step.
 FIRST_STANCE = 0
@@ -47,9 +49,17 @@ def standing_pose(dyn: BipedDynamics, knee_flexion: float) -> np.ndarray:
 
 
 def standing_start(
-    dyn: BipedDynamics, gait: GaitParameters
+    dyn: BipedDynamics | Biped, gait: GaitParameters
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Initial state of the walk from rest.
+
+    Parameters
+    ----------
+    dyn
+        The robot's dynamics workspace (for example ``controller.dyn``), or the
+        :class:`~rabbit_pin.model.Biped` itself (a workspace is then made for it).
+    gait
+        Gait parameters: ``initial_knee_flexion`` and ``initial_torso_rate``.
 
     Returns
     -------
@@ -59,7 +69,17 @@ def standing_start(
         Pinocchio state with the stance foot at the origin.
     stance : int
         The first stance leg (0).
+
+    Raises
+    ------
+    ParameterTypeError
+        ``dyn`` is neither a ``BipedDynamics`` nor a ``Biped``, or ``gait`` is not a
+        ``GaitParameters``.
     """
+    if isinstance(dyn, Biped):
+        dyn = BipedDynamics(dyn)
+    dyn = require_instance(dyn, "dyn", BipedDynamics, "BipedDynamics(biped), or a Biped")
+    gait = require_gait(gait)
     z0 = np.zeros(2 * NZ1)
     z0[:NZ1] = standing_pose(dyn, gait.initial_knee_flexion)
     z0[NZ1] = gait.initial_torso_rate

@@ -1,0 +1,217 @@
+"""One checker per idea: the argument checks of every public entry point.
+
+Each checker takes the value and the argument's name and either returns the value in its
+canonical type or raises a :class:`~rabbit_pin.exceptions.ParameterError` whose message
+names the argument, what it got and what it wants: :class:`ParameterTypeError` (also a
+``TypeError``) for a wrong type, :class:`ParameterError` (also a ``ValueError``) for a
+wrong value.
+
+The rules:
+
+* a *number* is a finite real: ``int``, ``float`` and NumPy's integer and floating
+  scalars (``np.float32(0.132)`` is a number). ``bool`` and ``np.bool_`` are not numbers,
+  although Python lets ``True`` take part in arithmetic;
+* an *integer* is an ``int`` or a NumPy integer scalar, never a ``bool`` and never a
+  float, even one with an integral value;
+* a *path* is a ``str`` or an ``os.PathLike``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import numpy as np
+
+from .exceptions import ParameterError, ParameterTypeError
+
+if TYPE_CHECKING:  # the checkers of the library's own types import them lazily
+    from .gait import GaitParameters
+    from .model import Biped
+
+T = TypeVar("T")
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _is_bool(value: Any) -> bool:
+    return isinstance(value, (bool, np.bool_))
+
+
+def require_number(value: Any, name: str, unit: str = "", *, positive: bool = False) -> float:
+    """Return ``value`` as a ``float`` if it is a finite real number (and ``> 0``).
+
+    Parameters
+    ----------
+    value
+        What the caller passed.
+    name
+        The argument's name, for the message.
+    unit
+        Its unit, for the message (for example ``"[m/s]"``).
+    positive
+        Also require ``value > 0``.
+
+    Returns
+    -------
+    float
+        ``float(value)``.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``value`` is not a real number, or is a ``bool``.
+    ParameterError
+        ``value`` is NaN or infinite, or not positive when ``positive`` is set.
+    """
+    wants = f"a finite number{' > 0' if positive else ''}{' ' + unit if unit else ''}"
+    if _is_bool(value) or not isinstance(value, numbers.Real):
+        raise ParameterTypeError(name, value, f"must be {wants}, got {_type_name(value)}")
+    try:
+        number = float(value)
+    except (OverflowError, ValueError):
+        number = math.inf
+    if not math.isfinite(number):
+        raise ParameterError(name, value, f"must be {wants}")
+    if positive and not number > 0.0:
+        raise ParameterError(name, value, f"must be {wants}")
+    return number
+
+
+def require_int(
+    value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None
+) -> int:
+    """Return ``value`` as an ``int`` if it is an integer within ``[minimum, maximum]``.
+
+    Parameters
+    ----------
+    value
+        What the caller passed.
+    name
+        The argument's name, for the message.
+    minimum, maximum
+        Inclusive bounds; ``None`` for none.
+
+    Returns
+    -------
+    int
+        ``int(value)``.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``value`` is not an ``int`` or a NumPy integer (a ``bool`` or a float is not).
+    ParameterError
+        ``value`` is out of the bounds.
+    """
+    if _is_bool(value) or not isinstance(value, numbers.Integral):
+        raise ParameterTypeError(name, value, f"must be an integer, got {_type_name(value)}")
+    number = int(value)
+    if minimum is not None and number < minimum:
+        raise ParameterError(name, value, f"must be at least {minimum}")
+    if maximum is not None and number > maximum:
+        raise ParameterError(name, value, f"must be at most {maximum}")
+    return number
+
+
+def require_instance(value: Any, name: str, cls: type[T], hint: str = "") -> T:
+    """Return ``value`` if it is an instance of ``cls``; otherwise raise.
+
+    Parameters
+    ----------
+    value
+        What the caller passed.
+    name
+        The argument's name, for the message.
+    cls
+        The wanted type.
+    hint
+        How to make one (for example ``"from rabbit_pin.load_biped()"``).
+
+    Raises
+    ------
+    ParameterTypeError
+        ``value`` is not a ``cls``.
+    """
+    if not isinstance(value, cls):
+        how = f" ({hint})" if hint else ""
+        raise ParameterTypeError(
+            name, value, f"must be a {cls.__name__}{how}, got {_type_name(value)}"
+        )
+    return value
+
+
+def require_biped(value: Any, name: str = "biped") -> Biped:
+    """Return ``value`` if it is a :class:`~rabbit_pin.model.Biped`; otherwise raise.
+
+    Raises
+    ------
+    ParameterTypeError
+        It is something else (a path, a string, a dict).
+    """
+    from .model import Biped
+
+    return require_instance(value, name, Biped, "from rabbit_pin.load_biped(urdf)")
+
+
+def require_gait(value: Any, name: str = "gait") -> GaitParameters:
+    """Return ``value`` if it is a :class:`~rabbit_pin.gait.GaitParameters`; otherwise raise.
+
+    Raises
+    ------
+    ParameterTypeError
+        It is something else (for example a ``dict``: use ``GaitParameters(**values)``).
+    """
+    from .gait import GaitParameters
+
+    return require_instance(value, name, GaitParameters, "GaitParameters(**values)")
+
+
+def require_path(value: Any, name: str) -> Path:
+    """Return ``value`` as a :class:`~pathlib.Path` if it is a ``str`` or ``os.PathLike``.
+
+    Raises
+    ------
+    ParameterTypeError
+        It is something else (a number, a list, bytes).
+    """
+    if isinstance(value, (str, os.PathLike)):
+        path = Path(value)
+        if str(path) and "\0" not in str(path):
+            return path
+        raise ParameterError(name, value, "must be a non-empty path without NUL characters")
+    raise ParameterTypeError(
+        name, value, f"must be a path (str or os.PathLike), got {_type_name(value)}"
+    )
+
+
+def require_finite_array(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``value`` as a new float array of exactly ``shape`` with finite entries.
+
+    Raises
+    ------
+    ParameterTypeError
+        It is not numeric (strings, objects, booleans).
+    ParameterError
+        It has another shape, or NaN or infinite entries.
+    """
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raw = np.asarray(None)
+    if raw.dtype.kind not in "iuf":
+        raise ParameterTypeError(
+            name, value, f"must be a numeric array of shape {shape}, got dtype {raw.dtype}"
+        )
+    arr = np.array(raw, dtype=float)
+    if arr.shape != shape:
+        raise ParameterError(name, value, f"must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr)).tolist()
+        raise ParameterError(name, value, f"has NaN or infinite entries at {bad[:8]}")
+    return arr
