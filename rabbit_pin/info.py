@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from .conventions import pinned_configuration
-from .model import Biped
+from .model import Biped, body_name
 
 
 @dataclass(frozen=True)
@@ -52,16 +52,7 @@ def body_infos(biped: Biped) -> list[BodyInfo]:
         lengths[leg.knee_joint] = leg.tibia_length
     bodies = []
     for j in range(1, model.njoints):
-        name = next(
-            (
-                f.name
-                for f in model.frames
-                if f.parentJoint == j
-                and f.type == pin.FrameType.BODY
-                and model.frames[f.parentFrame].type == pin.FrameType.JOINT
-            ),
-            model.names[j],
-        )
+        name = body_name(model, j)
         inertia = model.inertias[j]
         bodies.append(
             BodyInfo(

@@ -11,11 +11,15 @@ space) lives in the workspaces of :mod:`rabbit_pin.dynamics`.
 
 from __future__ import annotations
 
+import hashlib
+import logging
+import math
 import os
 import re
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
+import xml.parsers.expat
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -27,13 +31,53 @@ import pinocchio as pin
 
 from .exceptions import InertialParameterError, NotAPlanarBipedError, URDFError
 from .resources import urdf_path
+from .validation import require_path
 
 #: Standard gravity used by every model [m/s²].
 GRAVITY = 9.81
 
-_UNSAFE_XML = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+#: Largest URDF file read [bytes]: 10 MiB. The largest of the 69 URDFs of
+#: example-robot-data (tiago_dual) is 0.2 MB; the size is checked before the file is read.
+MAX_URDF_BYTES = 10 * 2**20
+#: Deepest element nesting accepted. A URDF nests robot > link > visual > geometry > mesh
+#: (5); extension elements add a few. urdfdom's parser (TinyXML2) stops at 500.
+MAX_XML_DEPTH = 64
+#: Range of the mass of any one body [kg]. Outside it the URDF is in the wrong units (or
+#: absurd): a walking robot's link weighs neither a milligram nor a thousand tonnes.
+BODY_MASS_RANGE = (1e-6, 1e6)
+#: Largest condition number of the joint-space mass matrix at ``q = 0`` (floating base
+#: included). An acceleration solved with it loses ``log10(cond)`` of the 16 digits of a
+#: double; at 1e8 half are left, the least that the simulator's tolerance (1e-10 on the
+#: state) and the controller need. RABBIT's is 2.7e2, the Westervelt example's 1.1e2.
+MAX_MASS_MATRIX_CONDITION = 1e8
+
 _AXIS_TOL = 1e-9
 _STRAIGHT_TOL = 1e-6
+_REFUSED_DECLARATION = (
+    "contains a DOCTYPE or ENTITY declaration; XML entity expansion is refused, "
+    "remove the declaration"
+)
+#: The numeric attributes that urdfdom parses inside <link> and <joint>: (tag, attribute)
+#: -> number of values.
+_NUMERIC_ATTRIBUTES: dict[tuple[str, str], int] = {
+    **{("origin", a): 3 for a in ("xyz", "rpy")},
+    ("axis", "xyz"): 3,
+    ("mass", "value"): 1,
+    **{("inertia", a): 1 for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    **{("limit", a): 1 for a in ("lower", "upper", "effort", "velocity")},
+    **{("dynamics", a): 1 for a in ("damping", "friction")},
+    **{
+        ("safety_controller", a): 1
+        for a in ("soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity")
+    },
+    **{("calibration", a): 1 for a in ("rising", "falling")},
+    **{("mimic", a): 1 for a in ("multiplier", "offset")},
+    ("box", "size"): 3,
+    **{("cylinder", a): 1 for a in ("radius", "length")},
+    ("sphere", "radius"): 1,
+    ("mesh", "scale"): 3,
+    ("color", "rgba"): 4,
+}
 
 
 @dataclass(frozen=True)
@@ -103,6 +147,9 @@ class Biped:
         Sum of all link masses [kg].
     gravity
         Gravity magnitude [m/s²], along −z.
+    urdf_sha256
+        SHA-256 (hex) of the URDF file's bytes as they were read: the identity of the robot
+        that walk records carry (see :func:`rabbit_pin.sim.result.load_record_robot`).
     """
 
     name: str
@@ -113,6 +160,7 @@ class Biped:
     torso_name: str
     total_mass: float
     gravity: float = GRAVITY
+    urdf_sha256: str = ""
 
     @property
     def nq(self) -> int:
@@ -142,28 +190,135 @@ class Biped:
         return self.model.createData()
 
 
-def _read_safely(path: Path) -> str:
+@dataclass(frozen=True)
+class _URDFText:
+    """A URDF file read with its checks passed: the text, its hash and its element tree."""
+
+    text: str
+    sha256: str
+    root: ET.Element
+
+
+class _Refused(Exception):
+    """Raised inside the expat handlers to stop the parse."""
+
+
+def _check_xml(text: str) -> None:
+    """Parse once with expat, refusing a DOCTYPE or ENTITY declaration and deep nesting.
+
+    Comments, CDATA and processing instructions are not declarations: a comment that says
+    ``<!DOCTYPE robot>`` is text. The parse stops at the first declaration, before any
+    entity is defined or expanded.
+    """
+    parser = xml.parsers.expat.ParserCreate()
+    depth = [0]
+
+    def declaration(*_: Any) -> None:
+        raise _Refused(_REFUSED_DECLARATION)
+
+    def start(*_: Any) -> None:
+        depth[0] += 1
+        if depth[0] > MAX_XML_DEPTH:
+            raise _Refused(
+                f"elements are nested more than {MAX_XML_DEPTH} deep (line "
+                f"{parser.CurrentLineNumber}); a URDF needs about 5 levels"
+            )
+
+    def end(*_: Any) -> None:
+        depth[0] -= 1
+
+    parser.StartDoctypeDeclHandler = declaration
+    parser.EntityDeclHandler = declaration
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.Parse(text, True)
+
+
+def _read_safely(path: Path) -> _URDFText:
     if not path.exists():
         raise URDFError(str(path), "file not found; give the path of an existing .urdf file")
     if not path.is_file():
         raise URDFError(str(path), "not a regular file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise URDFError(str(path), f"cannot be read as UTF-8 text ({exc})") from None
-    if _UNSAFE_XML.search(text):
-        raise URDFError(
-            str(path),
-            "contains a DOCTYPE or ENTITY declaration; XML entity expansion is refused, "
-            "remove the declaration",
-        )
+        size = path.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise URDFError(str(path), _too_big(size))
+        with open(path, "rb") as f:
+            data = f.read(MAX_URDF_BYTES + 1)
+    except OSError as exc:
+        raise URDFError(str(path), f"cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_URDF_BYTES:  # it grew since the size was checked
+        raise URDFError(str(path), _too_big(len(data)))
     try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise URDFError(str(path), f"cannot be read as UTF-8 text ({exc})") from None
+    try:
+        _check_xml(text)
         root = ET.fromstring(text)
-    except ET.ParseError as exc:
+    except _Refused as exc:
+        raise URDFError(str(path), str(exc)) from None
+    except (ET.ParseError, xml.parsers.expat.ExpatError) as exc:
         raise URDFError(str(path), f"malformed XML ({exc})") from None
     if root.tag != "robot":
         raise URDFError(str(path), f"root element is <{root.tag}>, a URDF needs <robot>")
-    return text
+    _check_numbers(path, root)
+    return _URDFText(text=text, sha256=hashlib.sha256(data).hexdigest(), root=root)
+
+
+def _too_big(size: int) -> str:
+    return (
+        f"the file has {size} bytes, more than the {MAX_URDF_BYTES} (10 MiB) a URDF may have; "
+        "remove what the robot does not need (comments, unused links)"
+    )
+
+
+def _check_numbers(path: Path, root: ET.Element) -> None:
+    """Every numeric attribute of the links and joints is the right count of finite numbers.
+
+    This is checked before any other parser sees the file: urdfdom prints its own errors
+    for a bad number (several lines on the process's stderr) and may go on without it.
+    """
+    for kind in ("link", "joint"):
+        for owner in root.iter(kind):
+            for element in owner.iter():
+                for attribute, raw in element.attrib.items():
+                    count = _NUMERIC_ATTRIBUTES.get((element.tag, attribute))
+                    if count is None:
+                        continue
+                    try:
+                        values = [float(x) for x in raw.split()]
+                    except ValueError:
+                        values = []
+                    if len(values) == count and all(math.isfinite(x) for x in values):
+                        continue
+                    name = owner.get("name", "?")
+                    wants = "a finite number" if count == 1 else f"{count} finite numbers"
+                    what = f"<{element.tag} {attribute}={raw[:40]!r}> must be {wants}"
+                    if element.tag in ("mass", "inertia"):
+                        raise InertialParameterError(name, what)
+                    raise URDFError(str(path), f"{kind} {name!r}: {what}")
+
+
+@contextmanager
+def _python_logs_captured(name: str) -> Iterator[list[str]]:
+    """Collect what the logger ``name`` says while the block runs, instead of printing it."""
+    logger = logging.getLogger(name)
+    messages: list[str] = []
+
+    class _Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            messages.append(record.getMessage())
+
+    handler = _Collect()
+    saved = logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield messages
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = saved
 
 
 def _parse_with_yourdfpy(path: Path, text: str) -> Any:
@@ -171,16 +326,22 @@ def _parse_with_yourdfpy(path: Path, text: str) -> Any:
 
     import yourdfpy
 
-    try:
-        # bytes, not str: lxml refuses str input that carries an encoding declaration
-        return yourdfpy.URDF.load(
-            io.BytesIO(text.encode("utf-8")),
-            build_scene_graph=False,
-            load_meshes=False,
-            mesh_dir=str(path.parent),
-        )
-    except Exception as exc:  # yourdfpy raises many types; all mean "rejected"
-        raise URDFError(str(path), f"rejected by yourdfpy ({type(exc).__name__}: {exc})") from None
+    # yourdfpy logs what lxml says; its messages are not passed on (the loader's own
+    # checks speak for the file), and a rejection carries the last of them
+    with _python_logs_captured("yourdfpy") as logged:
+        try:
+            # bytes, not str: lxml refuses str input that carries an encoding declaration
+            return yourdfpy.URDF.load(
+                io.BytesIO(text.encode("utf-8")),
+                build_scene_graph=False,
+                load_meshes=False,
+                mesh_dir=str(path.parent),
+            )
+        except Exception as exc:  # yourdfpy raises many types; all mean "rejected"
+            said = f"; {logged[-1]}" if logged else ""
+            raise URDFError(
+                str(path), f"rejected by yourdfpy ({type(exc).__name__}: {exc}{said})"
+            ) from None
 
 
 def _check_link_inertials(robot: Any) -> None:
@@ -237,7 +398,8 @@ def _native_stderr_captured() -> Iterator[list[str]]:
             captured.append(tmp.read().decode("utf-8", errors="replace"))
 
 
-def _build_model(path: Path, text: str) -> pin.Model:
+def _build_model(path: Path, text: str) -> tuple[pin.Model, str]:
+    """Build the Pinocchio model; return it with what urdfdom printed (its warnings)."""
     failure: Exception | None = None
     with _native_stderr_captured() as console:
         try:
@@ -250,9 +412,7 @@ def _build_model(path: Path, text: str) -> pin.Model:
         detail = detail.removeprefix("Error: ").strip()
         reason = f"{str(failure).rstrip('.')}: {detail}" if detail else str(failure)
         raise URDFError(str(path), f"rejected by Pinocchio ({reason})") from None
-    if printed:
-        sys.stderr.write(printed)  # warnings of a successful parse are passed on
-    return model
+    return model, printed
 
 
 def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
@@ -386,10 +546,27 @@ def _identify_legs(model: pin.Model, path: Path) -> tuple[Leg, Leg]:
     return a, b
 
 
+def body_name(model: pin.Model, joint: int) -> str:
+    """Link name of the rigid body moved by ``joint`` (fixed child links merged into it).
+
+    The name of the joint itself when no body frame hangs directly from its joint frame.
+    """
+    return next(
+        (
+            f.name
+            for f in model.frames
+            if f.parentJoint == joint
+            and f.type == pin.FrameType.BODY
+            and model.frames[f.parentFrame].type == pin.FrameType.JOINT
+        ),
+        model.names[joint],
+    )
+
+
 def _check_bodies(model: pin.Model) -> None:
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
-        name = model.names[j]
+        name = body_name(model, j)
         if inertia.mass <= 0.0:
             raise InertialParameterError(
                 name, f"the body moved by this joint has mass {inertia.mass} kg"
@@ -399,6 +576,34 @@ def _check_bodies(model: pin.Model) -> None:
             raise InertialParameterError(
                 name, f"the body moved by this joint has a non-positive-definite inertia {eig}"
             )
+        low, high = BODY_MASS_RANGE
+        if not low <= inertia.mass <= high:
+            raise InertialParameterError(
+                name,
+                f"the body has mass {inertia.mass:.3g} kg (with its fixed links), outside "
+                f"[{low:g}, {high:g}] kg; check the URDF's units (masses in kg)",
+            )
+
+
+def _check_conditioning(model: pin.Model) -> None:
+    """Refuse masses and inertias that double precision cannot resolve together."""
+    data = model.createData()
+    M = pin.crba(model, data, pin.neutral(model))
+    M = np.triu(M) + np.triu(M, 1).T
+    eig = np.linalg.eigvalsh(M)
+    cond = eig[-1] / eig[0] if eig[0] > 0.0 else math.inf
+    if not cond <= MAX_MASS_MATRIX_CONDITION:
+        masses = ", ".join(
+            f"{body_name(model, j)} {model.inertias[j].mass:.3g} kg "
+            f"{model.inertias[j].inertia[1, 1]:.3g} kg m^2"
+            for j in range(1, model.njoints)
+        )
+        raise InertialParameterError(
+            None,
+            f"the mass matrix at q = 0 has condition number {cond:.3g}, more than "
+            f"{MAX_MASS_MATRIX_CONDITION:g}: the masses and inertias differ by too much for "
+            f"double precision (bodies: {masses}); check the URDF's inertial values",
+        )
 
 
 def load_biped(urdf: str | Path | None = None) -> Biped:
@@ -407,7 +612,8 @@ def load_biped(urdf: str | Path | None = None) -> Biped:
     Parameters
     ----------
     urdf
-        Path of the URDF file. ``None`` loads the built-in RABBIT.
+        Path of the URDF file (``str`` or ``os.PathLike``), at most :data:`MAX_URDF_BYTES`.
+        ``None`` loads the built-in RABBIT.
 
     Returns
     -------
@@ -417,21 +623,28 @@ def load_biped(urdf: str | Path | None = None) -> Biped:
 
     Raises
     ------
+    ParameterTypeError
+        ``urdf`` is not a path.
     URDFError
-        Missing file, malformed XML, an entity declaration, or a parser rejection.
+        Missing or too large a file, malformed XML, an entity declaration, nesting deeper
+        than :data:`MAX_XML_DEPTH`, a numeric attribute that is not finite, or a parser
+        rejection.
     NotAPlanarBipedError
         The tree is not two hip–knee–foot chains of revolute joints about ±y.
     InertialParameterError
-        A non-positive mass or a non-positive-definite inertia.
+        A mass or inertia that is not finite, not positive, a body mass outside
+        :data:`BODY_MASS_RANGE`, or a mass matrix whose condition number exceeds
+        :data:`MAX_MASS_MATRIX_CONDITION`.
     """
-    path = Path(urdf).expanduser().resolve() if urdf is not None else urdf_path()
-    text = _read_safely(path)
-    robot = _parse_with_yourdfpy(path, text)
-    model = _build_model(path, text)
+    path = require_path(urdf, "urdf").expanduser().resolve() if urdf is not None else urdf_path()
+    read = _read_safely(path)
+    robot = _parse_with_yourdfpy(path, read.text)
+    model, warnings = _build_model(path, read.text)
     # structure first: a non-biped is reported as such, not for a massless dummy link
     legs = _identify_legs(model, path)
     _check_link_inertials(robot)
     _check_bodies(model)
+    _check_conditioning(model)
     torso_frame = next(
         (
             i
@@ -443,6 +656,8 @@ def load_biped(urdf: str | Path | None = None) -> Biped:
     if torso_frame < 0:
         raise NotAPlanarBipedError("no torso body attached to the floating base")
     total_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
+    if warnings:
+        sys.stderr.write(warnings)  # urdfdom's warnings of a model that passed every check
     return Biped(
         name=model.name,
         urdf=path,
@@ -451,4 +666,5 @@ def load_biped(urdf: str | Path | None = None) -> Biped:
         torso_frame=torso_frame,
         torso_name=model.frames[torso_frame].name,
         total_mass=total_mass,
+        urdf_sha256=read.sha256,
     )
