@@ -2,29 +2,66 @@
 
 A :class:`WalkResult` is written to a single ``.npz`` file by :meth:`WalkResult.save` and
 read back by :func:`load_result`, bit for bit. The file holds only numeric arrays and
-one JSON string (``metadata``); it is read with ``allow_pickle=False``.
+one JSON string (``metadata``).
+
+A record file is untrusted input. :func:`load_result` reads only the entries it knows,
+and checks each one's declared size, dtype and shape from the zip directory and the
+``.npy`` header *before* reading its data; object dtypes (pickles) are never read. The
+metadata is checked field by field. Every bound is a module constant below.
+
+The record names its robot by the path *and* the SHA-256 of the URDF's bytes
+(``metadata["urdf_sha256"]``); :func:`load_record_robot` loads that robot and refuses
+another one.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import struct
 import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, cast
+from typing import IO, Any, cast
 
 import numpy as np
 
-from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.exceptions import (
+    ParameterError,
+    RabbitPinError,
+    ResultFileError,
+    RobotMismatchError,
+    short_repr,
+)
+from rabbit_pin.model import MAX_URDF_BYTES, Biped, load_biped
+from rabbit_pin.resources import shipped_urdfs, urdf_path
+from rabbit_pin.validation import require_int, require_number, require_path
 
-from .failure import Failure
+from .failure import FAILURE_KINDS, Failure
 from .options import SimulationOptions
 
 #: ``format`` tag of the metadata; a file without it is not a walk record.
 FORMAT = "rabbit-pin-walk"
-#: Version of the file layout.
-FORMAT_VERSION = 1
+#: Version of the file layout. Version 2 names the robot by the SHA-256 of its URDF;
+#: version 1 records (without it) are refused: re-run the walk to record it again.
+FORMAT_VERSION = 2
+
+#: Largest record file read, and largest total of its entries [bytes]: 256 MiB.
+MAX_RECORD_BYTES = 256 * 2**20
+#: Most samples (rows of ``time``) and most step records a record may have. The
+#: paper's 10-step walk has 2 863 samples (240 per simulated second); the longest walk
+#: that ``rabbit_pin.app.walk`` runs (600 s) at its finest sampling has about 240 000.
+#: 500 000 samples are 190 MB of arrays.
+MAX_RECORD_SAMPLES = 500_000
+#: Longest metadata JSON [characters]; a record's is about 1 000.
+MAX_METADATA_CHARS = 2**20
+#: Most members of the zip archive, and largest central directory [bytes]; a record has
+#: 34 members and a 2.2 kB directory.
+_MAX_MEMBERS = 256
+_MAX_DIRECTORY_BYTES = 2**20
+_STOP_REASONS = ("duration", "max_steps", "failure")
 
 #: The sampled arrays of a :class:`WalkResult`, with their trailing shapes.
 SAMPLED_ARRAYS: dict[str, tuple[int, ...]] = {
@@ -227,7 +264,7 @@ class WalkResult:
             if n is None:
                 n = arr.shape[0] if arr.ndim else 0
             if arr.shape != (n, *trailing):
-                raise ValueError(f"{name} has shape {arr.shape}, expected {(n, *trailing)}")
+                raise ParameterError(name, arr.shape, f"expected shape {(n, *trailing)}")
             object.__setattr__(self, name, _frozen(arr))
         td = np.asarray(self.touchdowns, dtype=float).reshape(-1, 4)
         object.__setattr__(self, "touchdowns", _frozen(td))
@@ -287,7 +324,22 @@ class WalkResult:
         """Write the record to ``path`` (``.npz``; the name is used as given).
 
         Every array is stored as is, the steps as stacked arrays, the rest as a JSON string.
+
+        Raises
+        ------
+        ResultFileError
+            The record is one that :func:`load_result` would refuse: more than
+            :data:`MAX_RECORD_SAMPLES` samples or steps, metadata without the fields that
+            name the robot, or metadata longer than :data:`MAX_METADATA_CHARS`.
         """
+        where = f"cannot save the walk record {str(path)!r}"
+        for what, count in (("samples", self.time.shape[0]), ("step records", len(self.steps))):
+            if count > MAX_RECORD_SAMPLES:
+                raise ResultFileError(
+                    f"{where}: it has {count} {what}, more than the {MAX_RECORD_SAMPLES} "
+                    "a record may have"
+                )
+        _check_metadata(self.metadata, where)
         arrays: dict[str, np.ndarray] = {name: getattr(self, name) for name in SAMPLED_ARRAYS}
         arrays["touchdowns"] = self.touchdowns
         n = len(self.steps)
@@ -306,11 +358,7 @@ class WalkResult:
             arrays[f"steps_{name}"] = stacked
             arrays[f"steps_{name}_present"] = present
         for name in _STEP_SCALARS:
-            dtype: type = float
-            if name in ("index", "stance_leg"):
-                dtype = np.int64
-            elif name == "torque_saturated":
-                dtype = bool
+            dtype = _DTYPE[RECORD_ENTRIES[f"steps_{name}"].kind]
             arrays[f"steps_{name}"] = np.array([getattr(s, name) for s in self.steps], dtype=dtype)
         meta = {
             "format": FORMAT,
@@ -319,7 +367,13 @@ class WalkResult:
             "failure": None if self.failure is None else self.failure.to_dict(),
             "n_steps_records": n,
         }
-        arrays["metadata"] = np.array(json.dumps(meta))
+        text = json.dumps(meta)
+        if len(text) > MAX_METADATA_CHARS:
+            raise ResultFileError(
+                f"{where}: its metadata has {len(text)} characters, more than the "
+                f"{MAX_METADATA_CHARS} a record may have"
+            )
+        arrays["metadata"] = np.array(text)
         with open(Path(path), "wb") as f:
             cast(Any, np.savez)(f, **arrays)
 
@@ -358,40 +412,317 @@ def _json_clean(value: Any) -> Any:
     return value
 
 
-def load_result(path: str | Path) -> WalkResult:
-    """Read a record written by :meth:`WalkResult.save`.
+# --- reading an untrusted record ----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """What a record's entry must be: dtype kind, trailing shape, and what its rows count."""
+
+    kind: str  # "f" float64, "i" int64, "b" bool, "U" the metadata string
+    trailing: tuple[int, ...] = ()
+    rows: str = "samples"  # "samples", "steps", "touchdowns", or "" for a 0-d entry
+
+
+def _entries() -> dict[str, _Entry]:
+    entries = {
+        name: _Entry("i" if name == "stance_leg" else "f", trailing)
+        for name, trailing in SAMPLED_ARRAYS.items()
+    }
+    entries["touchdowns"] = _Entry("f", (4,), "touchdowns")
+    entries["steps_z_post_impact_start"] = _Entry("f", (10,), "steps")
+    for name in _STEP_OPTIONAL:
+        entries[f"steps_{name}"] = _Entry("f", (_STEP_OPTIONAL_SIZE[name],), "steps")
+        entries[f"steps_{name}_present"] = _Entry("b", (), "steps")
+    for name in _STEP_SCALARS:
+        kind = {"index": "i", "stance_leg": "i", "torque_saturated": "b"}.get(name, "f")
+        entries[f"steps_{name}"] = _Entry(kind, (), "steps")
+    entries["metadata"] = _Entry("U", (), "")
+    return entries
+
+
+#: Every entry of a record file, and what it must be. Other entries are not read.
+RECORD_ENTRIES: dict[str, _Entry] = _entries()
+_ITEMSIZE = {"f": 8, "i": 8, "b": 1}
+_DTYPE: dict[str, type] = {"f": np.float64, "i": np.int64, "b": np.bool_}
+
+
+class _Damaged(Exception):
+    """A record entry or field is not what it must be (turned into a ResultFileError)."""
+
+
+class _Old(Exception):
+    """A walk record of a format version this code does not read (the whole reason)."""
+
+
+def _check_zip_directory(f: IO[bytes]) -> None:
+    """Refuse an archive with too many members, or too large a directory, before parsing it.
+
+    Reads the end-of-central-directory record (the last 22 bytes, plus up to 64 KiB of
+    archive comment) so that ``zipfile`` never parses a directory of a million members.
+    """
+    f.seek(0, 2)
+    size = f.tell()
+    tail_size = min(size, 22 + 65535)
+    f.seek(size - tail_size)
+    tail = f.read(tail_size)
+    at = tail.rfind(b"PK\x05\x06")
+    if at < 0 or len(tail) - at < 22:
+        raise _Damaged("not a zip archive (no end-of-directory record)")
+    _, _, _, _, members, directory, _, _ = struct.unpack("<4s4H2LH", tail[at : at + 22])
+    if members > _MAX_MEMBERS or directory > _MAX_DIRECTORY_BYTES:
+        raise _Damaged(
+            f"the archive has {members} members and a {directory}-byte directory; a walk "
+            f"record has at most {_MAX_MEMBERS} members and a {_MAX_DIRECTORY_BYTES}-byte "
+            "directory"
+        )
+    f.seek(0)
+
+
+def _read_header(f: IO[bytes], name: str) -> tuple[tuple[int, ...], bool, np.dtype[Any]]:
+    try:
+        version = np.lib.format.read_magic(f)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+        else:
+            raise _Damaged(f"entry {name!r}: .npy format version {version} is not read")
+    except (ValueError, SyntaxError, OSError, EOFError) as exc:
+        raise _Damaged(f"entry {name!r}: no valid .npy header ({_one_line(exc)})") from None
+    return tuple(int(n) for n in shape), bool(fortran), dtype
+
+
+def _check_dtype(name: str, entry: _Entry, dtype: np.dtype[Any]) -> None:
+    plain = not dtype.hasobject and dtype.fields is None and dtype.subdtype is None
+    if not plain or dtype.kind != entry.kind:
+        wanted = {"f": "float64", "i": "int64", "b": "bool", "U": "a unicode string"}
+        raise _Damaged(
+            f"entry {name!r} has dtype {dtype.str}, expected {wanted[entry.kind]}"
+            + (" (object arrays and pickles are never read)" if dtype.hasobject else "")
+        )
+    if entry.kind in _ITEMSIZE and dtype.itemsize != _ITEMSIZE[entry.kind]:
+        raise _Damaged(f"entry {name!r} has dtype {dtype.str}, expected {entry.kind}8")
+    if entry.kind == "U" and dtype.itemsize > 4 * MAX_METADATA_CHARS:
+        raise _Damaged(
+            f"entry {name!r} has {dtype.itemsize // 4} characters, more than the "
+            f"{MAX_METADATA_CHARS} a record's metadata may have"
+        )
+
+
+def _check_shape(name: str, entry: _Entry, shape: tuple[int, ...]) -> None:
+    wanted = () if not entry.rows else ("n", *entry.trailing)
+    if len(shape) != len(wanted) or shape[1:] != entry.trailing:
+        raise _Damaged(f"entry {name!r} has shape {shape}, expected {wanted}".replace("'", ""))
+    if shape and shape[0] > MAX_RECORD_SAMPLES:
+        raise _Damaged(
+            f"entry {name!r} has {shape[0]} rows, more than the {MAX_RECORD_SAMPLES} a "
+            "record may have"
+        )
+
+
+def _read_entry(archive: zipfile.ZipFile, info: zipfile.ZipInfo, name: str) -> np.ndarray:
+    """Read one known entry, its header checked before any of its data is read."""
+    entry = RECORD_ENTRIES[name]
+    with archive.open(info) as f:
+        shape, fortran, dtype = _read_header(f, name)
+        _check_dtype(name, entry, dtype)
+        _check_shape(name, entry, shape)
+        nbytes = math.prod(shape) * dtype.itemsize
+        if info.file_size != f.tell() + nbytes:
+            raise _Damaged(
+                f"entry {name!r} holds {info.file_size} bytes, but its header describes "
+                f"{f.tell() + nbytes}"
+            )
+        data = f.read(nbytes)
+    if len(data) != nbytes:
+        raise _Damaged(f"entry {name!r} is truncated ({len(data)} of {nbytes} bytes)")
+    arr = np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    return arr.astype(dtype.newbyteorder("="))
+
+
+def _read_entries(p: Path) -> dict[str, np.ndarray]:
+    with open(p, "rb") as f:
+        _check_zip_directory(f)
+        with zipfile.ZipFile(f) as archive:
+            infos = {info.filename: info for info in archive.infolist()}
+            missing = [n for n in RECORD_ENTRIES if f"{n}.npy" not in infos]
+            if "metadata" in missing:
+                raise _Damaged("it has no metadata entry")
+            if missing:
+                raise _Damaged(f"missing entries {', '.join(missing[:4])}")
+            declared = sum(infos[f"{n}.npy"].file_size for n in RECORD_ENTRIES)
+            if declared > MAX_RECORD_BYTES:
+                raise _Damaged(
+                    f"its entries hold {declared} bytes, more than the {MAX_RECORD_BYTES} a "
+                    "record may have"
+                )
+            return {n: _read_entry(archive, infos[f"{n}.npy"], n) for n in RECORD_ENTRIES}
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())[:200] or type(exc).__name__
+
+
+def _field(container: dict[str, Any], key: str, where: str) -> Any:
+    if key not in container:
+        raise _Damaged(f"{where} has no field {key!r}")
+    return container[key]
+
+
+def _check_string(value: Any, name: str, limit: int = 4096) -> str:
+    if not isinstance(value, str) or not value or len(value) > limit:
+        raise _Damaged(f"{name} must be a non-empty string of at most {limit} characters")
+    return value
+
+
+def _check_sha256(value: Any, name: str) -> str:
+    ok = isinstance(value, str) and len(value) == 64
+    if not ok or any(c not in "0123456789abcdef" for c in value):
+        raise _Damaged(f"{name} must be 64 lowercase hexadecimal digits (a SHA-256)")
+    return cast(str, value)
+
+
+def _check_metadata(metadata: Any, where: str) -> None:
+    """Check the walk's metadata field by field (used by both ``save`` and ``load_result``).
 
     Raises
     ------
     ResultFileError
-        The file is missing, unreadable, or not a rabbit-pin walk record.
+        ``where`` followed by the field that is missing or wrong.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ResultFileError(f"walk record {str(p)!r} not found")
     try:
-        with np.load(p, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ResultFileError(
-            f"{str(p)!r} is not a rabbit-pin walk record (cannot read it as .npz: "
-            f"{type(exc).__name__})"
-        ) from None
+        _check_metadata_fields(metadata)
+    except (_Damaged, RabbitPinError, TypeError) as exc:
+        raise ResultFileError(f"{where}: {_one_line(exc)}") from None
+
+
+def _check_metadata_fields(metadata: Any) -> None:
+    if not isinstance(metadata, dict):
+        raise _Damaged(f"metadata must be an object, got {type(metadata).__name__}")
+    m = "metadata"
+    _check_string(_field(metadata, "urdf", m), "metadata.urdf")
+    _check_sha256(_field(metadata, "urdf_sha256", m), "metadata.urdf_sha256")
+    _check_string(_field(metadata, "robot", m), "metadata.robot", 256)
+    _check_string(_field(metadata, "controller", m), "metadata.controller", 256)
+    _check_string(_field(metadata, "rabbit_pin_version", m), "metadata.rabbit_pin_version", 64)
+    options = _field(metadata, "options", m)
+    if not isinstance(options, dict):
+        raise _Damaged("metadata.options must be an object")
+    SimulationOptions.from_dict(options)
+    require_number(_field(metadata, "sample_time", m), "metadata.sample_time", positive=True)
+    require_number(_field(metadata, "duration", m), "metadata.duration", positive=True)
+    require_number(_field(metadata, "initial_foot_x", m), "metadata.initial_foot_x")
+    max_steps = _field(metadata, "max_steps", m)
+    if max_steps is not None:
+        require_int(max_steps, "metadata.max_steps", minimum=1)
+    require_int(
+        _field(metadata, "initial_stance", m), "metadata.initial_stance", minimum=0, maximum=1
+    )
+    if _field(metadata, "stop_reason", m) not in _STOP_REASONS:
+        raise _Damaged(f"metadata.stop_reason must be one of {_STOP_REASONS}")
+
+
+def _check_failure(failure: Any) -> Failure | None:
+    if failure is None:
+        return None
+    if not isinstance(failure, dict) or set(failure) != {"kind", "time", "step", "message"}:
+        raise _Damaged("failure must be null or an object with kind, time, step and message")
+    if failure["kind"] not in FAILURE_KINDS:
+        raise _Damaged(f"failure.kind must be one of {FAILURE_KINDS}")
+    require_number(failure["time"], "failure.time")
+    require_int(failure["step"], "failure.step", minimum=0)
+    _check_string(failure["message"], "failure.message", 10_000)
+    return Failure(**failure)
+
+
+def _read_meta(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     try:
         meta = json.loads(str(arrays["metadata"][()]))
-    except (KeyError, ValueError, TypeError):
-        raise ResultFileError(
-            f"{str(p)!r} is not a rabbit-pin walk record (no readable metadata)"
-        ) from None
+    except (ValueError, RecursionError):
+        raise _Damaged("its metadata is not valid JSON") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise ResultFileError(f"{str(p)!r} is not a rabbit-pin walk record (wrong format tag)")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise ResultFileError(
-            f"{str(p)!r}: walk record version {meta.get('format_version')!r} is not supported "
-            f"(this is version {FORMAT_VERSION})"
+        raise _Damaged(f"its metadata has no format tag {FORMAT!r}")
+    version = meta.get("format_version")
+    if version == 1:
+        raise _Old(
+            "is a version 1 walk record, which does not name its robot by the SHA-256 of "
+            f"its URDF; this rabbit-pin reads version {FORMAT_VERSION}: run the walk again "
+            "with --save (or WalkResult.save)"
         )
+    if version != FORMAT_VERSION:
+        raise _Old(
+            f"is a walk record of version {short_repr(version)}; this rabbit-pin reads "
+            f"version {FORMAT_VERSION} only"
+        )
+    return meta
+
+
+def _check_values(arrays: dict[str, np.ndarray], n_steps: int) -> None:
+    """Row counts agree across entries; times, legs and indices are what a walk records."""
+    rows = {"samples": arrays["time"].shape[0], "steps": n_steps}
+    for name, entry in RECORD_ENTRIES.items():
+        if entry.rows in rows and arrays[name].shape[0] != rows[entry.rows]:
+            raise _Damaged(
+                f"entry {name!r} has {arrays[name].shape[0]} rows, expected {rows[entry.rows]}"
+            )
+    if rows["samples"] == 0:
+        raise _Damaged("it has no samples")
+    if arrays["touchdowns"].shape[0] > n_steps:
+        raise _Damaged("it has more touchdowns than steps")
+    time = arrays["time"]
+    if not np.all(np.isfinite(time)) or np.any(np.diff(time) < 0.0):
+        raise _Damaged("entry 'time' is not finite and non-decreasing")
+    legs = (arrays["stance_leg"], arrays["steps_stance_leg"], arrays["touchdowns"][:, 1])
+    if not all(np.all((leg == 0) | (leg == 1)) for leg in legs):
+        raise _Damaged("a stance or touchdown leg index is not 0 or 1")
+    if not np.array_equal(arrays["steps_index"], np.arange(n_steps)):
+        raise _Damaged("entry 'steps_index' is not 0, 1, 2, ...")
+
+
+def load_result(path: str | Path) -> WalkResult:
+    """Read a record written by :meth:`WalkResult.save`, trusting nothing in the file.
+
+    Only the entries of :data:`RECORD_ENTRIES` are read; each one's size, dtype and shape
+    are checked from the zip directory and its ``.npy`` header before its data is read,
+    and the metadata is checked field by field.
+
+    Parameters
+    ----------
+    path
+        The ``.npz`` file (``str`` or ``os.PathLike``).
+
+    Raises
+    ------
+    ParameterTypeError
+        ``path`` is not a path.
+    ResultFileError
+        The file is missing, unreadable, larger than :data:`MAX_RECORD_BYTES`, not a
+        rabbit-pin walk record, of another format version, or damaged: the message names
+        the entry or field at fault.
+    """
+    p = require_path(path, "path")
+    if not p.is_file():
+        raise ResultFileError(f"walk record {str(p)!r} not found")
+    stage = "is not a rabbit-pin walk record"
     try:
-        n = int(meta["n_steps_records"])
+        size = p.stat().st_size
+        if size > MAX_RECORD_BYTES:
+            raise _Damaged(
+                f"the file has {size} bytes, more than the {MAX_RECORD_BYTES} a record may have"
+            )
+        arrays = _read_entries(p)
+        meta = _read_meta(arrays)
+        stage = "is a damaged walk record"
+        n = require_int(
+            _field(meta, "n_steps_records", "the record"),
+            "n_steps_records",
+            minimum=0,
+            maximum=MAX_RECORD_SAMPLES,
+        )
+        _check_values(arrays, n)
+        _check_metadata_fields(_field(meta, "metadata", "the record"))
+        failure = _check_failure(_field(meta, "failure", "the record"))
         steps = []
         for i in range(n):
             kw: dict[str, Any] = {}
@@ -402,7 +733,6 @@ def load_result(path: str | Path) -> WalkResult:
                 present = bool(arrays[f"steps_{name}_present"][i])
                 kw[name] = arrays[f"steps_{name}"][i] if present else None
             steps.append(StepRecord(**kw))
-        failure = None if meta["failure"] is None else Failure(**meta["failure"])
         return WalkResult(
             **{name: arrays[name] for name in SAMPLED_ARRAYS},
             touchdowns=arrays["touchdowns"],
@@ -410,7 +740,92 @@ def load_result(path: str | Path) -> WalkResult:
             failure=failure,
             metadata=meta["metadata"],
         )
-    except (KeyError, IndexError, TypeError, ValueError) as exc:
+    except _Old as exc:
+        raise ResultFileError(f"{str(p)!r} {exc}") from None
+    except (_Damaged, RabbitPinError, TypeError) as exc:
+        raise ResultFileError(f"{str(p)!r} {stage} ({_one_line(exc)})") from None
+    except (OSError, zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError) as exc:
         raise ResultFileError(
-            f"{str(p)!r}: damaged walk record ({type(exc).__name__}: {exc})"
+            f"{str(p)!r} {stage} (cannot read it as .npz: {type(exc).__name__}: "
+            f"{_one_line(exc)})"
         ) from None
+
+
+# --- the robot of a record ------------------------------------------------------------------
+
+
+def file_sha256(path: Path) -> str | None:
+    """SHA-256 (hex) of a URDF file's bytes, or ``None`` if it is missing or too large."""
+    try:
+        if not path.is_file() or path.stat().st_size > MAX_URDF_BYTES:
+            return None
+        with open(path, "rb") as f:
+            return hashlib.sha256(f.read(MAX_URDF_BYTES + 1)).hexdigest()
+    except OSError:
+        return None
+
+
+def load_record_robot(result: WalkResult, urdf: str | Path | None = None) -> Biped:
+    """Load the robot a walk record was made with, and refuse any other.
+
+    The record names its robot by the URDF's path and the SHA-256 of its bytes. With
+    ``urdf`` given, that file is loaded and must have the recorded SHA-256. Without it, the
+    recorded path is used; if that file is gone or has changed, a URDF shipped with
+    rabbit-pin with the recorded SHA-256 is used (the built-in robots move with the
+    installation).
+
+    Parameters
+    ----------
+    result
+        The record.
+    urdf
+        Where the robot's URDF is now; ``None`` for the recorded path.
+
+    Returns
+    -------
+    Biped
+        The robot, whose ``urdf_sha256`` is the recorded one.
+
+    Raises
+    ------
+    RobotMismatchError
+        ``urdf`` is another robot, or the recorded URDF is missing or changed and no
+        shipped URDF matches: give the URDF the walk was recorded with.
+    ResultFileError
+        The record's metadata does not name a robot.
+    """
+    _check_metadata(result.metadata, "the walk record")
+    recorded_path = str(result.metadata["urdf"])
+    recorded = str(result.metadata["urdf_sha256"])
+    if urdf is not None:
+        given = require_path(urdf, "urdf").expanduser().resolve()
+        biped = load_biped(given)  # a file that cannot be loaded says why
+        found = biped.urdf_sha256
+        if found == recorded:
+            return biped
+        raise RobotMismatchError(
+            recorded_path,
+            recorded,
+            str(given),
+            found,
+            f"the URDF {str(given)!r} (SHA-256 {found[:12]}…) is not the robot of this "
+            f"record, which was made with {recorded_path!r} (SHA-256 {recorded[:12]}…); "
+            "give the URDF the walk was recorded with",
+        )
+    now = file_sha256(Path(recorded_path))
+    if now == recorded:
+        return load_biped(recorded_path)
+    for name in shipped_urdfs():
+        if file_sha256(urdf_path(name)) == recorded:
+            return load_biped(urdf_path(name))
+    state = (
+        "is missing" if now is None else f"has changed since the walk (SHA-256 now {now[:12]}…)"
+    )
+    raise RobotMismatchError(
+        recorded_path,
+        recorded,
+        recorded_path,
+        now,
+        f"the record's robot URDF {recorded_path!r} {state}; give the URDF the walk was "
+        f"recorded with (SHA-256 {recorded[:12]}…), e.g. rabbit-pin view --urdf PATH",
+    )

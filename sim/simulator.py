@@ -649,6 +649,7 @@ def simulate(
     reason, foot_x0 = run.run(q, v, st, dur, max_steps)
     metadata = {
         "urdf": str(biped.urdf),
+        "urdf_sha256": biped.urdf_sha256,
         "robot": biped.name,
         "options": opts.to_dict(),
         "controller": name,
