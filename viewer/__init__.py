@@ -15,12 +15,16 @@ Public API
     The frame times and configurations of the animation (pure NumPy).
 :func:`screenshot_html`
     Render an HTML file to PNG with headless Chromium.
+:func:`check_drawable`
+    Check, before a walk, that its robot can be drawn (meshcat installed, meshes found).
 """
 
 from __future__ import annotations
 
+from rabbit_pin.model import Biped
+
 from .browser import find_chromium, screenshot_html
-from .frames import DEFAULT_FPS, AnimationFrames, frame_count, sample_configurations
+from .frames import DEFAULT_FPS, MAX_FRAMES, AnimationFrames, frame_count, sample_configurations
 from .html import export_html, external_urls, walk_html
 from .player import animate
 from .server import MeshcatServer
@@ -28,12 +32,14 @@ from .trajectory import CheckedTrajectory, WalkTrajectory, check_trajectory
 
 __all__ = [
     "DEFAULT_FPS",
+    "MAX_FRAMES",
     "AnimationFrames",
     "CheckedTrajectory",
     "MeshcatServer",
     "WalkTrajectory",
     "animate",
     "animation_frames",
+    "check_drawable",
     "check_trajectory",
     "export_html",
     "external_urls",
@@ -74,3 +80,26 @@ def animation_frames(
     from .frames import compute_frames
 
     return compute_frames(check_trajectory(result, nq), rate=rate, fps=fps)
+
+
+def check_drawable(biped: Biped) -> None:
+    """Check that ``biped`` can be drawn: meshcat is installed and its visuals are readable.
+
+    Call it before an expensive walk that will be shown, so that a missing mesh file is
+    reported at once rather than after the walk.
+
+    Parameters
+    ----------
+    biped
+        The loaded biped.
+
+    Raises
+    ------
+    ViewerError
+        meshcat is missing, or a ``<visual>`` element cannot be read (a missing mesh).
+    """
+    from ._meshcat import import_meshcat
+    from .geometry import visual_model
+
+    import_meshcat()
+    visual_model(biped)

@@ -29,11 +29,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.validation import require_number
 
 from .trajectory import CheckedTrajectory
 
 #: Default display rate of the animation [frames/s].
 DEFAULT_FPS = 30.0
+#: Most frames of one animation: 11 minutes at 30 frames/s, enough for the longest walk
+#: that ``rabbit_pin.app.walk`` runs (600 s) at real time. An exported page costs about
+#: 1 kB of HTML, 10 kB of memory and 0.4 ms per frame (measured), so 20 000 frames are
+#: 20 MB of HTML and 200 MB of memory at most.
+MAX_FRAMES = 20_000
 
 _FLOOR_RTOL = 1e-9
 
@@ -81,10 +87,8 @@ def check_rate(rate: float, fps: float) -> None:
     fps
         Display rate [frames/s].
     """
-    if not (np.isfinite(rate) and rate > 0.0):
-        raise ParameterError("rate", rate, "the playback factor must be positive and finite")
-    if not (np.isfinite(fps) and fps > 0.0):
-        raise ParameterError("fps", fps, "the display rate must be positive and finite [1/s]")
+    require_number(rate, "rate", "(the playback factor)", positive=True)
+    require_number(fps, "fps", "[frames/s]", positive=True)
 
 
 def frame_count(duration: float, rate: float = 1.0, fps: float = DEFAULT_FPS) -> int:
@@ -103,9 +107,24 @@ def frame_count(duration: float, rate: float = 1.0, fps: float = DEFAULT_FPS) ->
     -------
     int
         The number of frames.
+
+    Raises
+    ------
+    ParameterError
+        ``rate`` or ``fps`` is not positive and finite, ``duration`` is not finite, or
+        there would be more than :data:`MAX_FRAMES` frames.
     """
     check_rate(rate, fps)
+    duration = require_number(duration, "duration", "[s]")
     x = max(duration, 0.0) * fps / rate
+    if not x < MAX_FRAMES:  # checked before any frame is computed
+        raise ParameterError(
+            "rate",
+            rate,
+            f"the animation of {duration:.4g} s of walk at {fps:g} frames/s would have "
+            f"{x:.3g} frames, more than the {MAX_FRAMES} allowed; use a rate of at least "
+            f"{duration * fps / (MAX_FRAMES - 1):.3g}",
+        )
     return int(np.floor(x * (1.0 + _FLOOR_RTOL) + _FLOOR_RTOL)) + 1
 
 
