@@ -13,6 +13,26 @@ command line, :mod:`rabbit_pin.app.cli`, is a thin shell over this Python API::
 
 from __future__ import annotations
 
-from .walk import Walk, format_table, simulation_options, summarize, walk
+from .walk import (
+    MAX_STEPS,
+    MAX_WALK_DURATION,
+    Walk,
+    check_walk,
+    format_table,
+    simulation_options,
+    summarize,
+    time_limit,
+    walk,
+)
 
-__all__ = ["Walk", "format_table", "simulation_options", "summarize", "walk"]
+__all__ = [
+    "MAX_STEPS",
+    "MAX_WALK_DURATION",
+    "Walk",
+    "check_walk",
+    "format_table",
+    "simulation_options",
+    "summarize",
+    "time_limit",
+    "walk",
+]

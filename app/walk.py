@@ -15,13 +15,23 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.controller import ChemoriController
+from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
 from rabbit_pin.scenario import standing_start
 from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
+from rabbit_pin.sim.result import MAX_RECORD_SAMPLES
+from rabbit_pin.validation import require_biped, require_gait, require_instance, require_int
 
 #: Number of final steps over which the mean speed is measured.
 MEAN_SPEED_STEPS = 5
+#: Most steps one walk may ask for.
+MAX_STEPS = 1000
+#: Longest simulated time one walk may need [s]: its time limit is
+#: ``steps · step_time · 1.5 + 1 s`` (:func:`time_limit`). 600 s is 500 steps of the
+#: paper's gait, about 4 minutes of computing; its record stays well under
+#: :data:`~rabbit_pin.sim.result.MAX_RECORD_SAMPLES`.
+MAX_WALK_DURATION = 600.0
 
 
 @dataclass(frozen=True)
@@ -46,6 +56,66 @@ def simulation_options(gait: GaitParameters, **overrides: Any) -> SimulationOpti
     return SimulationOptions(**kw)
 
 
+def time_limit(gait: GaitParameters, steps: int) -> float:
+    """Simulated time a walk of ``steps`` steps is given: ``steps · step_time · 1.5 + 1`` [s]."""
+    return steps * gait.step_time * 1.5 + 1.0
+
+
+def check_walk(
+    gait: GaitParameters, steps: int, options: SimulationOptions | None = None
+) -> tuple[int, float]:
+    """Check that a walk is within its bounds, before any of it is computed.
+
+    Parameters
+    ----------
+    gait
+        Gait parameters.
+    steps
+        Number of steps to walk: an integer in ``[1, MAX_STEPS]``.
+    options
+        Simulator options (their ``output_step`` sets the size of the record).
+
+    Returns
+    -------
+    steps : int
+        ``steps`` as an ``int``.
+    duration : float
+        The walk's time limit [s] (:func:`time_limit`), at most :data:`MAX_WALK_DURATION`.
+
+    Raises
+    ------
+    ParameterError
+        ``steps`` is out of ``[1, MAX_STEPS]``, the time limit is above
+        :data:`MAX_WALK_DURATION`, or the record would have more than
+        :data:`~rabbit_pin.sim.result.MAX_RECORD_SAMPLES` samples.
+    ParameterTypeError
+        A wrong type (``steps`` not an integer, ``gait`` not a ``GaitParameters``).
+    """
+    gait = require_gait(gait)
+    steps = require_int(steps, "steps", minimum=1, maximum=MAX_STEPS)
+    duration = time_limit(gait, steps)
+    if duration > MAX_WALK_DURATION:
+        raise ParameterError(
+            "steps",
+            steps,
+            f"{steps} steps of {gait.step_time:g} s are given {duration:g} s of simulated "
+            f"time, more than the {MAX_WALK_DURATION:g} s a walk may take; walk at most "
+            f"{int((MAX_WALK_DURATION - 1.0) / (1.5 * gait.step_time))} steps",
+        )
+    if options is not None:
+        options = require_instance(options, "options", SimulationOptions)
+        # output grid, plus both ends of every controller interval
+        samples = duration / options.output_step + 2.0 * duration / gait.sample_time
+        if samples > MAX_RECORD_SAMPLES:
+            raise ParameterError(
+                "options.output_step",
+                options.output_step,
+                f"a walk of {duration:g} s would record about {samples:.3g} samples, more "
+                f"than the {MAX_RECORD_SAMPLES} a record may have; use a larger output_step",
+            )
+    return steps, duration
+
+
 def walk(
     biped: Biped,
     gait: GaitParameters | None = None,
@@ -61,21 +131,28 @@ def walk(
     gait
         Gait parameters (the paper's section V by default).
     steps
-        Number of steps to walk.
+        Number of steps to walk, in ``[1, MAX_STEPS]``; the walk's simulated time is at
+        most :data:`MAX_WALK_DURATION` (see :func:`check_walk`).
     options
         Simulator options; by default :func:`simulation_options`.
 
     Returns
     -------
     Walk
-        The record and its summary (see :func:`summarize`).
+        The record, the controller and the JSON summary (see :func:`summarize`).
+
+    Raises
+    ------
+    ParameterTypeError, ParameterError
+        A wrong type or an out-of-bounds value, before anything is computed.
     """
-    gait = gait if gait is not None else GaitParameters()
+    biped = require_biped(biped)
+    gait = require_gait(gait) if gait is not None else GaitParameters()
+    opts = options if options is not None else simulation_options(gait)
+    steps, duration = check_walk(gait, steps, opts)
     wall = time.perf_counter()
     controller = ChemoriController(biped, gait)
     _, q0, v0, stance = standing_start(controller.dyn, gait)
-    opts = options if options is not None else simulation_options(gait)
-    duration = steps * gait.step_time * 1.5 + 1.0
     result = simulate(biped, controller, q0, v0, stance, duration, opts, max_steps=steps)
     wall = time.perf_counter() - wall
     summary = summarize(biped, gait, controller, result, steps, wall)

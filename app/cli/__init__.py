@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from rabbit_pin.exceptions import RabbitPinError
 
 from . import info, view, walk
-from ._base import EXIT_ERROR, PROG, Subcommand
+from ._base import EXIT_ERROR, EXIT_INTERRUPTED, PROG, Parser, Subcommand
 
 #: The registry: subcommand name -> (add_arguments, run, help).
 COMMANDS: dict[str, Subcommand] = {
@@ -28,7 +28,16 @@ COMMANDS: dict[str, Subcommand] = {
     "view": view.COMMAND,
 }
 
-__all__ = ["COMMANDS", "EXIT_ERROR", "PROG", "Subcommand", "build_parser", "main"]
+__all__ = [
+    "COMMANDS",
+    "EXIT_ERROR",
+    "EXIT_INTERRUPTED",
+    "PROG",
+    "Parser",
+    "Subcommand",
+    "build_parser",
+    "main",
+]
 
 
 # --- main ---------------------------------------------------------------------------------
@@ -40,7 +49,7 @@ def build_parser(
     """Return the top-level parser with one sub-parser per subcommand (default registry)."""
     from rabbit_pin import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog=PROG,
         description="Simulation and discrete-time walking control of planar bipeds.",
     )
@@ -89,7 +98,7 @@ def main(
         return EXIT_ERROR
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

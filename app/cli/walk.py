@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from rabbit_pin.exceptions import ParameterError, ResultFileError
+from rabbit_pin.exceptions import ResultFileError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import load_biped
 
@@ -16,10 +16,10 @@ from ._base import (
     Subcommand,
     add_urdf_argument,
     add_view_options,
-    check_rate,
+    check_view_options,
     writable,
 )
-from .view import show
+from .view import check_drawable, show
 
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
@@ -53,10 +53,9 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..figures import write_figures
-    from ..walk import format_table, walk
+    from ..walk import check_walk, format_table, simulation_options, walk
 
-    if args.steps < 1:
-        raise ParameterError("--steps", args.steps, "walk at least one step")
+    # everything that can be checked is checked before the walk: bounds, outputs, meshes
     gait = GaitParameters(
         speed=args.speed,
         step_time=args.step_time,
@@ -65,11 +64,12 @@ def _run(args: argparse.Namespace) -> int:
         initial_torso_rate=math.radians(args.torso_rate),
         post_impact_speed=args.post_impact_speed,
     )
+    steps, duration = check_walk(gait, args.steps, simulation_options(gait))
+    check_view_options(args, duration)
     outputs = ((args.json, "JSON summary"), (args.save, "walk record"), (args.html, "HTML"))
     for path, what in outputs:
         if path is not None:
             writable(path, what)
-    check_rate(args)
     if args.plots is not None:
         try:
             args.plots.mkdir(parents=True, exist_ok=True)
@@ -77,7 +77,8 @@ def _run(args: argparse.Namespace) -> int:
             msg = f"cannot create the plots folder {str(args.plots)!r}: {exc}"
             raise ResultFileError(msg) from None
     biped = load_biped(args.urdf)
-    w = walk(biped, gait, steps=args.steps)
+    check_drawable(biped, args)
+    w = walk(biped, gait, steps=steps)
     print(format_table(w.summary))
     try:
         if args.json is not None:
