@@ -344,6 +344,22 @@ def _parse_with_yourdfpy(path: Path, text: str) -> Any:
             ) from None
 
 
+def symmetric_eigenvalues(matrix: np.ndarray) -> np.ndarray:
+    """Eigenvalues (ascending) of the symmetric part of ``matrix``; NaN if it is not finite.
+
+    The matrix is scaled by its largest entry first, so that entries near the largest
+    double (1e308) neither overflow nor stop LAPACK.
+    """
+    a = np.asarray(matrix, dtype=float)
+    scale = float(np.max(np.abs(a))) if a.size else 0.0
+    if not math.isfinite(scale):
+        return np.full(a.shape[0], np.nan)
+    if scale == 0.0:
+        return np.zeros(a.shape[0])
+    b = a / scale
+    return np.linalg.eigvalsh(0.5 * (b + b.T)) * scale
+
+
 def _check_link_inertials(robot: Any) -> None:
     for link in robot.robot.links:
         inertial = link.inertial
@@ -356,8 +372,8 @@ def _check_link_inertials(robot: Any) -> None:
         inertia = np.asarray(inertial.inertia, dtype=float)
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
             raise InertialParameterError(link.name, "inertia tensor is missing or not finite")
-        eig = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-        if eig.min() <= 0.0:
+        eig = symmetric_eigenvalues(inertia)
+        if not np.all(eig > 0.0):
             raise InertialParameterError(
                 link.name,
                 f"inertia tensor is not positive definite (eigenvalues {np.round(eig, 6)})",
@@ -571,8 +587,8 @@ def _check_bodies(model: pin.Model) -> None:
             raise InertialParameterError(
                 name, f"the body moved by this joint has mass {inertia.mass} kg"
             )
-        eig = np.linalg.eigvalsh(inertia.inertia)
-        if eig.min() <= 0.0:
+        eig = symmetric_eigenvalues(inertia.inertia)
+        if not np.all(eig > 0.0):
             raise InertialParameterError(
                 name, f"the body moved by this joint has a non-positive-definite inertia {eig}"
             )
@@ -589,8 +605,7 @@ def _check_conditioning(model: pin.Model) -> None:
     """Refuse masses and inertias that double precision cannot resolve together."""
     data = model.createData()
     M = pin.crba(model, data, pin.neutral(model))
-    M = np.triu(M) + np.triu(M, 1).T
-    eig = np.linalg.eigvalsh(M)
+    eig = symmetric_eigenvalues(np.triu(M) + np.triu(M, 1).T)
     cond = eig[-1] / eig[0] if eig[0] > 0.0 else math.inf
     if not cond <= MAX_MASS_MATRIX_CONDITION:
         masses = ", ".join(

@@ -188,30 +188,3 @@ def require_path(value: Any, name: str) -> Path:
     raise ParameterTypeError(
         name, value, f"must be a path (str or os.PathLike), got {_type_name(value)}"
     )
-
-
-def require_finite_array(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """Return ``value`` as a new float array of exactly ``shape`` with finite entries.
-
-    Raises
-    ------
-    ParameterTypeError
-        It is not numeric (strings, objects, booleans).
-    ParameterError
-        It has another shape, or NaN or infinite entries.
-    """
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):
-        raw = np.asarray(None)
-    if raw.dtype.kind not in "iuf":
-        raise ParameterTypeError(
-            name, value, f"must be a numeric array of shape {shape}, got dtype {raw.dtype}"
-        )
-    arr = np.array(raw, dtype=float)
-    if arr.shape != shape:
-        raise ParameterError(name, value, f"must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        bad = np.flatnonzero(~np.isfinite(arr)).tolist()
-        raise ParameterError(name, value, f"has NaN or infinite entries at {bad[:8]}")
-    return arr

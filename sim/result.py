@@ -495,14 +495,13 @@ def _read_header(f: IO[bytes], name: str) -> tuple[tuple[int, ...], bool, np.dty
 
 def _check_dtype(name: str, entry: _Entry, dtype: np.dtype[Any]) -> None:
     plain = not dtype.hasobject and dtype.fields is None and dtype.subdtype is None
-    if not plain or dtype.kind != entry.kind:
+    size_ok = entry.kind not in _ITEMSIZE or dtype.itemsize == _ITEMSIZE[entry.kind]
+    if not plain or dtype.kind != entry.kind or not size_ok:
         wanted = {"f": "float64", "i": "int64", "b": "bool", "U": "a unicode string"}
         raise _Damaged(
             f"entry {name!r} has dtype {dtype.str}, expected {wanted[entry.kind]}"
             + (" (object arrays and pickles are never read)" if dtype.hasobject else "")
         )
-    if entry.kind in _ITEMSIZE and dtype.itemsize != _ITEMSIZE[entry.kind]:
-        raise _Damaged(f"entry {name!r} has dtype {dtype.str}, expected {entry.kind}8")
     if entry.kind == "U" and dtype.itemsize > 4 * MAX_METADATA_CHARS:
         raise _Damaged(
             f"entry {name!r} has {dtype.itemsize // 4} characters, more than the "
@@ -511,9 +510,10 @@ def _check_dtype(name: str, entry: _Entry, dtype: np.dtype[Any]) -> None:
 
 
 def _check_shape(name: str, entry: _Entry, shape: tuple[int, ...]) -> None:
-    wanted = () if not entry.rows else ("n", *entry.trailing)
-    if len(shape) != len(wanted) or shape[1:] != entry.trailing:
-        raise _Damaged(f"entry {name!r} has shape {shape}, expected {wanted}".replace("'", ""))
+    rank = 1 + len(entry.trailing) if entry.rows else 0
+    if len(shape) != rank or shape[1:] != entry.trailing:
+        wanted = str(tuple(["n", *entry.trailing])[:rank]).replace("'", "")
+        raise _Damaged(f"entry {name!r} has shape {shape}, expected {wanted}")
     if shape and shape[0] > MAX_RECORD_SAMPLES:
         raise _Damaged(
             f"entry {name!r} has {shape[0]} rows, more than the {MAX_RECORD_SAMPLES} a "
@@ -551,7 +551,14 @@ def _read_entries(p: Path) -> dict[str, np.ndarray]:
                 raise _Damaged("it has no metadata entry")
             if missing:
                 raise _Damaged(f"missing entries {', '.join(missing[:4])}")
-            declared = sum(infos[f"{n}.npy"].file_size for n in RECORD_ENTRIES)
+            sizes = {n: infos[f"{n}.npy"].file_size for n in RECORD_ENTRIES}
+            largest = max(sizes, key=sizes.__getitem__)
+            if sizes[largest] > MAX_RECORD_BYTES:
+                raise _Damaged(
+                    f"entry {largest!r} holds {sizes[largest]} bytes, more than the "
+                    f"{MAX_RECORD_BYTES} a record may have"
+                )
+            declared = sum(sizes.values())
             if declared > MAX_RECORD_BYTES:
                 raise _Damaged(
                     f"its entries hold {declared} bytes, more than the {MAX_RECORD_BYTES} a "
