@@ -14,6 +14,11 @@ A test that takes the argument ``bad_case`` is parametrized over :data:`BAD_URDF
 (see :func:`pytest_generate_tests`); the fixture ``bad_urdf`` writes the case's file into
 ``tmp_path`` and returns its path. ``tests/test_bad_urdf.py`` checks the exception type
 and message, ``tests/test_cli_info.py`` the command line's one-line error.
+
+Records
+-------
+``saved_walk`` is a one-step walk record of RABBIT saved once per session, for tests that
+damage it. Bounded child processes of the command line are in ``tests/bounded.py``.
 """
 
 from __future__ import annotations
@@ -448,3 +453,13 @@ def bad_urdf(bad_case: BadURDF, tmp_path: Path) -> Path:
 def bad_urdfs() -> dict[str, BadURDF]:
     """The whole catalogue by name, for tests about one particular case."""
     return {c.name: c for c in BAD_URDFS}
+
+
+@pytest.fixture(scope="session")
+def saved_walk(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A one-step walk of RABBIT, saved once: a valid walk record to damage in tests."""
+    from rabbit_pin.app import walk
+
+    path = tmp_path_factory.mktemp("record") / "walk.npz"
+    walk(load_biped(), steps=1).result.save(path)
+    return path

@@ -77,4 +77,6 @@ def test_paper_formula_cross_check(biped, lin):
         torso.mass, float(torso.lever[2]), float(torso.inertia[1, 1]), biped.leg_length,
         biped.gravity,
     )
-    assert a_abs == pytest.approx(a_paper, rel=0.01), (a_abs, a_paper)
+    # the same number, not an approximation of it: a' = 6.532 s^-2 (docs/conventions.md)
+    assert a_abs == pytest.approx(a_paper, rel=1e-9), (a_abs, a_paper)
+    assert round(a_abs, 3) == 6.532

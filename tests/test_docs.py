@@ -1,0 +1,67 @@
+"""The documentation matches the code: its Python snippets run, its numbers are the code's."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rabbit_pin.app import Walk, walk
+from rabbit_pin.dynamics import BipedDynamics
+from rabbit_pin.linear_model import linearize_torso
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def python_blocks(path: Path) -> list[str]:
+    """The fenced ```python blocks of a Markdown file, in order."""
+    return re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), flags=re.S)
+
+
+def run_snippet(code: str, cwd: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
+    monkeypatch.chdir(cwd)
+    namespace: dict[str, object] = {"__name__": "snippet"}
+    exec(compile(code, "snippet", "exec"), namespace)
+    return namespace
+
+
+def test_the_simulator_page_snippet_runs(tmp_path, monkeypatch, capsys) -> None:
+    code = python_blocks(REPO / "docs" / "simulator.md")[0]
+    ns = run_snippet(code, tmp_path, monkeypatch)
+    result = ns["result"]
+    assert (tmp_path / "walk.npz").is_file() and (tmp_path / "walk.json").is_file()
+    assert "scuff" in capsys.readouterr().out  # what the page says it prints
+    from rabbit_pin.sim import load_result
+
+    assert load_result(tmp_path / "walk.npz") == result
+
+
+def test_the_readme_python_api_snippet_runs(tmp_path, monkeypatch, capsys) -> None:
+    readme = REPO / "README.md"
+    (code,) = [b for b in python_blocks(readme) if "ChemoriController" in b]
+    ns = run_snippet(code, tmp_path, monkeypatch)
+    out = capsys.readouterr().out
+    assert "failure: None" in out and ns["result"].n_steps == 10  # type: ignore[attr-defined]
+    assert (tmp_path / "walk.npz").is_file()
+
+
+def test_the_readme_says_what_walk_returns(biped) -> None:
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    assert "returns a `Walk`" in text
+    done = walk(biped, steps=1)
+    assert isinstance(done, Walk)
+    assert done.summary["status"] == "ok" and done.result.n_steps == 1
+
+
+def test_the_quoted_absolute_angle_coefficient_is_the_codes(biped) -> None:
+    """docs quote a' = 6.532 s^-2; it is what the model gives (and eq. (19) gives)."""
+    lin = linearize_torso(BipedDynamics(biped))
+    e = np.array([1.0, 1.0, 0.0, 0.0])
+    a_abs = (lin.a + lin.L0 @ e) / (1.0 + lin.L2 @ e)
+    for page in ("design.md", "conventions.md"):
+        text = (REPO / "docs" / page).read_text(encoding="utf-8")
+        quoted = re.findall(r"a' = (\d+\.\d+) s⁻²", text)
+        assert quoted == [f"{a_abs:.3f}"], (page, quoted)
+        assert "6.54" not in text

@@ -1,0 +1,157 @@
+"""Reading a walk record as untrusted input: what is checked, and before what."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.sim import load_result
+from rabbit_pin.sim.result import MAX_RECORD_SAMPLES, RECORD_ENTRIES
+
+
+def _entries(record: Path) -> dict[str, np.ndarray]:
+    with np.load(record, allow_pickle=False) as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def _write(path: Path, entries: dict[str, np.ndarray], allow_pickle: bool = False) -> Path:
+    with zipfile.ZipFile(path, "w") as archive:
+        for key, value in entries.items():
+            with archive.open(f"{key}.npy", "w") as member:
+                np.lib.format.write_array(member, value, allow_pickle=allow_pickle)
+    return path
+
+
+class _Planted:
+    """Unpickling this writes a file: proof that a pickle was (or was not) loaded."""
+
+    def __init__(self, target: str) -> None:
+        self.target = target
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (Path(self.target).write_text, ("unpickled",))
+
+
+def test_a_pickled_entry_is_refused_and_never_unpickled(saved_walk, tmp_path) -> None:
+    planted = tmp_path / "planted.txt"
+    entries = _entries(saved_walk)
+    entries["touchdowns"] = np.array([_Planted(str(planted))], dtype=object)
+    record = _write(tmp_path / "pickled.npz", entries, allow_pickle=True)
+    with pytest.raises(ResultFileError, match=r"entry 'touchdowns' has dtype \|O.*never read"):
+        load_result(record)
+    assert not planted.exists()
+
+
+def test_an_archive_of_many_members_is_refused_before_its_directory_is_parsed(
+    saved_walk, tmp_path
+) -> None:
+    entries = _entries(saved_walk)
+    entries.update({f"pad{i}": np.zeros(1) for i in range(300)})
+    record = _write(tmp_path / "many.npz", entries)
+    with pytest.raises(ResultFileError, match=r"has 334 members .* at most 256 members"):
+        load_result(record)
+
+
+def test_a_header_that_disagrees_with_the_zip_directory_is_refused(saved_walk, tmp_path) -> None:
+    record = tmp_path / "lying.npz"
+    with zipfile.ZipFile(saved_walk) as src, zipfile.ZipFile(record, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "time.npy":
+                data = data + b"\0" * 80  # more bytes than the header's shape describes
+            dst.writestr(info.filename, data)
+    with pytest.raises(ResultFileError, match=r"entry 'time' holds \d+ bytes, but its header"):
+        load_result(record)
+
+
+def test_rows_beyond_the_bound_are_refused_from_the_header(saved_walk, tmp_path) -> None:
+    """A header announcing 500 001 rows is refused; the data behind it is never needed."""
+    entries = _entries(saved_walk)
+    record = tmp_path / "long.npz"
+    _write(record, {k: v for k, v in entries.items() if k != "swing_height"})
+    with zipfile.ZipFile(record, "a") as archive:
+        header = {"descr": "<f8", "fortran_order": False, "shape": (MAX_RECORD_SAMPLES + 1,)}
+        with archive.open("swing_height.npy", "w") as member:
+            np.lib.format.write_array_header_1_0(member, header)
+    with pytest.raises(ResultFileError, match=r"'swing_height' has 500001 rows, more than"):
+        load_result(record)
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "fragment"),
+    [
+        ("q", lambda a: a.astype(np.float32), r"entry 'q' has dtype <f4, expected float64"),
+        ("q", lambda a: a[:, :6], r"entry 'q' has shape \(\d+, 6\), expected \(n, 7\)"),
+        ("stance_leg", lambda a: a + 2, "leg index is not 0 or 1"),
+        ("time", lambda a: a[::-1].copy(), "'time' is not finite and non-decreasing"),
+        ("z", lambda a: a[:-1], r"entry 'z' has \d+ rows, expected \d+"),
+        ("steps_index", lambda a: a + 1, "'steps_index' is not 0, 1, 2"),
+    ],
+    ids=["dtype", "shape", "legs", "time", "rows", "indices"],
+)
+def test_each_entry_is_checked(saved_walk, tmp_path, name, value, fragment) -> None:
+    entries = _entries(saved_walk)
+    entries[name] = value(entries[name])
+    with pytest.raises(ResultFileError, match=fragment):
+        load_result(_write(tmp_path / "bad.npz", entries))
+
+
+def test_other_byte_orders_read_as_the_same_numbers(saved_walk, tmp_path) -> None:
+    entries = _entries(saved_walk)
+    entries["q"] = entries["q"].astype(">f8")
+    assert load_result(_write(tmp_path / "big_endian.npz", entries)) == load_result(saved_walk)
+
+
+def test_every_entry_the_writer_writes_is_known_and_no_other(saved_walk) -> None:
+    assert set(_entries(saved_walk)) == set(RECORD_ENTRIES)
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (lambda m: m["metadata"].update(urdf_sha256="ABC"), "urdf_sha256 must be 64 lowercase"),
+        (lambda m: m["metadata"]["options"].update(mu0=-1), "mu0=-1: must be positive"),
+        (lambda m: m["metadata"]["options"].update(colour=1), "unexpected keyword"),
+        (lambda m: m["metadata"].update(sample_time=True), "sample_time=True: must be a finite"),
+        (lambda m: m["metadata"].update(initial_stance=2), "initial_stance=2: must be at most 1"),
+        (lambda m: m["metadata"].update(stop_reason="bored"), "stop_reason must be one of"),
+        (lambda m: m.update(failure={"kind": "fall"}), "failure must be null or an object"),
+        (lambda m: m.update(failure={"kind": "x", "time": 0, "step": 0, "message": "m"}),
+         "failure.kind must be one of"),
+        (lambda m: m.update(n_steps_records=-1), "n_steps_records=-1: must be at least 0"),
+    ],
+    ids=["sha", "options-value", "options-key", "bool-number", "stance", "stop", "failure-keys",
+         "failure-kind", "steps"],
+)
+def test_metadata_is_checked_field_by_field(saved_walk, tmp_path, edit, fragment) -> None:
+    entries = _entries(saved_walk)
+    meta = json.loads(str(entries["metadata"][()]))
+    edit(meta)
+    entries["metadata"] = np.array(json.dumps(meta))
+    with pytest.raises(ResultFileError, match=fragment) as info:
+        load_result(_write(tmp_path / "bad.npz", entries))
+    assert "\n" not in str(info.value)
+
+
+def test_deeply_nested_metadata_json_is_refused(saved_walk, tmp_path) -> None:
+    entries = _entries(saved_walk)
+    entries["metadata"] = np.array("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ResultFileError, match="metadata is not valid JSON"):
+        load_result(_write(tmp_path / "deep.npz", entries))
+
+
+def test_save_refuses_what_load_would_refuse(saved_walk, tmp_path) -> None:
+    result = load_result(saved_walk)
+    anonymous = dataclasses.replace(result, metadata={**result.metadata, "urdf_sha256": ""})
+    with pytest.raises(ResultFileError, match="cannot save .*urdf_sha256 must be 64"):
+        anonymous.save(tmp_path / "x.npz")
+    chatty = dataclasses.replace(result, metadata={**result.metadata, "note": "x" * 2**20})
+    with pytest.raises(ResultFileError, match="metadata has \\d+ characters, more than"):
+        chatty.save(tmp_path / "y.npz")
+    assert not (tmp_path / "x.npz").exists() and not (tmp_path / "y.npz").exists()
