@@ -51,6 +51,7 @@ class Walk:
 
 def simulation_options(gait: GaitParameters, **overrides: Any) -> SimulationOptions:
     """Simulator options consistent with the gait (friction, touchdown distance)."""
+    gait = require_gait(gait)
     kw: dict[str, Any] = {"mu0": gait.mu0, "min_step_length": 0.5 * gait.step_length}
     kw.update(overrides)
     return SimulationOptions(**kw)

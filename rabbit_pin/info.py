@@ -13,6 +13,7 @@ import pinocchio as pin
 
 from .conventions import pinned_configuration
 from .model import Biped, body_name
+from .validation import require_biped
 
 
 @dataclass(frozen=True)
@@ -90,9 +91,10 @@ def format_info(biped: Biped) -> str:
     Returns
     -------
     str
-        Name, URDF path, bodies (mass, length, COM in the parent joint frame, I_yy about the
-        COM), total mass, effort limits, leg structure and standing hip height.
+        Name, URDF path and SHA-256, bodies (mass, length, COM in the parent joint frame,
+        I_yy about the COM), total mass, effort limits, leg structure and standing hip height.
     """
+    biped = require_biped(biped)
     model = biped.model
     bodies = body_infos(biped)
     width = max(len("body"), *(len(b.name) for b in bodies))
@@ -100,6 +102,7 @@ def format_info(biped: Biped) -> str:
     lines = [
         f"robot: {biped.name}",
         f"urdf: {biped.urdf}",
+        f"urdf sha256: {biped.urdf_sha256} (what walk records name the robot by)",
         "bodies (COM in the parent joint frame; I_yy about the COM):",
         f"  {'body':<{width}}  {'joint':<{jwidth}}  mass [kg]  length [m]  "
         "COM x [m]  COM z [m]  I_yy [kg m^2]",

@@ -357,7 +357,8 @@ def symmetric_eigenvalues(matrix: np.ndarray) -> np.ndarray:
     if scale == 0.0:
         return np.zeros(a.shape[0])
     b = a / scale
-    return np.linalg.eigvalsh(0.5 * (b + b.T)) * scale
+    with np.errstate(over="ignore"):  # an eigenvalue beyond 1.8e308 is inf, and refused
+        return np.linalg.eigvalsh(0.5 * (b + b.T)) * scale
 
 
 def _check_link_inertials(robot: Any) -> None:

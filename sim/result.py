@@ -37,7 +37,7 @@ from rabbit_pin.exceptions import (
 )
 from rabbit_pin.model import MAX_URDF_BYTES, Biped, load_biped
 from rabbit_pin.resources import shipped_urdfs, urdf_path
-from rabbit_pin.validation import require_int, require_number, require_path
+from rabbit_pin.validation import require_instance, require_int, require_number, require_path
 
 from .failure import FAILURE_KINDS, Failure
 from .options import SimulationOptions
@@ -332,7 +332,7 @@ class WalkResult:
             :data:`MAX_RECORD_SAMPLES` samples or steps, metadata without the fields that
             name the robot, or metadata longer than :data:`MAX_METADATA_CHARS`.
         """
-        where = f"cannot save the walk record {str(path)!r}"
+        where = f"cannot save the walk record {str(require_path(path, 'path'))!r}"
         for what, count in (("samples", self.time.shape[0]), ("step records", len(self.steps))):
             if count > MAX_RECORD_SAMPLES:
                 raise ResultFileError(
@@ -488,7 +488,7 @@ def _read_header(f: IO[bytes], name: str) -> tuple[tuple[int, ...], bool, np.dty
             shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
         else:
             raise _Damaged(f"entry {name!r}: .npy format version {version} is not read")
-    except (ValueError, SyntaxError, OSError, EOFError) as exc:
+    except Exception as exc:  # NumPy's header parser raises several kinds on bad bytes
         raise _Damaged(f"entry {name!r}: no valid .npy header ({_one_line(exc)})") from None
     return tuple(int(n) for n in shape), bool(fortran), dtype
 
@@ -524,6 +524,13 @@ def _check_shape(name: str, entry: _Entry, shape: tuple[int, ...]) -> None:
 def _read_entry(archive: zipfile.ZipFile, info: zipfile.ZipInfo, name: str) -> np.ndarray:
     """Read one known entry, its header checked before any of its data is read."""
     entry = RECORD_ENTRIES[name]
+    if info.flag_bits & 0x1:
+        raise _Damaged(f"entry {name!r} is encrypted")
+    if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+        raise _Damaged(
+            f"entry {name!r} uses zip compression method {info.compress_type}; a record's "
+            "entries are stored or deflated"
+        )
     with archive.open(info) as f:
         shape, fortran, dtype = _read_header(f, name)
         _check_dtype(name, entry, dtype)
@@ -751,7 +758,15 @@ def load_result(path: str | Path) -> WalkResult:
         raise ResultFileError(f"{str(p)!r} {exc}") from None
     except (_Damaged, RabbitPinError, TypeError) as exc:
         raise ResultFileError(f"{str(p)!r} {stage} ({_one_line(exc)})") from None
-    except (OSError, zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError) as exc:
+    except (
+        OSError,
+        ValueError,
+        EOFError,
+        NotImplementedError,
+        struct.error,
+        zipfile.BadZipFile,
+        zlib.error,
+    ) as exc:  # what zipfile raises on a damaged archive
         raise ResultFileError(
             f"{str(p)!r} {stage} (cannot read it as .npz: {type(exc).__name__}: "
             f"{_one_line(exc)})"
@@ -801,6 +816,7 @@ def load_record_robot(result: WalkResult, urdf: str | Path | None = None) -> Bip
     ResultFileError
         The record's metadata does not name a robot.
     """
+    result = require_instance(result, "result", WalkResult, "from load_result(path)")
     _check_metadata(result.metadata, "the walk record")
     recorded_path = str(result.metadata["urdf"])
     recorded = str(result.metadata["urdf_sha256"])

@@ -82,7 +82,7 @@ def start_cli(*args: str, cwd: Path, env: dict[str, str] | None = None) -> Child
     proc = subprocess.Popen(
         [sys.executable, "-m", "rabbit_pin.app.cli", *args],
         cwd=cwd,
-        env={**os.environ, "PYTHONWARNINGS": "ignore", **(env or {})},
+        env={**os.environ, **(env or {})},
         stdin=subprocess.DEVNULL,
         stdout=out,
         stderr=err,

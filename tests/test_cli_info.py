@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import re
 import subprocess
@@ -28,6 +29,7 @@ def test_info_rabbit_numbers(capsys) -> None:
     assert err == ""
     assert "robot: rabbit" in out
     assert f"urdf: {urdf_path()}" in out
+    assert f"urdf sha256: {hashlib.sha256(urdf_path().read_bytes()).hexdigest()} " in out
     assert "total mass: 32.0000 kg" in out
     assert "standing hip height: 0.8000 m" in out
     assert "effort limits [N m]: left_hip 150, left_knee 150, right_hip 150, right_knee 150" in out

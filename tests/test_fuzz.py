@@ -85,12 +85,25 @@ def _retype(arr: np.ndarray, rng: Rng) -> np.ndarray:
     return arr.astype(kinds[int(rng.integers(0, len(kinds)))])
 
 
+def _flip_zip_structure(data: bytes, rng: Rng) -> bytes:
+    """Flip 1-3 bytes in the zip headers: a local header, or the central directory."""
+    raw = bytearray(data)
+    starts = [m.start() for m in re.finditer(rb"PK\x03\x04|PK\x01\x02|PK\x05\x06", data)]
+    for _ in range(int(rng.integers(1, 4))):
+        at = starts[int(rng.integers(0, len(starts)))] + int(rng.integers(0, 80))
+        raw[min(at, len(raw) - 1)] = int(rng.integers(0, 256))
+    return bytes(raw)
+
+
 def mutate_record(valid: Path, out: Path, rng: Rng) -> str:
     """Write one random mutation of ``valid`` to ``out``; return what was done."""
-    kind = int(rng.integers(0, 8))
+    kind = int(rng.integers(0, 9))
     if kind == 0:
         out.write_bytes(_flip_bytes(valid.read_bytes(), rng))
         return "flip"
+    if kind == 8:
+        out.write_bytes(_flip_zip_structure(valid.read_bytes(), rng))
+        return "flip-zip-headers"
     if kind == 1:
         data = valid.read_bytes()
         out.write_bytes(data[: int(rng.integers(0, len(data)))])

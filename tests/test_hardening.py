@@ -30,8 +30,8 @@ import psutil
 import pytest
 from bounded import MAX_RSS_MB, MAX_SECONDS, finish, read_output, run_cli, start_cli
 
-from rabbit_pin import load_biped
-from rabbit_pin.app import MAX_STEPS, walk
+from rabbit_pin import load_biped, viewer
+from rabbit_pin.app import MAX_STEPS, simulation_options, walk
 from rabbit_pin.app.cli import build_parser
 from rabbit_pin.exceptions import (
     InertialParameterError,
@@ -43,6 +43,7 @@ from rabbit_pin.exceptions import (
     URDFError,
 )
 from rabbit_pin.gait import MAX_SAMPLES_PER_STEP, GaitParameters
+from rabbit_pin.info import format_info
 from rabbit_pin.model import MAX_URDF_BYTES
 from rabbit_pin.resources import urdf_path
 from rabbit_pin.scenario import standing_start
@@ -331,8 +332,14 @@ def _rabbit_with(old: str, new: str) -> str:
             'ixx="0.20" ixy="0" ixz="0" iyy="0.20" iyz="0" izz="0.01"',
             'ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"', 1),
          r"mass matrix at q = 0 has condition number [\d.e+]+, more than 1e\+08"),
+        (lambda: _rabbit_with('iyy="1.33"', 'iyy="1e308"'),
+         r"mass matrix at q = 0 has condition number inf"),
+        (lambda: _rabbit_with('ixx="0.20" ixy="0" ixz="0" iyy="0.20"',
+                              'ixx="1e308" ixy="1e308" ixz="0" iyy="1e308"'),
+         r"link 'left_tibia': inertia tensor is not positive definite"),
     ],
-    ids=["nan-mass", "nan-inertia", "inf-axis", "deep-nesting", "torso-1e30", "ill-conditioned"],
+    ids=["nan-mass", "nan-inertia", "inf-axis", "deep-nesting", "torso-1e30", "ill-conditioned",
+         "inertia-1e308", "inertia-overflow"],
 )
 def test_bad_numbers_and_nesting_are_one_line(tmp_path, text, fragment) -> None:
     """Refused by the loader's own checks, before urdfdom or lxml can print their lines."""
@@ -389,27 +396,40 @@ def _controller(biped_arg: Any, gait_arg: Any) -> Any:
 @pytest.mark.parametrize(
     ("call", "name"),
     [
-        (lambda b: GaitParameters(speed=None), "speed"),
-        (lambda b: GaitParameters(speed=True), "speed"),
-        (lambda b: GaitParameters(step_time="1.2"), "step_time"),
-        (lambda b: load_biped(123), "urdf"),
-        (lambda b: load_biped(["rabbit.urdf"]), "urdf"),
-        (lambda b: load_result(123), "path"),
-        (lambda b: standing_start("biped", GaitParameters()), "dyn"),
-        (lambda b: standing_start(b, {"speed": 0.1}), "gait"),
-        (lambda b: walk(b, GaitParameters(), steps="x"), "steps"),
-        (lambda b: walk(b, GaitParameters(), steps=2.0), "steps"),
-        (lambda b: walk("biped", GaitParameters()), "biped"),
-        (lambda b: walk(b, {"speed": 0.1}), "gait"),
-        (lambda b: walk(b, GaitParameters(), options={}), "options"),
+        (lambda b, r: GaitParameters(speed=None), "speed"),
+        (lambda b, r: GaitParameters(speed=True), "speed"),
+        (lambda b, r: GaitParameters(step_time="1.2"), "step_time"),
+        (lambda b, r: load_biped(123), "urdf"),
+        (lambda b, r: load_biped(["rabbit.urdf"]), "urdf"),
+        (lambda b, r: load_result(123), "path"),
+        (lambda b, r: standing_start("biped", GaitParameters()), "dyn"),
+        (lambda b, r: standing_start(b, {"speed": 0.1}), "gait"),
+        (lambda b, r: walk(b, GaitParameters(), steps="x"), "steps"),
+        (lambda b, r: walk(b, GaitParameters(), steps=2.0), "steps"),
+        (lambda b, r: walk("biped", GaitParameters()), "biped"),
+        (lambda b, r: walk(b, {"speed": 0.1}), "gait"),
+        (lambda b, r: walk(b, GaitParameters(), options={}), "options"),
+        (lambda b, r: simulation_options({"speed": 0.1}), "gait"),
+        (lambda b, r: format_info("rabbit.urdf"), "biped"),
+        (lambda b, r: r.save(123), "path"),
+        (lambda b, r: load_record_robot("walk.npz"), "result"),
+        (lambda b, r: load_record_robot(r, urdf=7), "urdf"),
+        (lambda b, r: viewer.export_html("rabbit", r, "x.html"), "biped"),
+        (lambda b, r: viewer.export_html(b, r, 7), "path"),
+        (lambda b, r: viewer.animation_frames(r, rate="fast"), "rate"),
+        (lambda b, r: viewer.frame_count(None), "duration"),
+        (lambda b, r: viewer.check_drawable(str(RABBIT)), "biped"),
     ],
     ids=["speed-None", "speed-True", "step_time-str", "urdf-123", "urdf-list", "record-123",
          "start-str", "start-dict-gait", "steps-str", "steps-float", "walk-str-biped",
-         "walk-dict-gait", "walk-dict-options"],
+         "walk-dict-gait", "walk-dict-options", "options-dict-gait", "info-str", "save-123",
+         "robot-of-str", "robot-urdf-7", "html-str-biped", "html-path-7", "frames-rate-str",
+         "frame-count-None", "drawable-str"],
 )
-def test_wrong_types_are_typed_errors(biped, call, name: str) -> None:
+def test_wrong_types_are_typed_errors(biped, saved_walk, call, name: str) -> None:
+    record = load_result(saved_walk)
     with bounded_in_process(), pytest.raises(ParameterTypeError) as info:
-        call(biped)
+        call(biped, record)
     assert info.value.name == name
     assert isinstance(info.value, RabbitPinError) and isinstance(info.value, TypeError)
     assert "must be" in str(info.value) and "got" in str(info.value)
@@ -451,8 +471,6 @@ def test_a_walk_longer_than_the_time_bound_is_refused(biped) -> None:
 
 
 def test_a_record_too_fine_for_its_bound_is_refused_before_the_walk(biped) -> None:
-    from rabbit_pin.app import simulation_options
-
     gait = GaitParameters()
     with pytest.raises(ParameterError, match="options.output_step"):
         walk(biped, gait, steps=100, options=simulation_options(gait, output_step=1e-4))

@@ -70,6 +70,35 @@ def test_a_header_that_disagrees_with_the_zip_directory_is_refused(saved_walk, t
         load_result(record)
 
 
+def _patch_directory(record: Path, member: str, offset: int, value: bytes) -> None:
+    """Overwrite bytes of ``member``'s central-directory header (what zipfile trusts)."""
+    data = bytearray(record.read_bytes())
+    at = data.find(b"PK\x01\x02")
+    while at >= 0:
+        length = int.from_bytes(data[at + 28 : at + 30], "little")
+        if data[at + 46 : at + 46 + length] == member.encode():
+            data[at + offset : at + offset + len(value)] = value
+            record.write_bytes(bytes(data))
+            return
+        at = data.find(b"PK\x01\x02", at + 46)
+    raise AssertionError(f"no {member} in the directory")
+
+
+@pytest.mark.parametrize(
+    ("offset", "value", "fragment"),
+    [(8, b"\x01\x00", "is encrypted"), (10, b"\x0c\x00", "uses zip compression method 12")],
+    ids=["encrypted", "bzip2"],
+)
+def test_encrypted_or_foreign_compression_is_refused(
+    saved_walk, tmp_path, offset, value, fragment
+) -> None:
+    record = tmp_path / "odd.npz"
+    record.write_bytes(saved_walk.read_bytes())
+    _patch_directory(record, "q.npy", offset, value)
+    with pytest.raises(ResultFileError, match=f"entry 'q' {fragment}"):
+        load_result(record)
+
+
 def test_rows_beyond_the_bound_are_refused_from_the_header(saved_walk, tmp_path) -> None:
     """A header announcing 500 001 rows is refused; the data behind it is never needed."""
     entries = _entries(saved_walk)

@@ -98,8 +98,10 @@ def check_drawable(biped: Biped) -> None:
     ViewerError
         meshcat is missing, or a ``<visual>`` element cannot be read (a missing mesh).
     """
+    from rabbit_pin.validation import require_biped
+
     from ._meshcat import import_meshcat
     from .geometry import visual_model
 
     import_meshcat()
-    visual_model(biped)
+    visual_model(require_biped(biped))

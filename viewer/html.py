@@ -22,6 +22,7 @@ from typing import Any
 
 from rabbit_pin.exceptions import ViewerError
 from rabbit_pin.model import Biped
+from rabbit_pin.validation import require_biped, require_path
 
 from ._meshcat import import_meshcat
 from .frames import DEFAULT_FPS, compute_frames
@@ -144,6 +145,7 @@ def walk_html(
     str
         The HTML text.
     """
+    biped = require_biped(biped)
     meshcat = import_meshcat()
     trajectory = check_trajectory(result, biped.nq)
     frames = compute_frames(trajectory, rate=rate, fps=fps)
@@ -199,7 +201,7 @@ def export_html(
     ParameterError
         ``rate`` or ``fps`` is not positive.
     """
-    out = Path(path).expanduser().absolute()
+    out = require_path(path, "path").expanduser().absolute()
     html = walk_html(biped, result, rate=rate, loop=loop, fps=fps, follow=follow)
     try:
         out.write_text(html, encoding="utf-8")

@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from rabbit_pin.exceptions import ViewerError
 from rabbit_pin.model import Biped
+from rabbit_pin.validation import require_biped
 
 from .frames import DEFAULT_FPS, compute_frames
 from .scene import WalkScene
@@ -68,6 +69,7 @@ def animate(
     """
     import zmq
 
+    biped = require_biped(biped)
     trajectory = check_trajectory(result, biped.nq)
     frames = compute_frames(trajectory, rate=rate, fps=fps)
     scene = WalkScene(biped, trajectory, follow=follow)
