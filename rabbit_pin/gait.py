@@ -22,12 +22,10 @@ _INTEGER_TOL = 1e-9
 #: memory grows as ``N³`` and the time of a step as ``N⁴``: measured on the paper's gait,
 #: ``N = 24`` (the paper's τ = 0.05 s) builds in 0.01 s and walks a step in 0.5 s; ``N = 96``
 #: needs 0.6 GB and 12 s a step; ``N = 160`` needs 1.1 GB before the first step, and
-#: ``N = 1200`` (τ = 1 ms) more than 17 GB. 120 (τ = 10 ms at t_f = 1.2 s, five times the
-#: paper's rate) keeps a walk under about 1 GB and 30 s a step on a laptop.
+#: ``N = 1200`` (τ = 1 ms) more than 17 GB. At the bound, 120 (τ = 10 ms at t_f = 1.2 s,
+#: five times the paper's rate), a walk needs 1.0 GB and 40 s a step (measured on 2 cores).
+#: The bound may rise when the controller's cost falls.
 MAX_SAMPLES_PER_STEP = 120
-
-#: Fields that may be ``None`` (derived when not given).
-_OPTIONAL = ("post_impact_speed",)
 
 
 @dataclass(frozen=True)
@@ -100,7 +98,7 @@ class GaitParameters:
             kind = str(f.type).replace(" ", "")
             value = getattr(self, f.name)
             if kind in ("float", "float|None"):
-                if value is None and (kind == "float|None" or f.name in _OPTIONAL):
+                if value is None and kind == "float|None":
                     continue
                 object.__setattr__(self, f.name, require_number(value, f.name))
             elif kind == "int":

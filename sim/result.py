@@ -316,8 +316,20 @@ class WalkResult:
         return _json_clean(out)
 
     def write_json(self, path: str | Path) -> None:
-        """Write :meth:`summary` to ``path`` as indented JSON."""
-        Path(path).write_text(json.dumps(self.summary(), indent=2, allow_nan=False) + "\n")
+        """Write :meth:`summary` to ``path`` as indented JSON.
+
+        Raises
+        ------
+        ResultFileError
+            The file cannot be written.
+        """
+        target = require_path(path, "path")
+        try:
+            target.write_text(json.dumps(self.summary(), indent=2, allow_nan=False) + "\n")
+        except OSError as exc:
+            raise ResultFileError(
+                f"cannot write the JSON summary {str(target)!r}: {exc.strerror or exc}"
+            ) from None
 
     # --- files ---------------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
@@ -328,7 +340,8 @@ class WalkResult:
         Raises
         ------
         ResultFileError
-            The record is one that :func:`load_result` would refuse: more than
+            The file cannot be written, or the record is one that :func:`load_result`
+            would refuse: more than
             :data:`MAX_RECORD_SAMPLES` samples or steps, metadata without the fields that
             name the robot, or metadata longer than :data:`MAX_METADATA_CHARS`.
         """
@@ -374,8 +387,11 @@ class WalkResult:
                 f"{MAX_METADATA_CHARS} a record may have"
             )
         arrays["metadata"] = np.array(text)
-        with open(Path(path), "wb") as f:
-            cast(Any, np.savez)(f, **arrays)
+        try:
+            with open(Path(path), "wb") as f:
+                cast(Any, np.savez)(f, **arrays)
+        except OSError as exc:
+            raise ResultFileError(f"{where}: {exc.strerror or exc}") from None
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, WalkResult):

@@ -184,3 +184,11 @@ def test_save_refuses_what_load_would_refuse(saved_walk, tmp_path) -> None:
     with pytest.raises(ResultFileError, match="metadata has \\d+ characters, more than"):
         chatty.save(tmp_path / "y.npz")
     assert not (tmp_path / "x.npz").exists() and not (tmp_path / "y.npz").exists()
+
+
+def test_an_unwritable_record_or_summary_is_a_result_file_error(saved_walk, tmp_path) -> None:
+    result = load_result(saved_walk)
+    with pytest.raises(ResultFileError, match="cannot save the walk record .*: Is a directory"):
+        result.save(tmp_path)
+    with pytest.raises(ResultFileError, match="cannot write the JSON summary"):
+        result.write_json(tmp_path / "no" / "such" / "dir.json")
