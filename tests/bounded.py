@@ -1,10 +1,13 @@
-"""Bounded child processes of the command line, for the tests of bad input.
+"""Helpers of the tests of bad input: bounded child processes of the CLI, raw record files.
 
 :func:`run_cli` runs ``python -m rabbit_pin.app.cli ARGS`` in a child process under an
 address-space limit (``RLIMIT_AS``) and a wall-clock timeout, and returns its exit status,
 output, wall time and peak resident memory: ``os.wait4``'s ``ru_maxrss`` for that child
 alone (``RUSAGE_CHILDREN`` would mix every child the test process ever had). Tests import
 it as ``from bounded import run_cli`` (pytest puts ``tests/`` on the path).
+
+:func:`record_entries` and :func:`write_record` read and write the entries of a record
+file as they are, so that tests can damage them in any way (other dtypes, pickles).
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
+
+import numpy as np
 
 #: The bounds every bad input must stay within (the issue's rule): resident memory and time.
 MAX_RSS_MB = 500.0
@@ -131,3 +136,20 @@ def run_cli(
 ) -> Finished:
     """Run the command line to its end in a bounded child; see :class:`Finished`."""
     return finish(start_cli(*args, cwd=cwd, env=env), timeout)
+
+
+def record_entries(record: Path) -> dict[str, np.ndarray]:
+    """The entries of a (valid) record file, by name."""
+    with np.load(record, allow_pickle=False) as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def write_record(path: Path, entries: dict[str, np.ndarray], allow_pickle: bool = False) -> Path:
+    """Write ``entries`` as an ``.npz`` archive, whatever they are (pickles if allowed)."""
+    import zipfile
+
+    with zipfile.ZipFile(path, "w") as archive:
+        for key, value in entries.items():
+            with archive.open(f"{key}.npy", "w") as member:
+                np.lib.format.write_array(member, value, allow_pickle=allow_pickle)
+    return path

@@ -15,14 +15,13 @@ import json
 import re
 import time
 import tracemalloc
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from bounded import MAX_RSS_MB, MAX_SECONDS, run_cli
+from bounded import MAX_RSS_MB, MAX_SECONDS, record_entries, run_cli, write_record
 
 from rabbit_pin import load_biped
 from rabbit_pin.exceptions import RabbitPinError
@@ -38,11 +37,6 @@ Rng = np.random.Generator
 
 
 # --- record mutations --------------------------------------------------------------------
-
-
-def _entries(record: Path) -> dict[str, np.ndarray]:
-    with np.load(record, allow_pickle=False) as npz:
-        return {k: npz[k] for k in npz.files}
 
 
 def _flip_bytes(data: bytes, rng: Rng) -> bytes:
@@ -108,7 +102,7 @@ def mutate_record(valid: Path, out: Path, rng: Rng) -> str:
         data = valid.read_bytes()
         out.write_bytes(data[: int(rng.integers(0, len(data)))])
         return "cut"
-    entries = _entries(valid)
+    entries = record_entries(valid)
     name = sorted(entries)[int(rng.integers(0, len(entries)))]
     pickle = False
     if kind == 2:
@@ -127,11 +121,7 @@ def mutate_record(valid: Path, out: Path, rng: Rng) -> str:
         entries[f"unknown_{name}"] = entries[name]  # harmless: not read
         if entries[name].ndim:
             entries[name] = entries[name][::-1].copy()  # reversed rows
-    with open(out, "wb") as f:
-        with zipfile.ZipFile(f, "w") as archive:
-            for key, value in entries.items():
-                with archive.open(f"{key}.npy", "w") as member:
-                    np.lib.format.write_array(member, value, allow_pickle=pickle)
+    write_record(out, entries, allow_pickle=pickle)
     return f"{['flip', 'cut', 'drop', 'resize', 'retype', 'pickle', 'meta', 'extra'][kind]}:{name}"
 
 

@@ -28,7 +28,15 @@ from typing import Any
 import numpy as np
 import psutil
 import pytest
-from bounded import MAX_RSS_MB, MAX_SECONDS, finish, read_output, run_cli, start_cli
+from bounded import (
+    MAX_RSS_MB,
+    MAX_SECONDS,
+    finish,
+    read_output,
+    record_entries,
+    run_cli,
+    start_cli,
+)
 
 from rabbit_pin import load_biped, viewer
 from rabbit_pin.app import MAX_STEPS, simulation_options, walk
@@ -72,11 +80,6 @@ def bounded_in_process() -> Iterator[None]:
 # --- records to damage --------------------------------------------------------------------
 
 
-def _arrays(record: Path) -> dict[str, np.ndarray]:
-    with np.load(record, allow_pickle=False) as npz:
-        return {k: npz[k] for k in npz.files}
-
-
 def _meta(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     meta: dict[str, Any] = json.loads(str(arrays["metadata"][()]))
     return meta
@@ -85,7 +88,7 @@ def _meta(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
 def rewrite(record: Path, out: Path, edit_meta: Callable[[dict[str, Any]], Any] | None = None,
             **arrays: np.ndarray) -> Path:
     """Copy ``record`` with some arrays replaced and the metadata JSON edited in place."""
-    data = _arrays(record)
+    data = record_entries(record)
     data.update(arrays)
     if edit_meta is not None:
         meta = _meta(data)
@@ -158,7 +161,7 @@ def test_a_frame_count_beyond_the_bound_is_refused_before_the_walk(tmp_path) -> 
 
 
 def test_a_record_lasting_1e9_s_is_refused_by_view(saved_walk, tmp_path) -> None:
-    time_ = _arrays(saved_walk)["time"].copy()
+    time_ = record_entries(saved_walk)["time"].copy()
     time_[-1] = 1e9
     record = rewrite(saved_walk, tmp_path / "long.npz", time=time_)
     done = run_cli("view", str(record), "--html", str(tmp_path / "f.html"), cwd=tmp_path)
@@ -179,7 +182,7 @@ def test_a_zip_bomb_entry_is_never_read(saved_walk, tmp_path: Path) -> None:
 
 def test_a_zip_bomb_in_a_known_entry_is_refused_from_its_header(saved_walk, tmp_path) -> None:
     """A known entry whose zip directory declares 4 GiB is refused before it is read."""
-    source = _arrays(saved_walk)
+    source = record_entries(saved_walk)
     record = tmp_path / "without_time.npz"
     np.savez(record, **{k: v for k, v in source.items() if k != "time"})
     bomb = add_zero_bomb(record, tmp_path / "bomb.npz", "time.npy", gib=4)

@@ -9,23 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bounded import record_entries, write_record
 
 from rabbit_pin.exceptions import ResultFileError
 from rabbit_pin.sim import load_result
 from rabbit_pin.sim.result import MAX_RECORD_SAMPLES, RECORD_ENTRIES
-
-
-def _entries(record: Path) -> dict[str, np.ndarray]:
-    with np.load(record, allow_pickle=False) as npz:
-        return {k: npz[k] for k in npz.files}
-
-
-def _write(path: Path, entries: dict[str, np.ndarray], allow_pickle: bool = False) -> Path:
-    with zipfile.ZipFile(path, "w") as archive:
-        for key, value in entries.items():
-            with archive.open(f"{key}.npy", "w") as member:
-                np.lib.format.write_array(member, value, allow_pickle=allow_pickle)
-    return path
 
 
 class _Planted:
@@ -40,9 +28,9 @@ class _Planted:
 
 def test_a_pickled_entry_is_refused_and_never_unpickled(saved_walk, tmp_path) -> None:
     planted = tmp_path / "planted.txt"
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     entries["touchdowns"] = np.array([_Planted(str(planted))], dtype=object)
-    record = _write(tmp_path / "pickled.npz", entries, allow_pickle=True)
+    record = write_record(tmp_path / "pickled.npz", entries, allow_pickle=True)
     with pytest.raises(ResultFileError, match=r"entry 'touchdowns' has dtype \|O.*never read"):
         load_result(record)
     assert not planted.exists()
@@ -51,9 +39,9 @@ def test_a_pickled_entry_is_refused_and_never_unpickled(saved_walk, tmp_path) ->
 def test_an_archive_of_many_members_is_refused_before_its_directory_is_parsed(
     saved_walk, tmp_path
 ) -> None:
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     entries.update({f"pad{i}": np.zeros(1) for i in range(300)})
-    record = _write(tmp_path / "many.npz", entries)
+    record = write_record(tmp_path / "many.npz", entries)
     with pytest.raises(ResultFileError, match=r"has 334 members .* at most 256 members"):
         load_result(record)
 
@@ -101,9 +89,9 @@ def test_encrypted_or_foreign_compression_is_refused(
 
 def test_rows_beyond_the_bound_are_refused_from_the_header(saved_walk, tmp_path) -> None:
     """A header announcing 500 001 rows is refused; the data behind it is never needed."""
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     record = tmp_path / "long.npz"
-    _write(record, {k: v for k, v in entries.items() if k != "swing_height"})
+    write_record(record, {k: v for k, v in entries.items() if k != "swing_height"})
     with zipfile.ZipFile(record, "a") as archive:
         header = {"descr": "<f8", "fortran_order": False, "shape": (MAX_RECORD_SAMPLES + 1,)}
         with archive.open("swing_height.npy", "w") as member:
@@ -125,20 +113,21 @@ def test_rows_beyond_the_bound_are_refused_from_the_header(saved_walk, tmp_path)
     ids=["dtype", "shape", "legs", "time", "rows", "indices"],
 )
 def test_each_entry_is_checked(saved_walk, tmp_path, name, value, fragment) -> None:
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     entries[name] = value(entries[name])
     with pytest.raises(ResultFileError, match=fragment):
-        load_result(_write(tmp_path / "bad.npz", entries))
+        load_result(write_record(tmp_path / "bad.npz", entries))
 
 
 def test_other_byte_orders_read_as_the_same_numbers(saved_walk, tmp_path) -> None:
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     entries["q"] = entries["q"].astype(">f8")
-    assert load_result(_write(tmp_path / "big_endian.npz", entries)) == load_result(saved_walk)
+    big_endian = write_record(tmp_path / "big_endian.npz", entries)
+    assert load_result(big_endian) == load_result(saved_walk)
 
 
 def test_every_entry_the_writer_writes_is_known_and_no_other(saved_walk) -> None:
-    assert set(_entries(saved_walk)) == set(RECORD_ENTRIES)
+    assert set(record_entries(saved_walk)) == set(RECORD_ENTRIES)
 
 
 @pytest.mark.parametrize(
@@ -159,20 +148,20 @@ def test_every_entry_the_writer_writes_is_known_and_no_other(saved_walk) -> None
          "failure-kind", "steps"],
 )
 def test_metadata_is_checked_field_by_field(saved_walk, tmp_path, edit, fragment) -> None:
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     meta = json.loads(str(entries["metadata"][()]))
     edit(meta)
     entries["metadata"] = np.array(json.dumps(meta))
     with pytest.raises(ResultFileError, match=fragment) as info:
-        load_result(_write(tmp_path / "bad.npz", entries))
+        load_result(write_record(tmp_path / "bad.npz", entries))
     assert "\n" not in str(info.value)
 
 
 def test_deeply_nested_metadata_json_is_refused(saved_walk, tmp_path) -> None:
-    entries = _entries(saved_walk)
+    entries = record_entries(saved_walk)
     entries["metadata"] = np.array("[" * 100_000 + "]" * 100_000)
     with pytest.raises(ResultFileError, match="metadata is not valid JSON"):
-        load_result(_write(tmp_path / "deep.npz", entries))
+        load_result(write_record(tmp_path / "deep.npz", entries))
 
 
 def test_save_refuses_what_load_would_refuse(saved_walk, tmp_path) -> None:
