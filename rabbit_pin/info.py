@@ -12,7 +12,8 @@ import numpy as np
 import pinocchio as pin
 
 from .conventions import pinned_configuration
-from .model import Biped
+from .model import Biped, body_name
+from .validation import require_biped
 
 
 @dataclass(frozen=True)
@@ -52,16 +53,7 @@ def body_infos(biped: Biped) -> list[BodyInfo]:
         lengths[leg.knee_joint] = leg.tibia_length
     bodies = []
     for j in range(1, model.njoints):
-        name = next(
-            (
-                f.name
-                for f in model.frames
-                if f.parentJoint == j
-                and f.type == pin.FrameType.BODY
-                and model.frames[f.parentFrame].type == pin.FrameType.JOINT
-            ),
-            model.names[j],
-        )
+        name = body_name(model, j)
         inertia = model.inertias[j]
         bodies.append(
             BodyInfo(
@@ -99,9 +91,10 @@ def format_info(biped: Biped) -> str:
     Returns
     -------
     str
-        Name, URDF path, bodies (mass, length, COM in the parent joint frame, I_yy about the
-        COM), total mass, effort limits, leg structure and standing hip height.
+        Name, URDF path and SHA-256, bodies (mass, length, COM in the parent joint frame,
+        I_yy about the COM), total mass, effort limits, leg structure and standing hip height.
     """
+    biped = require_biped(biped)
     model = biped.model
     bodies = body_infos(biped)
     width = max(len("body"), *(len(b.name) for b in bodies))
@@ -109,6 +102,7 @@ def format_info(biped: Biped) -> str:
     lines = [
         f"robot: {biped.name}",
         f"urdf: {biped.urdf}",
+        f"urdf sha256: {biped.urdf_sha256} (what walk records name the robot by)",
         "bodies (COM in the parent joint frame; I_yy about the COM):",
         f"  {'body':<{width}}  {'joint':<{jwidth}}  mass [kg]  length [m]  "
         "COM x [m]  COM z [m]  I_yy [kg m^2]",
