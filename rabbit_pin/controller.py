@@ -49,6 +49,7 @@ import numpy as np
 
 from .conventions import NZ1, labeling, xc_limits
 from .dynamics import BipedDynamics
+from .exceptions import ParameterError
 from .final_state import FinalState, solve_final_state
 from .gait import GaitParameters
 from .horizon import HorizonCost, Prediction
@@ -58,9 +59,13 @@ from .pinned import QDD1, TORQUES, PinnedChain
 from .qp import QPWorkspace, QuadraticProgram, polish
 from .reference import StepReference
 from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
+from .validation import require_biped, require_gait
 
 _NX = 2 * NZ1
 _NU = 4
+#: Memory the controller may allocate for its per-sample matrices [bytes]
+#: (:meth:`rabbit_pin.horizon.HorizonCost.estimated_bytes`), checked before it does.
+MEMORY_BUDGET = 2**30
 #: A row enters PIQP when the plan comes this close to its bound (scaled units: m·g for
 #: forces, the effort limit for torques, 1 cm for clearance, 0.1 rad for joint ranges).
 SCREEN_MARGIN = np.array([0.1, 0.1, 0.1, 0.15, 0.15, 0.15, 0.15, 0.3, 0.3, 0.3, 0.3, 0.3])
@@ -282,9 +287,16 @@ class ChemoriController:
     """
 
     def __init__(self, biped: Biped, gait: GaitParameters | None = None) -> None:
-        self.biped = biped
-        self.gait = gait if gait is not None else GaitParameters()
+        self.biped = require_biped(biped)
+        self.gait = require_gait(gait) if gait is not None else GaitParameters()
         g = self.gait
+        need = HorizonCost.estimated_bytes(g)
+        if need > MEMORY_BUDGET:
+            raise ParameterError(
+                "step_time/sample_time", g.samples_per_step,
+                f"the controller's matrices would take {need / 2**30:.2f} GiB, more than its "
+                f"budget of {MEMORY_BUDGET / 2**30:.2f} GiB; use fewer samples per step",
+            )
         self.dyn = BipedDynamics(biped)
         self.chains = (PinnedChain(biped, 0), PinnedChain(biped, 1))
         self.linear_model: TorsoLinearModel = linearize_torso(self.dyn)

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, fields
 
 from .exceptions import ParameterError
-from .validation import require_int, require_number
+from .validation import require_bool, require_int, require_number
 
 _INTEGER_TOL = 1e-9
 
@@ -94,7 +94,8 @@ class GaitParameters:
         linear model alone.
     collocation_spacing
         Largest spacing of the points inside the hold being applied at which every
-        constraint is enforced [s]; the hold of length ``τ`` gets ``⌈τ/spacing⌉ + 1``.
+        constraint is enforced [s]; the hold of length ``τ`` gets ``⌈τ/spacing⌉ + 1``
+        (its two ends when ``spacing ≥ τ``).
     """
 
     speed: float = 0.132  # [m/s]
@@ -133,6 +134,8 @@ class GaitParameters:
                 object.__setattr__(self, f.name, require_number(value, f.name))
             elif kind == "int":
                 object.__setattr__(self, f.name, require_int(value, f.name))
+            elif kind == "bool":
+                object.__setattr__(self, f.name, require_bool(value, f.name))
         positive = (
             "speed",
             "step_time",
@@ -189,10 +192,8 @@ class GaitParameters:
             raise ParameterError("torque_margin", self.torque_margin, "must lie in [0, 0.5)")
         if not 0.0 <= self.range_margin < 0.1:
             raise ParameterError("range_margin", self.range_margin, "must lie in [0, 0.1) rad")
-        if not 0.0 < self.collocation_spacing <= self.sample_time:
-            raise ParameterError(
-                "collocation_spacing", self.collocation_spacing, "must lie in (0, sample_time]"
-            )
+        if not self.collocation_spacing > 0.0:
+            raise ParameterError("collocation_spacing", self.collocation_spacing, "must be > 0")
 
     @property
     def samples_per_step(self) -> int:

@@ -83,6 +83,19 @@ def require_number(value: Any, name: str, unit: str = "", *, positive: bool = Fa
     return number
 
 
+def require_bool(value: Any, name: str) -> bool:
+    """Return ``value`` as a ``bool`` if it is one (Python's or NumPy's); a number is not.
+
+    Raises
+    ------
+    ParameterTypeError
+        If it is anything else.
+    """
+    if not _is_bool(value):
+        raise ParameterTypeError(name, value, f"must be True or False, got {_type_name(value)}")
+    return bool(value)
+
+
 def require_int(
     value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None
 ) -> int:

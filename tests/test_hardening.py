@@ -438,12 +438,6 @@ def test_wrong_types_are_typed_errors(biped, saved_walk, call, name: str) -> Non
     assert "must be" in str(info.value) and "got" in str(info.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=(AttributeError, TypeError),
-    reason="rabbit_pin/controller.py is the lead's: ChemoriController.__init__ is to call "
-    "require_biped(biped) and require_gait(gait) (rabbit_pin.validation)",
-)
 @pytest.mark.parametrize("args", [("x", None), (None, {"speed": 0.1})], ids=["str", "dict"])
 def test_the_controller_refuses_wrong_types(biped, args) -> None:
     robot, gait = args
