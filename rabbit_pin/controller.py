@@ -78,7 +78,9 @@ CHECK_MARGIN = 0.02
 #: before the hold is re-linearised there (scaled units; 1e-6·m·g ≈ 0.3 mN for RABBIT).
 NONLINEAR_TOLERANCE = 1e-6
 #: Re-linearisations of the applied hold per sample, and row additions per solve.
-MAX_PASSES = 3
+MAX_PASSES = 4
+#: Smallest half-width of the trust region on ``v_k`` of a re-linearisation [rad/s²].
+TRUST_FLOOR = 0.05
 MAX_ROW_ROUNDS = 4
 #: With this many samples left, every later sample instant is re-linearised at every
 #: sample (the last holds decide how well ``Zf`` is met).
@@ -310,7 +312,7 @@ class ChemoriController:
         weight = biped.total_mass * biped.gravity
         self.limits = {s: xc_limits(biped, s) for s in (0, 1)}
         self.rows = {s: ConstraintRows(g, self.limits[s], weight) for s in (0, 1)}
-        self.workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=200)
+        self.workspace = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7, max_iter=200)
         self.soft_workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=400)
         self.events: list[ControllerEvent] = []
         self.stats = ControllerStats()
@@ -318,6 +320,7 @@ class ChemoriController:
         self._sample = 0
         self._clipped = False
         self._plan: _StepPlan | None = None
+        self._mask_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # --- helpers ---------------------------------------------------------------------------
     def _clearance(self, t: np.ndarray, foot_x: np.ndarray) -> np.ndarray:
@@ -356,11 +359,16 @@ class ChemoriController:
         if not index.size:
             return
         pts, foot_x = self._points(self.chains[plan.stance], z, v, index * self.gait.sample_time)
-        plan.instants.store(index, self.rows[plan.stance].block(pts), pts, foot_x)
+        self._store(plan, index, self.rows[plan.stance].block(pts), pts, foot_x)
+
+    def _store(self, plan: _StepPlan, index: np.ndarray, block: RowBlock, pts: PointData,
+               foot_x: np.ndarray) -> None:
+        """Keep the rows of the instants ``index`` and their torso residuals."""
+        plan.instants.store(index, block, pts, foot_x)
         if self.gait.correct_prediction:
             inner = index < self.N  # the instants that start a hold
             plan.residual[index[inner]] = self._torso_residual(
-                z[inner], v[inner], pts.y[inner, QDD1]
+                pts.z[inner], pts.v[inner], pts.y[inner, QDD1]
             )
 
     # --- Controller protocol -------------------------------------------------------------------
@@ -455,9 +463,9 @@ class ChemoriController:
 
     def _solve_sample(self, k: int, z: np.ndarray, plan: _StepPlan) -> np.ndarray | None:
         N, n = self.N, self.N - k
-        tr = self.transitions
-        S_z, S_v, s_d = tr.stacked(k)
-        S_r = self.prediction.residual.stacked(k).S_v  # (10 n, n)
+        g, pr = self.gait, self.prediction
+        S_z, S_v, s_d = self.transitions.stacked(k)
+        S_r = pr.residual.stacked(k).S_v  # (10 n, n)
         if plan.x is not None and plan.x.size == _NU * (n + 1):
             x_guess = plan.x[_NU:].copy()
         elif plan.x is not None and plan.x.size == _NU * n:  # the first plan of the step
@@ -466,42 +474,71 @@ class ChemoriController:
             x_guess = plan.v_ref[k:].reshape(-1).copy()
         base = S_z @ z + s_d
         z_pred = (base + S_r @ plan.residual[k:] + S_v @ x_guess).reshape(n, _NX)
-        # refresh the later instants: the next one and one in turn (all near the end)
+        # the later instants to refresh: the next one and one in turn (all near the end)
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
         else:
             plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling < N else k + 2
             fresh = np.array([k + 1, plan.rolling])
         V = x_guess.reshape(n, _NU)
-        self._refresh(plan, fresh, z_pred[fresh - k - 1], V[np.minimum(fresh - k, n - 1)])
-        index = k if plan.v_before is not None else N
         v_lin = V[0].copy()
-        x: np.ndarray | None = None
-        for _ in range(MAX_PASSES):
+        # one linearisation for the applied hold's points and the refreshed instants
+        C = self.fractions.size
+        z_hold = pr.hold_states(z, v_lin, plan.residual[k])
+        t_hold = (k + self.fractions) * g.sample_time
+        pts, foot_x = self._points(
+            self.chains[plan.stance],
+            np.vstack([z_hold, z_pred[fresh - k - 1]]),
+            np.vstack([np.tile(v_lin, (C, 1)), V[np.minimum(fresh - k, n - 1)]]),
+            np.concatenate([t_hold, fresh * g.sample_time]),
+        )
+        block = self.rows[plan.stance].block(pts)
+        self._store(plan, fresh, _part(block, slice(C, None)), _take(pts, slice(C, None)),
+                    foot_x[C:])
+        hold_pts, hold_block = _take(pts, slice(0, C)), _part(block, slice(0, C))
+        index = k if plan.v_before is not None else N
+        best: tuple[float, np.ndarray] | None = None
+        radius: np.ndarray | None = None
+        for attempt in range(MAX_PASSES):
             self.stats.passes += 1
-            rows = self._rows(k, z, base, v_lin, plan)
+            if attempt:  # re-linearise the applied hold at the input found
+                z_hold = pr.hold_states(z, v_lin, plan.residual[k])
+                hold_pts, _ = self._points(self.chains[plan.stance], z_hold,
+                                           np.tile(v_lin, (C, 1)), t_hold)
+                hold_block = self.rows[plan.stance].block(hold_pts)
+            rows = self._rows(k, z, base, v_lin, hold_pts, hold_block, plan)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
-            x = self._solve_rows(k, index, c, rows, x_guess, plan)
+            trust = None if radius is None else (v_lin - radius, v_lin + radius)
+            x = self._solve_rows(k, index, c, rows, x_guess, plan, trust)
             if x is None:
-                return None
-            if self._hold_is_exact(rows, z, x, plan):
+                return None if best is None else best[1]
+            miss = self._hold_miss(rows, x, plan)
+            if best is None or miss < best[0]:
+                best = (miss, x)
+            if miss <= NONLINEAR_TOLERANCE:
                 break
+            # the next pass stays within half the step just taken (a trust region), so the
+            # re-linearisation converges instead of alternating between two inputs
+            radius = np.maximum(0.5 * np.abs(x[:_NU] - v_lin), TRUST_FLOOR)
             v_lin = x[:_NU].copy()
             x_guess = x
-        return x
+        assert best is not None
+        return best[1]
 
     def _rows(
-        self, k: int, z: np.ndarray, base: np.ndarray, v_lin: np.ndarray, plan: _StepPlan
+        self,
+        k: int,
+        z: np.ndarray,
+        base: np.ndarray,
+        v_lin: np.ndarray,
+        hold_pts: PointData,
+        hold: RowBlock,
+        plan: _StepPlan,
     ) -> _Rows:
-        """The row sets at sample ``k``, the applied hold linearised at ``v_lin`` now."""
+        """The row sets at sample ``k``, the applied hold linearised at ``v_lin``."""
         g, N, n = self.gait, self.N, self.N - k
         pr = self.prediction
         C = self.fractions.size
-        z_hold = pr.hold_states(z, v_lin, plan.residual[k])
-        v_tile = np.tile(v_lin, (C, 1))
-        pts, _ = self._points(self.chains[plan.stance], z_hold, v_tile,
-                              (k + self.fractions) * g.sample_time)
-        hold = self.rows[plan.stance].block(pts)
         S_r = pr.residual.stacked(k).S_v
         hold_z0 = pr.hold_phi @ z + pr.hold_drift
         hold_gamma = pr.hold_gamma
@@ -510,8 +547,8 @@ class ChemoriController:
             # y_v[q̈1] − L2 at each point): the applied hold's states to first order in v_k.
             # Its mean over the hold drives the later prediction; the difference at the
             # hold's end is carried on.
-            r = self._torso_residual(z_hold, v_tile, pts.y[:, QDD1])
-            slope = pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
+            r = self._torso_residual(hold_pts.z, hold_pts.v, hold_pts.y[:, QDD1])
+            slope = hold_pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
             plan.hold_residual = r
             plan.residual[k] = float(np.trapezoid(r, self.fractions))
             R = pr.hold_profile  # (C, 10, C)
@@ -528,6 +565,21 @@ class ChemoriController:
         sl = slice(k + 1, N + 1)
         later = RowBlock(a=inst.a[sl], Gz=inst.Gz[sl], Gv=inst.Gv[sl], lo=inst.lo[sl],
                          hi=inst.hi[sl])
+        hold_mask, start_mask, end_mask = self._masks(n)
+        hold_mask = hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
+        finite = np.isfinite(later.lo) | np.isfinite(later.hi)
+        return _Rows(
+            hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
+            later=later, start_mask=start_mask & finite, end_mask=end_mask & finite,
+            free3=free3, S_v3=self.transitions.stacked(k).S_v.reshape(n, _NX, m),
+        )
+
+    def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Which rows each point set has with ``n`` samples left (module docstring)."""
+        cached = self._mask_cache.get(n)
+        if cached is not None:
+            return cached
+        C = self.fractions.size
         hold_mask = np.ones((C, N_ROWS), dtype=bool)
         hold_mask[0] = _DYNAMIC  # the measured state is fixed
         start_mask = np.ones((n, N_ROWS), dtype=bool)
@@ -536,15 +588,10 @@ class ChemoriController:
         end_mask = np.tile(_DYNAMIC, (n, 1))
         end_mask[0] = False  # Z_{k+1} with v_k: the hold's last point
         end_mask[-1, ~_DYNAMIC] = True  # Z_N has no later hold
-        for mask, lo, hi in ((hold_mask, hold.lo, hold.hi), (start_mask, later.lo, later.hi),
-                             (end_mask, later.lo, later.hi)):
-            mask &= np.isfinite(lo) | np.isfinite(hi)
-        return _Rows(
-            hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
-            later=later,
-            start_mask=start_mask, end_mask=end_mask, free3=free3,
-            S_v3=self.transitions.stacked(k).S_v.reshape(n, _NX, m),
-        )
+        for mask in (hold_mask, start_mask, end_mask):
+            mask.flags.writeable = False
+        self._mask_cache[n] = (hold_mask, start_mask, end_mask)
+        return self._mask_cache[n]
 
     def _solve_rows(
         self,
@@ -554,8 +601,12 @@ class ChemoriController:
         rows: _Rows,
         x_guess: np.ndarray,
         plan: _StepPlan,
+        trust: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray | None:
-        """Solve with the rows that can bind, adding any the solution breaks."""
+        """Solve with the rows that can bind, adding any the solution breaks.
+
+        ``trust``: bounds ``(lo, hi)`` on ``v_k`` (a trust region), or ``None``.
+        """
         m = _NU * (self.N - k)
         masks = rows.masks()
         (hlo, hhi), (llo, lhi) = rows.bounds()
@@ -574,6 +625,12 @@ class ChemoriController:
                 G = np.vstack([G, row])
                 h_l = np.append(h_l, -plan.lift[0] / self.biped.gravity)
                 h_u = np.append(h_u, np.inf)
+            if trust is not None:
+                box = np.zeros((_NU, m))
+                box[:, :_NU] = np.eye(_NU)
+                G = np.vstack([G, box])
+                h_l = np.concatenate([h_l, trust[0]])
+                h_u = np.concatenate([h_u, trust[1]])
             problem = QuadraticProgram.unchecked(self.cost.hessian[index], c, G, h_l, h_u)
             x = self._solve_problem(k, problem, index)
             if x is None:
@@ -639,29 +696,28 @@ class ChemoriController:
             x_u=x_u,
         )
 
-    def _hold_is_exact(self, rows: _Rows, z: np.ndarray, x: np.ndarray, plan: _StepPlan) -> bool:
-        """Whether the applied hold's rows hold on the nonlinear model at ``v_k``.
+    def _hold_miss(self, rows: _Rows, x: np.ndarray, plan: _StepPlan) -> float:
+        """How far the applied hold's rows miss their bounds on the nonlinear model at ``v_k``.
 
         Only the dynamics rows within :data:`CHECK_MARGIN` of a bound are evaluated (the
-        others have room to spare); they must hold to :data:`NONLINEAR_TOLERANCE`.
+        others have room to spare). Scaled units; 0 when every row holds.
         """
         vh = rows.values(x)[0]
         h = rows.hold
         near = rows.hold_mask & _DYNAMIC & (np.minimum(vh - h.lo, h.hi - vh) < CHECK_MARGIN)
         points = np.flatnonzero(near.any(axis=1))
         if not points.size:
-            return True
+            return 0.0
         v_k = x[:_NU]
         z_hold = rows.hold_z0 + rows.hold_gamma @ v_k
         chain = self.chains[plan.stance]
         C = self.rows[plan.stance].C
         lo, hi = h.lo[:, OUTPUT_ROWS], h.hi[:, OUTPUT_ROWS]
+        miss = 0.0
         for p in points:
             val = C @ chain.outputs(z_hold[p], v_k)
-            tol = NONLINEAR_TOLERANCE
-            if np.any(val < lo[p] - tol) or np.any(val > hi[p] + tol):
-                return False
-        return True
+            miss = max(miss, float(np.max(lo[p] - val)), float(np.max(val - hi[p])))
+        return miss
 
     # --- diagnostics -----------------------------------------------------------------------------
     def predicted_final_state(self, k: int, z: np.ndarray, v_seq: np.ndarray) -> np.ndarray:
@@ -673,6 +729,19 @@ class ChemoriController:
     def row_names() -> tuple[str, ...]:
         """Names of the rows at every point (:data:`rabbit_pin.rows.ROW_NAMES`)."""
         return ROW_NAMES
+
+
+def _take(pts: PointData, sl: slice) -> PointData:
+    """Points ``sl`` of ``pts``."""
+    return PointData(z=pts.z[sl], v=pts.v[sl], y=pts.y[sl], y_z=pts.y_z[sl], y_v=pts.y_v[sl],
+                     height=pts.height[sl], height_z1=pts.height_z1[sl],
+                     clearance=pts.clearance[sl])
+
+
+def _part(block: RowBlock, sl: slice) -> RowBlock:
+    """Points ``sl`` of ``block``."""
+    return RowBlock(a=block.a[sl], Gz=block.Gz[sl], Gv=block.Gv[sl], lo=block.lo[sl],
+                    hi=block.hi[sl])
 
 
 __all__ = ["ChemoriController", "ControllerEvent", "ControllerStats"]

@@ -62,7 +62,12 @@ class GaitParameters:
         Knee flexion of the standing start, both feet under the hip [rad].
     initial_torso_rate
         Initial torso rate ``q̇1(0)`` [rad/s]: the paper's "(q1, q̇1)₀ = (0, 6°)" read as
-        ``q1 = 0`` and ``q̇1 = 6°/s``.
+        ``q1 = 0`` and ``q̇1 = 6°/s``, starting from rest otherwise.
+    initial_torso_only
+        How "from rest otherwise" is read. ``True``: the legs are still and only the torso
+        turns (the hip joints turn at ``−q̇1``; the hip does not move). ``False``: every
+        joint is still (``Ẋc = 0``), so the whole robot pivots about the stance foot at
+        ``q̇1`` and the hip moves at about ``0.8 m × q̇1``.
     tracking_weight, torso_weight, input_weight, smoothing_weight
         Weights of the transient cost of the QP (54), per second of the step, so that the
         cost does not change with the sample time ``τ``:
@@ -111,6 +116,7 @@ class GaitParameters:
     velocity_bound: float = 3.0  # [rad/s]
     initial_knee_flexion: float = 0.1  # [rad]
     initial_torso_rate: float = math.radians(6.0)  # [rad/s]
+    initial_torso_only: bool = True
     tracking_weight: float = 20.0  # [1/(rad²·s)]
     torso_weight: float = 2000.0  # [1/(rad²·s)]
     input_weight: float = 0.02  # [s³/rad²]

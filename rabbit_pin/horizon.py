@@ -41,6 +41,8 @@ from .linear_model import TorsoLinearModel
 
 _NX = 2 * NZ1
 _NU = 4
+#: LAPACK's triangular solve with a Cholesky factor (low call overhead in the hot loop).
+_potrs = scipy.linalg.lapack.get_lapack_funcs("potrs", dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,7 +210,10 @@ class HorizonCost:
 
     def solve(self, index: int, rhs: np.ndarray) -> np.ndarray:
         """``P⁻¹ rhs`` for the Hessian of ``index`` (Cholesky, backward stable)."""
-        return scipy.linalg.cho_solve((self.hessian_chol[index], True), rhs, check_finite=False)
+        x, info = _potrs(self.hessian_chol[index], rhs, lower=1)
+        if info != 0:  # pragma: no cover - LAPACK argument errors only
+            raise ValueError(f"potrs failed with info={info}")
+        return x
 
     def linear_term(
         self,

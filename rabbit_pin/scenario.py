@@ -4,8 +4,10 @@ A start with the legs spread falls backwards (the centre of mass is behind the f
 with no forward momentum; see the notes). The robot therefore starts standing: torso
 upright, both knees flexed by ``initial_knee_flexion``, both feet on the ground directly
 under the hip, leg 0 in stance. The paper's initial condition ``(q1, q̇1)₀ = (0, 6°)`` is
-read as ``q1 = 0`` and ``q̇1 = 6°/s`` (``GaitParameters.initial_torso_rate``), all other
-velocities zero: the whole robot starts to tip forward about the stance foot.
+read as ``q1 = 0`` and ``q̇1 = 6°/s`` (``GaitParameters.initial_torso_rate``), starting
+from rest otherwise. By default the legs are at rest and only the torso turns (the hip
+joints turn at ``−q̇1``); ``GaitParameters.initial_torso_only = False`` reads "rest" as every
+joint still instead, and the whole robot then starts to pivot about the stance foot.
 """
 
 from __future__ import annotations
@@ -83,5 +85,7 @@ def standing_start(
     z0 = np.zeros(2 * NZ1)
     z0[:NZ1] = standing_pose(dyn, gait.initial_knee_flexion)
     z0[NZ1] = gait.initial_torso_rate
+    if gait.initial_torso_only:  # the legs stay still: the hips turn against the torso
+        z0[NZ1 + 1 : NZ1 + 3] = -gait.initial_torso_rate
     q0, v0 = state_from_z(dyn.biped, dyn.data, z0, FIRST_STANCE, 0.0)
     return z0, q0, v0, FIRST_STANCE
