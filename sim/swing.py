@@ -18,28 +18,41 @@ dynamics (eq. 2),
 
 and ``Z̈ = sign ⊙ q̈[v_index]``.
 
-:class:`PinnedSwingModel` builds ``(q, v)`` with the foundation's one implementation of
-``K``/``K'`` (:func:`rabbit_pin.conventions.pinned_state`) and solves eq. (2) with the
-foundation's :func:`rabbit_pin.dynamics.constrained_dynamics`; what it adds is the reuse
-of one stance-foot Jacobian (it does not depend on the base translation) and of one
-forward-kinematics pass for the drift, the swing foot and the hip. Tests cross-check it
-against :func:`~rabbit_pin.conventions.pinned_configuration` and
-:meth:`~rabbit_pin.dynamics.BipedDynamics.swing_dynamics` to 1e-12 on 50 seeded states
-per stance leg.
+:class:`PinnedSwingModel` evaluates this with one kinematics pass and one
+``forwardDynamics`` call, and without building ``K`` explicitly. It relies on the base
+joint being a pure translation in the x–z plane followed by the pitch (``PX · PZ · RY``):
 
-The workspace keeps the last evaluation: ``solve_ivp`` calls the right-hand side and then
-every event function at the same ``(t, Z)``, and all of them read this one evaluation.
+* the joint angles and rates fix the placement of every body *relative to the base*, the
+  stance-foot Jacobian and the drift ``J̇₁q̇`` (a uniform translation velocity changes no
+  acceleration), so one ``forwardKinematics`` pass at ``q`` and ``q̇`` with the base
+  translation and its velocity set to zero gives ``J₁``, ``J̇₁q̇`` and the feet and hip
+  relative to the base;
+* the base translation is then the one that puts the stance foot at ``(foot_x, 0)``, and
+  its velocity ``-J₁ q̇`` (x and z rows) keeps it still: this is ``K``/``K'`` (the one
+  reference implementation is :func:`rabbit_pin.conventions.pinned_state`);
+* ``forwardDynamics`` (the KKT solve of :func:`rabbit_pin.dynamics.constrained_dynamics`)
+  gives ``q̈`` and ``λ``.
+
+``tests/test_sim.py::test_pinned_model_matches_library_dynamics`` checks ``q``, ``v``,
+``Z̈`` and ``λ`` against :func:`~rabbit_pin.conventions.pinned_configuration` and
+:meth:`~rabbit_pin.dynamics.BipedDynamics.swing_dynamics` to 1e-12 on 50 seeded states per
+stance leg. The index maps of the labeling are folded into three constant matrices per
+stance (``Z → (q, q̇)`` with a zero base, ``q̈ → Z̈`` and ``u → τ``), so an evaluation
+allocates only its results.
+
+The workspace keeps the last evaluation: the integrator, the event functions and the
+recorder all read this one evaluation, and a repeated call at the same ``(t, Z)`` is free.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
 from rabbit_pin.conventions import NZ1, labeling, pinned_state
-from rabbit_pin.dynamics import constrained_dynamics
 from rabbit_pin.exceptions import ControllerOutputError
 from rabbit_pin.model import Biped
 
@@ -50,7 +63,7 @@ TorqueLaw = Callable[[float, np.ndarray, np.ndarray, int], np.ndarray]
 
 
 #: :meth:`PinnedSwingModel.rhs` raises after this many non-finite evaluations in a row
-#: (a safety net: ``solve_ivp`` stops long before, see :meth:`PinnedSwingModel.rhs`).
+#: (a safety net: the integrator stops long before, see :meth:`PinnedSwingModel.rhs`).
 MAX_NON_FINITE_RHS = 2000
 
 
@@ -72,6 +85,15 @@ class NonFiniteStateError(ArithmeticError):
         super().__init__(f"{what} not finite at t = {self.t!r} s")
 
 
+def _all_finite(x: np.ndarray) -> bool:
+    """Whether every entry of ``x`` (1-D) is finite: a sum first, the fast path of the hot loop.
+
+    The sum of finite values can only overflow when they are near ``1e308``; that case
+    falls back to the exact element-wise test.
+    """
+    return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
+
+
 class PinnedSwingModel:
     """Workspace that evaluates ``Ż = f(t, Z)`` and the contact and event quantities.
 
@@ -86,7 +108,8 @@ class PinnedSwingModel:
     controller sample. After :meth:`evaluate`, the attributes ``q``, ``v``, ``u``
     (applied, Xc order), ``u_raw`` (before saturation), ``lam`` (``(λn, λt)`` [N]),
     ``swing_foot`` (``(x, z)`` [m]), ``hip_height`` [m] and ``zdd`` (``Z̈``) describe the
-    evaluated point. Not thread-safe.
+    evaluated point. ``evaluations`` counts the evaluations that were computed (not read
+    from the cache), i.e. the calls of the torque law. Not thread-safe.
     """
 
     def __init__(self, biped: Biped) -> None:
@@ -95,8 +118,9 @@ class PinnedSwingModel:
         self.data = biped.create_data()
         nv = self.model.nv
         self._zero_a = np.zeros(nv)
-        self._hip_joint = biped.legs[0].hip_joint
-        self._contact_rows = [2, 0]
+        self._nq = self.model.nq
+        hip_joint = biped.legs[0].hip_joint
+        self._hip_frame = self.model.getFrameId(self.model.names[hip_joint], pin.FrameType.JOINT)
         a, b = biped.legs
         #: Indices in ``v`` of the joints in joint order ``(hip₀, knee₀, hip₁, knee₁)``.
         self.joint_v_index = np.array([a.hip_v, a.knee_v, b.hip_v, b.knee_v])
@@ -107,7 +131,9 @@ class PinnedSwingModel:
         self.foot_x = 0.0
         self._law: TorqueLaw | None = None
         self._law_name = "controller"
-        self._key: tuple[float, bytes] | None = None
+        self._key_t = math.nan
+        self._key_z = b""
+        self.evaluations = 0
         self.set_phase(0, 0.0)
         # Attributes written by evaluate().
         self.q = np.zeros(self.model.nq)
@@ -115,8 +141,8 @@ class PinnedSwingModel:
         self.u = np.zeros(4)
         self.u_raw = np.zeros(4)
         self.lam = np.zeros(2)
-        self.swing_foot = np.zeros(2)
-        self.hip_height = 0.0
+        self._swing = self._hip = np.zeros(3)
+        self._base_xz = (0.0, 0.0)
         self.zdd = np.zeros(NZ1)
         #: ``(t, Z)`` of the last evaluation attempted (kept even when it raised).
         self.last_t = 0.0
@@ -129,33 +155,43 @@ class PinnedSwingModel:
     def set_phase(self, stance: int, foot_x: float) -> None:
         """Select the stance leg (true index) and its ground point ``foot_x`` [m]."""
         lab = labeling(self.biped, stance)
+        model = self.model
+        nq, nv = model.nq, model.nv
         self._lab = lab
         self.stance = lab.stance
         self.foot_x = float(foot_x)
-        self._v_index = lab.v_index
-        self._sign = lab.sign
-        self._u_index = lab.v_index[1:]
-        self._u_sign = lab.sign[1:]
         self._stance_foot = lab.stance_foot
         self._swing_foot = lab.swing_foot
+        # Z -> (q, v) with the base translation and its velocity zero
+        to_qv = np.zeros((nq + nv, 2 * NZ1))
+        to_qv[lab.q_index, np.arange(NZ1)] = lab.sign
+        to_qv[nq + lab.v_index, NZ1 + np.arange(NZ1)] = lab.sign
+        self._to_qv = to_qv
+        # q̈ -> Z̈, and u (Xc order) -> tau
+        to_zdd = np.zeros((NZ1, nv))
+        to_zdd[np.arange(NZ1), lab.v_index] = lab.sign
+        self._to_zdd = to_zdd
+        self._to_tau = np.ascontiguousarray(to_zdd[1:].T)
         #: Effort limits in Xc order for this stance [N·m].
-        self.limits = self._limit_by_v[self._u_index]
-        self._key = None
+        self.limits = self._limit_by_v[lab.v_index[1:]]
+        self._key_t = math.nan
 
     def set_torque_law(self, law: TorqueLaw, name: str, saturate: bool) -> None:
         """Install the torque law for the next evaluations (one controller sample)."""
         self._law = law
         self._law_name = name
         self.saturate = saturate
-        self._key = None
+        self._key_t = math.nan
 
     # --- kinematics --------------------------------------------------------------------
     def state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pinocchio ``(q, v) = (K(Z1), K'(Z1) Z2)`` with the stance foot pinned.
+        """Pinocchio ``(q, v) = (K(Z1), K'(Z1) Z2)`` with the stance foot pinned (fresh arrays).
 
-        Returns fresh arrays; the Jacobian of the stance foot is left in ``self._J``.
+        This is :func:`rabbit_pin.conventions.pinned_state`, on the workspace's own data
+        (it invalidates the cached evaluation).
         """
-        q, v, self._J = pinned_state(self.biped, self.data, z, self._lab, self.foot_x)
+        q, v, _ = pinned_state(self.biped, self.data, z, self._lab, self.foot_x)
+        self._key_t = math.nan
         return q, v
 
     # --- the right-hand side -------------------------------------------------------------
@@ -169,28 +205,39 @@ class PinnedSwingModel:
         NonFiniteStateError
             ``Z``, ``Z̈`` or ``λ`` is not finite.
         """
-        key = (t, z.tobytes())
-        if key == self._key:
+        zb = z.tobytes()
+        if t == self._key_t and zb == self._key_z:
             return
         self.last_t, self.last_z = t, z
-        if not np.isfinite(z).all():
+        if not _all_finite(z):
             raise NonFiniteStateError(t, "the state Z", z)
-        model, data = self.model, self.data
-        q, v = self.state(z)
+        model, data, foot_frame = self.model, self.data, self._stance_foot
+        qv = self._to_qv @ z
+        q, v = qv[: self._nq], qv[self._nq :]
+        # one kinematics pass with the base translation and its velocity at zero
         pin.forwardKinematics(model, data, q, v, self._zero_a)
-        drift = pin.getFrameClassicalAcceleration(model, data, self._stance_foot, _LWA).linear
+        pin.computeJointJacobians(model, data)
+        J = pin.getFrameJacobian(model, data, foot_frame, _LWA)
+        drift = pin.getFrameClassicalAcceleration(model, data, foot_frame, _LWA).linear
+        foot_v = pin.getFrameVelocity(model, data, foot_frame, _LWA).linear
+        foot = pin.updateFramePlacement(model, data, foot_frame).translation
         swing = pin.updateFramePlacement(model, data, self._swing_foot).translation
-        self.swing_foot = swing[[0, 2]]
-        self.hip_height = float(data.oMi[self._hip_joint].translation[2])
-        assert self._law is not None, "set_torque_law() must be called before evaluate()"
-        u = self._law(t, q.copy(), v.copy(), self.stance)
-        u = np.asarray(u, dtype=float)
+        hip = pin.updateFramePlacement(model, data, self._hip_frame).translation
+        # K and K': the base translation pins the stance foot at (foot_x, 0), still
+        base_x, base_z = self.foot_x - foot[0], -foot[2]
+        q[0], q[1] = base_x, base_z
+        v[0], v[1] = -foot_v[0], -foot_v[2]
+        self._swing, self._hip, self._base_xz = swing, hip, (base_x, base_z)
+        law = self._law
+        assert law is not None, "set_torque_law() must be called before evaluate()"
+        self.evaluations += 1
+        u = np.asarray(law(t, q.copy(), v.copy(), self.stance), dtype=float)
         if u.shape != (4,):
             raise ControllerOutputError(
                 f"{self._law_name}.torque() at t = {t:.6g} s returned shape {u.shape}; "
                 "expected shape (4,) in Xc order (hip_st, hip_sw, knee_st, knee_sw) [N·m]"
             )
-        if not np.isfinite(u).all():
+        if not _all_finite(u):
             raise ControllerOutputError(
                 f"{self._law_name}.torque() at t = {t:.6g} s returned non-finite values {u} "
                 "(shape (4,)); torques must be finite [N·m]"
@@ -199,28 +246,32 @@ class PinnedSwingModel:
         if self.saturate:
             u = np.clip(u, -self.limits, self.limits)
         self.u = u
-        tau = np.zeros(model.nv)
-        tau[self._u_index] = self._u_sign * u
-        a, self.lam = constrained_dynamics(
-            model, data, q, v, tau, self._J[self._contact_rows], drift[self._contact_rows]
-        )
-        self.zdd = self._sign * a[self._v_index]
-        if not (np.isfinite(self.zdd).all() and np.isfinite(self.lam).all()):
+        # eq. (2) with the contact rows (normal, tangential) = (z, x): J[2::-2] = rows 2, 0
+        a = pin.forwardDynamics(model, data, q, v, self._to_tau @ u, J[2::-2], drift[2::-2])
+        lam = data.lambda_c.copy()
+        self.zdd, self.lam = self._to_zdd @ a, lam
+        if not (_all_finite(a) and _all_finite(lam)):
             raise NonFiniteStateError(t, "the accelerations", z)
         self.q, self.v = q, v
-        self._key = key
+        self._key_t, self._key_z = t, zb
 
     def rhs(self, t: float, z: np.ndarray) -> np.ndarray:
-        """``Ż = (Z2, Z̈)``: the right-hand side handed to ``solve_ivp``.
+        """``Ż = (Z2, Z̈)``: the right-hand side handed to the integrator.
 
         A non-finite evaluation returns NaN instead of raising, and is kept in
         :attr:`non_finite` (reset by the next finite one). An explicit Runge–Kutta step
-        with a NaN stage has a NaN error estimate and is rejected, so ``solve_ivp`` shrinks
-        the step and either steps on (the NaN came from a trial stage beyond the true
-        motion) or stops with ``status = -1`` at the last accepted point, which is then a
-        genuine non-finite state. After :data:`MAX_NON_FINITE_RHS` non-finite
-        evaluations in a row the error is raised.
+        with a NaN stage has a NaN error estimate and is rejected, so the integrator
+        shrinks the step and either steps on (the NaN came from a trial stage beyond the
+        true motion) or stops at the last accepted point, which is then a genuine
+        non-finite state. After :data:`MAX_NON_FINITE_RHS` non-finite evaluations in a row
+        the error is raised.
         """
+        out = np.empty(2 * NZ1)
+        self.rhs_into(t, z, out)
+        return out
+
+    def rhs_into(self, t: float, z: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`rhs`, written into ``out`` (10,)."""
         try:
             self.evaluate(t, z)
         except NonFiniteStateError as exc:
@@ -228,18 +279,29 @@ class PinnedSwingModel:
             self._n_non_finite += 1
             if self._n_non_finite > MAX_NON_FINITE_RHS:
                 raise
-            return np.full(2 * NZ1, np.nan)
+            out.fill(np.nan)
+            return
         self.non_finite = None
         self._n_non_finite = 0
-        return np.concatenate((z[NZ1:], self.zdd))
+        out[:NZ1] = z[NZ1:]
+        out[NZ1:] = self.zdd
 
     # --- quantities derived from the last evaluation ---------------------------------------
+    @property
+    def swing_foot(self) -> np.ndarray:
+        """Swing foot ``(x, z)`` in the world [m]."""
+        bx, bz = self._base_xz
+        return np.array([self._swing[0] + bx, self._swing[2] + bz])
+
+    @property
+    def hip_height(self) -> float:
+        """Height of the hip [m]."""
+        return float(self._hip[2] + self._base_xz[1])
+
     def torque_margin(self) -> float:
         """``min_i (limit_i − |u_raw,i|)`` [N·m]; negative beyond an effort limit."""
         return float(np.min(self.limits - np.abs(self.u_raw)))
 
     def tau_joint(self) -> np.ndarray:
         """Return the applied torques in joint order (hip₀, knee₀, hip₁, knee₁) [N·m]."""
-        tau = np.zeros(self.model.nv)
-        tau[self._u_index] = self._u_sign * self.u
-        return tau[self.joint_v_index]
+        return (self._to_tau @ self.u)[self.joint_v_index]
