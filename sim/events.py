@@ -1,35 +1,40 @@
 r"""Event functions of a swing phase, and the same conditions checked at a single point.
 
-Each event is a scalar function ``g(t, Z)`` that is positive while the motion is valid;
-``solve_ivp`` locates its zero crossing in the given direction by root finding on the
-dense output (Brent's method, ``|Δt| ≤ 4 ε t``, far below the 1e-9 s the simulator
-promises; the integration error of the dense output dominates, see ``docs/simulator.md``):
+Each event is a scalar function ``g(t, Z)``, positive while the motion is valid, read from
+the swing workspace's evaluation at ``(t, Z)``. The simulator evaluates every event at the
+end of each accepted integration step; a sign change in the event's direction since the
+step's start is located by Brent's method on the step's dense output
+(``|Δt| ≤ 4ε·(1 + |t|)``, far below the 1e-9 s the simulator promises; the integration
+error of the dense output dominates, see ``docs/simulator.md``):
 
-============== ========================================= =====================================
-name           ``g``                                     on a crossing
-============== ========================================= =====================================
-swing-ground   ``z_sw`` (armed) or                       touchdown or scuff (armed),
-               ``z_sw + ground_tolerance`` (not armed)   scuff (not armed); downward
-hip-height     ``z_hip − min_hip_height_ratio · ℓ``      ``"fall"``; downward
-torso-angle    ``max_torso_angle − |q1|``                ``"fall"``; downward
-torque-limit   ``min_i (limit_i − |u_i|)``               ``"torque-limit"`` (policy "fail"),
-                                                         a saturation flag (policy "saturate")
-lift-off       ``λn``                                    ``"stance-lift-off"``; downward
-slip           ``μ0 λn − |λt|``                          ``"slip"``; downward
-swing-clear    ``z_sw − ground_tolerance`` (not armed)   arms the touchdown; *upward*
-============== ========================================= =====================================
+================ =============================================== =============================
+name             ``g``                                           on a crossing
+================ =============================================== =============================
+swing-ground     ``z_sw`` (armed) or                             touchdown or scuff (armed),
+                 ``z_sw + ground_tolerance`` (not armed)         scuff (not armed); downward
+hip-height       ``z_hip − min_hip_height_ratio · ℓ``            ``"fall"``; downward
+torso-angle      ``max_torso_angle − |q1|``                      ``"fall"``; downward
+torque-limit     ``min_i (limit_i − |u_i|)``                     ``"torque-limit"`` (policy
+                                                                 "fail"), a saturation flag
+                                                                 (policy "saturate"); downward
+lift-off         ``λn``                                          ``"stance-lift-off"``; downward
+slip             ``μ0 λn − |λt|``                                ``"slip"``; downward
+swing-clear      ``z_sw − ground_tolerance`` (not armed)         arms the touchdown; *upward*
+================ =============================================== =============================
+
+``u`` is the controller's (raw) torque.
 
 **Touchdown at the true zero crossing.** A step starts with the swing foot at ``z = 0``
 (the trailing foot at lift-off, or the initial state with both feet down), and a
 downward crossing of ``z = 0`` there would be a spurious touchdown. So the touchdown is
 *armed* per step: it is armed from the start when the swing foot is higher than
 ``ground_tolerance``, otherwise once the swing foot rises through ``+ground_tolerance``
-(the swing-clear event, which stops the integration so that the armed event set takes
-over). Armed, the swing-ground event is ``g = z_sw`` and fires at the true contact,
-``z_sw = 0`` to the root finder's precision; it is a *touchdown* when the swing foot is
-ahead of the stance foot by more than ``min_step_length``, otherwise a *scuff*. Not armed,
-it is ``g = z_sw + ground_tolerance``: a foot that goes more than ``ground_tolerance``
-below the ground without having lifted off is a *scuff*.
+(the swing-clear event, at which the simulator switches to the armed event set). Armed,
+the swing-ground event is ``g = z_sw`` and fires at the true contact, ``z_sw = 0`` to the
+root finder's precision; it is a *touchdown* when the swing foot is ahead of the stance
+foot by more than ``min_step_length``, otherwise a *scuff*. Not armed, it is
+``g = z_sw + ground_tolerance``: a foot that goes more than ``ground_tolerance`` below the
+ground without having lifted off is a *scuff*.
 
 A root finder only sees crossings *inside* an integration interval. At the start of every
 interval (a new step or a controller sample, where the held command and hence ``u`` and
@@ -38,7 +43,6 @@ interval (a new step or a controller sample, where the held command and hence ``
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +72,8 @@ EVENT_KIND = {
     "slip": "slip",
     "torque-limit": "torque-limit",
 }
+
+_JOINTS = ("hip_st", "hip_sw", "knee_st", "knee_sw")
 
 
 @dataclass(frozen=True)
@@ -106,76 +112,88 @@ class Thresholds:
         )
 
 
-EventFunction = Callable[[float, np.ndarray], float]
+@dataclass(frozen=True)
+class Event:
+    """One event of an :class:`EventSet`.
+
+    Attributes
+    ----------
+    name
+        One of :data:`EVENT_NAMES`.
+    direction
+        ``-1`` (fires when ``g`` goes down through 0), ``+1`` (up) or ``0`` (either).
+    terminal
+        Whether it ends the integration segment.
+    """
+
+    name: str
+    direction: int
+    terminal: bool
+
+    def crosses(self, g_old: float, g_new: float) -> bool:
+        """Whether ``g`` crossed 0 between two points in this event's direction."""
+        down = g_old >= 0.0 >= g_new
+        up = g_old <= 0.0 <= g_new
+        if self.direction < 0:
+            return down
+        if self.direction > 0:
+            return up
+        return down or up
 
 
-def _event(fun: EventFunction, terminal: bool, direction: float = -1.0) -> EventFunction:
-    fun.terminal = terminal  # type: ignore[attr-defined]
-    fun.direction = direction  # type: ignore[attr-defined]
-    return fun
-
-
-def make_events(
-    swing: PinnedSwingModel, thr: Thresholds, torque_terminal: bool, armed: bool
-) -> list[EventFunction]:
-    """Event functions for ``solve_ivp``, in the order of :data:`EVENT_NAMES`.
+class EventSet:
+    """The events of a swing phase for one arming state, in :data:`EVENT_NAMES` order.
 
     Parameters
     ----------
-    swing
-        The workspace whose cached evaluation the functions read.
     thr
         Thresholds.
     torque_terminal
-        Whether the torque-limit event stops the integration (policy ``"fail"``).
+        Whether the torque-limit event ends the run (policy ``"fail"``).
     armed
         Whether the touchdown is armed (the swing foot has been above
         ``ground_tolerance`` in this step): the swing-ground event then fires at
         ``z_sw = 0``. Otherwise it fires at ``z_sw = −ground_tolerance``, and the
-        swing-clear event (last in the list) fires when the foot rises through
-        ``+ground_tolerance``.
+        swing-clear event fires when the foot rises through ``+ground_tolerance``.
     """
-    ev = swing.evaluate
-    level = 0.0 if armed else thr.ground_tolerance
 
-    def swing_ground(t: float, z: np.ndarray) -> float:
-        ev(t, z)
-        return float(swing.swing_foot[1]) + level
+    def __init__(self, thr: Thresholds, torque_terminal: bool, armed: bool) -> None:
+        self.thr = thr
+        self.armed = armed
+        self._level = 0.0 if armed else thr.ground_tolerance
+        events = [
+            Event("swing-ground", -1, True),
+            Event("hip-height", -1, True),
+            Event("torso-angle", -1, True),
+            Event("torque-limit", -1, torque_terminal),
+            Event("lift-off", -1, True),
+            Event("slip", -1, True),
+        ]
+        if not armed:
+            events.append(Event("swing-clear", +1, True))
+        self.events = tuple(events)
+        self.index = {e.name: i for i, e in enumerate(self.events)}
 
-    def swing_clear(t: float, z: np.ndarray) -> float:
-        ev(t, z)
-        return float(swing.swing_foot[1]) - thr.ground_tolerance
+    def values(self, swing: PinnedSwingModel, z: np.ndarray) -> list[float]:
+        """Every ``g`` at the workspace's current evaluation (of ``(t, z)``)."""
+        thr = self.thr
+        height = float(swing.swing_foot[1])
+        lam_n, lam_t = swing.lam.tolist()
+        g = [
+            height + self._level,
+            swing.hip_height - thr.min_hip_height,
+            thr.max_torso_angle - abs(float(z[0])),
+            swing.torque_margin(),
+            lam_n,
+            thr.mu0 * lam_n - abs(lam_t),
+        ]
+        if not self.armed:
+            g.append(height - thr.ground_tolerance)
+        return g
 
-    def hip_height(t: float, z: np.ndarray) -> float:
-        ev(t, z)
-        return swing.hip_height - thr.min_hip_height
-
-    def torso_angle(t: float, z: np.ndarray) -> float:
-        return thr.max_torso_angle - abs(float(z[0]))
-
-    def lift_off(t: float, z: np.ndarray) -> float:
-        ev(t, z)
-        return float(swing.lam[0])
-
-    def slip(t: float, z: np.ndarray) -> float:
-        ev(t, z)
-        return float(thr.mu0 * swing.lam[0] - abs(swing.lam[1]))
-
-    def torque_limit(t: float, z: np.ndarray) -> float:
-        ev(t, z)
-        return swing.torque_margin()
-
-    events = [
-        _event(swing_ground, True),
-        _event(hip_height, True),
-        _event(torso_angle, True),
-        _event(torque_limit, torque_terminal),
-        _event(lift_off, True),
-        _event(slip, True),
-    ]
-    if not armed:
-        events.append(_event(swing_clear, True, direction=1.0))
-    return events
+    def value(self, i: int, swing: PinnedSwingModel, z: np.ndarray) -> float:
+        """``g`` of event ``i`` at the workspace's current evaluation."""
+        return self.values(swing, z)[i]
 
 
 def describe(
@@ -211,10 +229,9 @@ def describe(
         )
     if name == "torque-limit":
         i = int(np.argmax(np.abs(swing.u_raw) - swing.limits))
-        joint = ("hip_st", "hip_sw", "knee_st", "knee_sw")[i]
         verb = "reached" if located else "beyond"
         return (
-            f"torque {joint} = {swing.u_raw[i]:.6g} N·m {verb} the effort limit "
+            f"torque {_JOINTS[i]} = {swing.u_raw[i]:.6g} N·m {verb} the effort limit "
             f"{swing.limits[i]:.6g} N·m"
         )
     raise AssertionError(f"internal: no description for event {name!r}")

@@ -11,6 +11,9 @@ from rabbit_pin.exceptions import SimulationInputError
 #: Accepted values of :attr:`SimulationOptions.torque_policy`.
 TORQUE_POLICIES = ("fail", "saturate")
 
+#: Accepted values of :attr:`SimulationOptions.integrator` (see :mod:`rabbit_pin.sim.integrator`).
+INTEGRATORS = ("dop853", "scipy-dop853")
+
 #: Nominal step length of the paper's scenario, ``|v_r| · t_f`` = 0.132 m/s × 1.2 s [m].
 NOMINAL_STEP_LENGTH = 0.158
 
@@ -22,9 +25,13 @@ class SimulationOptions:
     Attributes
     ----------
     tolerance
-        Relative *and* absolute tolerance of the DOP853 integrator (``rtol = atol``) on the
+        Relative *and* absolute tolerance of the integrator (``rtol = atol``) on the
         minimal state ``Z`` [rad, rad/s]. The default 1e-10 keeps the energy of a passive
         swing to ≈1e-11 relative and touchdown times to ≈1e-10 s (see ``docs/simulator.md``).
+    integrator
+        ``"dop853"``: the simulator's own DOP853, restarted cheaply at every controller
+        sample. ``"scipy-dop853"``: ``scipy.integrate.DOP853``, restarted from scratch at
+        every sample, the independent reference of the accuracy tests.
     output_step
         Spacing of the output grid ``t = j · output_step`` [s]. Event times are added.
     mu0
@@ -58,6 +65,7 @@ class SimulationOptions:
     min_hip_height_ratio: float = 0.6  # [leg lengths]
     max_torso_angle: float = math.radians(45.0)  # [rad]
     torque_policy: str = "fail"
+    integrator: str = "dop853"
 
     def __post_init__(self) -> None:
         positive = {
@@ -89,6 +97,10 @@ class SimulationOptions:
             raise SimulationInputError(
                 f"SimulationOptions.torque_policy={self.torque_policy!r}: must be one of "
                 f"{TORQUE_POLICIES}"
+            )
+        if self.integrator not in INTEGRATORS:
+            raise SimulationInputError(
+                f"SimulationOptions.integrator={self.integrator!r}: must be one of {INTEGRATORS}"
             )
 
     def to_dict(self) -> dict[str, Any]:

@@ -3,14 +3,14 @@ r"""The hybrid simulator: swing phases in minimal coordinates, impacts, relabeli
 One run of :func:`simulate` alternates
 
 1. **swing phases**, integrated in the controller state ``Z`` (eq. 41) with the stance
-   foot pinned (:mod:`rabbit_pin.sim.swing`), by ``scipy.integrate.solve_ivp`` (DOP853,
-   ``rtol = atol = options.tolerance``). The integration restarts at every controller
-   sample ``t_step + k · sample_time``, where the held command — and so the torque — may
-   jump;
-2. **events** located by ``solve_ivp``'s root finder (:mod:`rabbit_pin.sim.events`): touchdown (at
-   the true ground crossing ``z_sw = 0``, armed once the swing foot has risen above
-   ``ground_tolerance``) or scuff, fall, stance lift-off, slip, torque limit; plus a
-   non-finite state;
+   foot pinned (:mod:`rabbit_pin.sim.swing`), one accepted step at a time by a DOP853
+   integrator (:mod:`rabbit_pin.sim.integrator`, ``rtol = atol = options.tolerance``). The
+   integration restarts at every controller sample ``t_step + k · sample_time``, where the
+   held command — and so the torque — may jump;
+2. **events** (:mod:`rabbit_pin.sim.events`), checked at the end of every step and located
+   by Brent's method on the step's dense output: touchdown (at the true ground crossing
+   ``z_sw = 0``, armed once the swing foot has risen above ``ground_tolerance``) or scuff,
+   fall, stance lift-off, slip, torque limit; plus a non-finite state;
 3. **impacts** at touchdown (:func:`rabbit_pin.impact.apply_impact`, eq. 34–36); a feasible
    impact is followed by the relabeling (eq. 4): the swing leg becomes the stance leg,
    pinned where it touched down, and ``controller.start_step`` is called.
@@ -24,6 +24,7 @@ the walk.
 
 Every controller interval is recorded at both ends: its first sample carries the new
 command, and the previous interval's last sample, at the same time and state, the old one.
+The output grid inside an interval is recorded from the dense output of the steps.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from dataclasses import dataclass, field
 from typing import Any, NoReturn
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 import rabbit_pin
 from rabbit_pin.conventions import paper_coordinates, z_from_state
@@ -43,8 +44,9 @@ from rabbit_pin.impact import apply_impact
 from rabbit_pin.model import Biped
 
 from .controller import Controller
-from .events import EVENT_KIND, EVENT_NAMES, Thresholds, check_point, describe, make_events
+from .events import EVENT_KIND, EventSet, Thresholds, check_point, describe
 from .failure import Failure
+from .integrator import DOP853Stepper, ScipyDOP853Stepper, Stepper
 from .options import SimulationOptions
 from .result import StepRecord, WalkResult
 from .swing import NonFiniteStateError, PinnedSwingModel
@@ -57,6 +59,8 @@ INITIAL_VELOCITY_TOLERANCE = 1e-9
 _CONTROLLER_METHODS = ("start_step", "update", "torque")
 #: A controller interval that would end closer than this to ``duration`` is merged [s].
 _MIN_INTERVAL = 1e-12
+#: Brent's method on the dense output: ``|Δt| ≤ _ROOT_TOL · (1 + |t|)``.
+_ROOT_TOL = 4 * np.finfo(float).eps
 
 
 # --- input validation -------------------------------------------------------------------
@@ -298,9 +302,9 @@ class _Run:
         self.thr = Thresholds.from_options(biped, options)
         self.fail_on_torque = options.torque_policy == "fail"
         self.events = {
-            armed: make_events(self.swing, self.thr, self.fail_on_torque, armed)
-            for armed in (False, True)
+            armed: EventSet(self.thr, self.fail_on_torque, armed) for armed in (False, True)
         }
+        self.stepper = _stepper(options, self.swing)
         self.rec = _Recorder(biped, self.swing)
         self.steps: list[StepRecord] = []
         self.touchdowns: list[tuple[float, float, float, float]] = []
@@ -354,7 +358,7 @@ class _Run:
         )
 
     def _integration_error(self, step: _Step, t0: float, t1: float, message: str) -> NoReturn:
-        """Raise :class:`IntegrationError`: ``solve_ivp`` stopped with ``status < 0``.
+        """Raise :class:`IntegrationError`: the integrator cannot take a step.
 
         Only for a *finite* last evaluation of the right-hand side; a non-finite one is a
         ``"non-finite"`` failure, handled by the caller.
@@ -365,8 +369,8 @@ class _Run:
         raise IntegrationError(
             t,
             step.index,
-            f"the DOP853 integrator stopped at t ≈ {t:.12g} s in step {step.index} "
-            f"(interval [{t0:.12g}, {t1:.12g}] s): {_one_line(message)}; the state is "
+            f"the {self.stepper.name} integrator stopped at t ≈ {t:.12g} s in step "
+            f"{step.index} (interval [{t0:.12g}, {t1:.12g}] s): {message}; the state is "
             f"finite there (max|Z| = {np.max(np.abs(z)):.3g}, max|Z̈| = "
             f"{np.max(np.abs(sw.zdd)):.3g}, max|u| = {np.max(np.abs(sw.u)):.3g} N·m), so "
             "the torque law is not smooth inside the sample interval or the motion diverges",
@@ -444,33 +448,24 @@ class _Run:
         interval's command), or the event point. The interval is split where the swing
         foot first rises above ``ground_tolerance`` (the touchdown gets armed there).
         """
-        sw, rec, thr = self.swing, self.rec, self.thr
-        t0, z0 = t, z
-        while True:  # one iteration per integration segment
-            events = self.events[step.armed]
-            t_eval = np.append(self._grid(t0, t1), t1)
+        sw, rec, st = self.swing, self.rec, self.stepper
+        events = self.events[step.armed]
+        grid = self._grid(t, t1).tolist()
+        gi = 0  # next grid time to record
+        st.restart(t, z)
+        sw.evaluate(t, z)  # cached: the interval start, checked by check_point
+        g_old = events.values(sw, z)
+        while True:  # one iteration per accepted step
             sw.non_finite = None
             try:
-                sol = solve_ivp(
-                    sw.rhs,
-                    (t0, t1),
-                    z0,
-                    method="DOP853",
-                    rtol=self.options.tolerance,
-                    atol=self.options.tolerance,
-                    events=events,
-                    t_eval=t_eval,
-                )
-            except NonFiniteStateError as exc:  # in an event function, or the safety net
+                ok = st.advance(t1)
+            except NonFiniteStateError as exc:  # the safety net of the right-hand side
                 self._fail("non-finite", exc.t, step, f"{exc} (inside the integration)")
                 return None
-            samples = _output_samples(sol)
-            if sol.status < 0:
+            if not ok:
                 bad = sw.non_finite
                 if bad is None:
-                    self._integration_error(step, t0, t1, sol.message)
-                for ti, yi in samples:  # all before the point it could not step past
-                    rec.sample(ti, yi)
+                    self._integration_error(step, t, t1, st.message)
                 rec.sample(bad.t, bad.z)
                 self._fail(
                     "non-finite",
@@ -479,39 +474,94 @@ class _Run:
                     f"{bad}: the integrator cannot take any step past this time",
                 )
                 return None
-            if not self.fail_on_torque and sol.t_events[EVENT_NAMES.index("torque-limit")].size:
-                step.saturated = True
-            if sol.status == 0:
-                for ti, yi in samples:
-                    rec.sample(ti, yi)
-                return "interval", t1, samples[-1][1].copy()
-            t_stop, ev = min(
-                (float(te[0]), i)
-                for i, te in enumerate(sol.t_events)
-                if te.size and events[i].terminal  # type: ignore[attr-defined]
-            )
-            name = EVENT_NAMES[ev]
-            z_e = sol.y_events[ev][0].copy()
-            if name == "swing-clear":  # arm the touchdown and go on from there
-                for ti, yi in samples:
-                    if ti <= t_stop:
-                        rec.sample(ti, yi)
-                step.armed = True
-                t0, z0 = t_stop, z_e
+            t_b = st.t
+            try:
+                sw.evaluate(t_b, st.y)  # cached: the step's last evaluation
+                g_new = events.values(sw, st.y)
+                stop = self._step_events(step, events, g_old, g_new)
+            except NonFiniteStateError as exc:  # on the dense output
+                self._fail("non-finite", exc.t, step, f"{exc} (inside the integration)")
+                return None
+            if stop is None:
+                gi = self._record_grid(grid, gi, t_b, inclusive=True)
+                if t_b >= t1:
+                    rec.sample(t1, st.y)
+                    return "interval", t1, st.y.copy()
+                g_old = g_new
                 continue
-            for ti, yi in samples:
-                if ti < t_stop:
-                    rec.sample(ti, yi)
-            rec.sample(t_stop, z_e)
+            t_stop, name = stop[0], events.events[stop[1]].name
+            # the swing-clear point is not recorded: the grid up to it is, as at an interval end
+            gi = self._record_grid(grid, gi, t_stop, inclusive=name == "swing-clear")
+            z_e = st.y.copy() if t_stop == t_b else st.dense(t_stop)
             try:
                 sw.evaluate(t_stop, z_e)
             except NonFiniteStateError as exc:
+                rec.sample(t_stop, z_e)
                 self._fail("non-finite", t_stop, step, str(exc))
                 return None
+            if name == "swing-clear":  # arm the touchdown and go on from there
+                step.armed = True
+                events = self.events[True]
+                st.restart(t_stop, z_e)
+                g_old = events.values(sw, z_e)
+                continue
+            rec.sample(t_stop, z_e)
             if name != "swing-ground":
-                self._fail(EVENT_KIND[name], t_stop, step, describe(name, sw, z_e, thr, True))
+                self._fail(EVENT_KIND[name], t_stop, step, describe(name, sw, z_e, self.thr, True))
                 return None
             return "touchdown", t_stop, z_e
+
+    def _record_grid(self, grid: list[float], gi: int, t_end: float, inclusive: bool) -> int:
+        """Record the grid times ``grid[gi:]`` up to ``t_end`` of the last step; next index."""
+        st = self.stepper
+        while gi < len(grid) and (grid[gi] <= t_end if inclusive else grid[gi] < t_end):
+            tg = grid[gi]
+            self.rec.sample(tg, st.y if tg == st.t else st.dense(tg))
+            gi += 1
+        return gi
+
+    def _step_events(
+        self, step: _Step, events: EventSet, g_old: list[float], g_new: list[float]
+    ) -> tuple[float, int] | None:
+        """Locate the events that fired in the last step; return the first terminal one.
+
+        A non-terminal torque-limit event (policy ``"saturate"``) located before it sets the
+        saturation flag.
+        """
+        st = self.stepper
+        fired = [
+            i for i, e in enumerate(events.events) if e.crosses(g_old[i], g_new[i])
+        ]
+        if not fired:
+            return None
+        t_a, t_b = st.t_old, st.t
+        roots = sorted((self._locate(events, i, t_a, t_b, g_old[i], g_new[i]), i) for i in fired)
+        for t_e, i in roots:
+            event = events.events[i]
+            if event.terminal:
+                return t_e, i
+            if event.name == "torque-limit":
+                step.saturated = True
+        return None
+
+    def _locate(
+        self, events: EventSet, i: int, t_a: float, t_b: float, g_a: float, g_b: float
+    ) -> float:
+        """Root of event ``i`` on the dense output of the last step, between ``t_a`` and ``t_b``."""
+        sw, st = self.swing, self.stepper
+
+        def g(t: float) -> float:
+            if t == t_a:
+                return g_a
+            if t == t_b:
+                return g_b
+            z = st.dense(t)
+            sw.evaluate(t, z)
+            return events.value(i, sw, z)
+
+        if g_a == 0.0:
+            return t_a
+        return float(brentq(g, t_a, t_b, xtol=_ROOT_TOL, rtol=_ROOT_TOL))
 
     def _touchdown(self, step: _Step, t: float, z_e: np.ndarray) -> tuple[np.ndarray, int] | None:
         """Classify the ground crossing, apply the impact and relabel; ``None`` on failure."""
@@ -577,16 +627,12 @@ class _Run:
         return z_post, new_stance
 
 
-def _output_samples(sol: Any) -> list[tuple[float, np.ndarray]]:
-    """``(t, Z)`` of ``solve_ivp``'s ``t_eval`` output (none when it stopped before them)."""
-    if not len(sol.t):
-        return []
-    return [(float(ti), yi) for ti, yi in zip(sol.t, np.asarray(sol.y).T, strict=True)]
-
-
-def _one_line(message: Any) -> str:
-    """``solve_ivp``'s message as one line, without a trailing period."""
-    return " ".join(str(message).split()).rstrip(".")
+def _stepper(options: SimulationOptions, swing: PinnedSwingModel) -> Stepper:
+    """The integrator of ``options.integrator`` on the swing-phase right-hand side."""
+    tol = options.tolerance
+    if options.integrator == "scipy-dop853":
+        return ScipyDOP853Stepper(swing.rhs, swing.zdd.size * 2, tol, tol)
+    return DOP853Stepper(swing.rhs_into, swing.zdd.size * 2, tol, tol)
 
 
 def simulate(
@@ -658,6 +704,11 @@ def simulate(
         "initial_stance": st,
         "initial_foot_x": foot_x0,
         "stop_reason": reason,
+        "integrator": {
+            "name": run.stepper.name,
+            **run.stepper.counters.to_dict(),
+            "model_evaluations": run.swing.evaluations,
+        },
         "rabbit_pin_version": rabbit_pin.__version__,
     }
     return WalkResult(

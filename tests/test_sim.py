@@ -9,7 +9,6 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-import rabbit_pin.sim.simulator as sim_simulator
 from rabbit_pin import BipedDynamics, labeling, load_biped, pinned_configuration
 from rabbit_pin.conventions import Z_RELABEL, z_from_state
 from rabbit_pin.exceptions import ResultFileError
@@ -23,6 +22,7 @@ from rabbit_pin.sim import (
     pinned_initial_state,
     simulate,
 )
+from rabbit_pin.sim.integrator import DOP853Stepper
 from rabbit_pin.sim.result import SAMPLED_ARRAYS
 from rabbit_pin.sim.swing import PinnedSwingModel
 
@@ -421,14 +421,20 @@ def test_held_command_restarts_integration(biped, monkeypatch):
     """A held command: the torque jumps exactly at t_step + k·τ, by exactly the command's
     jump, and is the (continuous) law of the held command in between; the integration is
     restarted at every sample, and both sides of every jump are recorded."""
-    spans = []
-    real_solve_ivp = sim_simulator.solve_ivp
+    spans, restarts = [], []
+    real_restart, real_advance = DOP853Stepper.restart, DOP853Stepper.advance
 
-    def spy(fun, t_span, *args, **kwargs):
-        spans.append(tuple(float(s) for s in t_span))
-        return real_solve_ivp(fun, t_span, *args, **kwargs)
+    def restart(self, t, y):
+        restarts.append(float(t))
+        return real_restart(self, t, y)
 
-    monkeypatch.setattr(sim_simulator, "solve_ivp", spy)
+    def advance(self, t_end):
+        ok = real_advance(self, t_end)
+        spans.append((self.t_old, self.t))  # one accepted step
+        return ok
+
+    monkeypatch.setattr(DOP853Stepper, "restart", restart)
+    monkeypatch.setattr(DOP853Stepper, "advance", advance)
     ctrl = stepping_controller(biped, hold=True)
     res = run_step(biped, max_steps=2, controller=ctrl)
     # The second step (re-starting the same posture script from the post-impact state)
@@ -444,12 +450,14 @@ def test_held_command_restarts_integration(biped, monkeypatch):
         n = int(np.ceil((t_end - t0) / tau))
         t_k = [t0 + k * tau for k in range(n + 1)]  # t_k[n] is past the end of the step
         assert t_k[-2] < t_end < t_k[-1]
-        # no integration span crosses a sample; every sample starts and ends a span
+        # no integration step crosses a sample; every sample ends a step, restarts the
+        # integrator and starts the next step
         for a, b in spans:
             if t0 <= a < t_end:
                 assert not any(a < tk < b for tk in t_k), (a, b)
         for tk in t_k[1:-1]:
             assert any(a == tk for a, _ in spans) and any(b == tk for _, b in spans), tk
+            assert tk in restarts, tk
         rows = np.flatnonzero((res.time >= t0) & (res.time <= t_end) & (res.stance_leg == stance))
         u = xc_torque(biped, res.torque[rows], stance)
         z, t = res.z[rows], res.time[rows]

@@ -294,7 +294,14 @@ def test_non_finite_state_inside_an_interval(biped):
     assert np.all(np.isfinite(res.z[:-1])) and np.isnan(res.contact_force[-1]).all()
 
 
-def test_integrator_breakdown_with_a_finite_state_is_raised(biped):
+@pytest.mark.parametrize(
+    "integrator, says",
+    [
+        ("dop853", "the step size fell below the spacing of floating-point numbers"),
+        ("scipy-dop853", "Required step size is less than spacing between numbers"),
+    ],
+)
+def test_integrator_breakdown_with_a_finite_state_is_raised(biped, integrator, says):
     # A torque law that jumps by 1e12 N·m inside a sample interval (against the protocol)
     # on a robot without effort limits: DOP853 cannot step across the jump. The state is
     # finite, so this is not a "non-finite" failure but an IntegrationError.
@@ -305,12 +312,13 @@ def test_integrator_breakdown_with_a_finite_state_is_raised(biped):
         def torque(self, t, q, v, stance, command):
             return np.array([0.0, 0.0, 0.0, 1e12 if t > 0.0123 else 0.0])
 
+    opts = SimulationOptions(mu0=1e3, integrator=integrator)
     with pytest.raises(IntegrationError, match=r"t ≈ 0\.0123 s in step 0") as info:
-        simulate(robot, Jump([0] * 4), q0, v0, 0, 1.0, options=SimulationOptions(mu0=1e3))
+        simulate(robot, Jump([0] * 4), q0, v0, 0, 1.0, options=opts)
     err = info.value
     assert isinstance(err, RabbitPinError) and err.step == 0
     assert err.t == pytest.approx(0.0123, abs=1e-12)
-    assert "Required step size is less than spacing between numbers" in str(err)
+    assert f"the {integrator} integrator stopped" in str(err) and says in str(err)
     assert "the state is finite there" in str(err) and "\n" not in str(err)
 
 
