@@ -14,15 +14,27 @@ swing-ground     ``z_sw`` (armed) or                             touchdown or sc
                  ``z_sw + ground_tolerance`` (not armed)         scuff (not armed); downward
 hip-height       ``z_hip − min_hip_height_ratio · ℓ``            ``"fall"``; downward
 torso-angle      ``max_torso_angle − |q1|``                      ``"fall"``; downward
-torque-limit     ``min_i (limit_i − |u_i|)``                     ``"torque-limit"`` (policy
+torque-limit     ``min_i (limit_i (1 + δ) − |u_i|)``             ``"torque-limit"`` (policy
                                                                  "fail"), a saturation flag
                                                                  (policy "saturate"); downward
 lift-off         ``λn``                                          ``"stance-lift-off"``; downward
 slip             ``μ0 λn − |λt|``                                ``"slip"``; downward
 swing-clear      ``z_sw − ground_tolerance`` (not armed)         arms the touchdown; *upward*
+torque-at-limit  ``min_i (limit_i (1 − δ) − |u_i|)``             not an outcome: starts or
+                                                                 ends a stretch at the limit;
+                                                                 either direction
 ================ =============================================== =============================
 
-``u`` is the controller's (raw) torque.
+``u`` is the controller's (raw) torque and ``δ`` = :data:`TORQUE_LIMIT_RTOL` = 1e-9.
+
+**Torque at and beyond the limit.** A torque *at* its effort limit is allowed: a
+controller that clips to ``±limit`` runs on (``check_point`` and ``docs/simulator.md``
+fail only a torque *beyond* it). Only ``|u_i| > limit_i (1 + δ)`` is a ``"torque-limit"``
+failure, located where ``|u_i|`` crosses ``limit_i (1 + δ)``: later than the crossing of
+the limit itself by ``δ·limit / |du/dt|``, 1.1e-10 s for a 150 N·m limit approached at
+1400 N·m/s. The time a torque spends *at* its limit, ``|u_i| ≥ limit_i (1 − δ)``, is
+measured with the torque-at-limit event and recorded per step
+(:attr:`rabbit_pin.sim.StepRecord.time_at_torque_limit`).
 
 **Touchdown at the true zero crossing.** A step starts with the swing foot at ``z = 0``
 (the trailing foot at lift-off, or the initial state with both feet down), and a
@@ -52,6 +64,10 @@ from rabbit_pin.model import Biped
 from .options import SimulationOptions
 from .swing import PinnedSwingModel
 
+#: Relative tolerance ``δ`` of the effort limits: a torque fails beyond
+#: ``limit·(1 + δ)`` and is *at* the limit from ``limit·(1 − δ)`` on.
+TORQUE_LIMIT_RTOL = 1e-9
+
 #: Event names, in priority order when two fire at the same instant. ``"swing-clear"``
 #: is only in the event set of a step whose touchdown is not armed yet.
 EVENT_NAMES = (
@@ -62,6 +78,7 @@ EVENT_NAMES = (
     "lift-off",
     "slip",
     "swing-clear",
+    "torque-at-limit",
 )
 
 #: Failure kind of each terminal event (the swing-ground event is classified separately).
@@ -110,6 +127,16 @@ class Thresholds:
             ground_tolerance=options.ground_tolerance,
             min_step_length=options.min_step_length,
         )
+
+
+def beyond_limit_margin(swing: PinnedSwingModel) -> float:
+    """``min_i (limit_i (1 + δ) − |u_i|)`` [N·m]: negative when a torque is beyond its limit."""
+    return float(np.min(swing.limits * (1.0 + TORQUE_LIMIT_RTOL) - np.abs(swing.u_raw)))
+
+
+def at_limit_margin(swing: PinnedSwingModel) -> float:
+    """``min_i (limit_i (1 − δ) − |u_i|)`` [N·m]: negative when a torque is at its limit."""
+    return float(np.min(swing.limits * (1.0 - TORQUE_LIMIT_RTOL) - np.abs(swing.u_raw)))
 
 
 @dataclass(frozen=True)
@@ -171,6 +198,7 @@ class EventSet:
         ]
         if not armed:
             events.append(Event("swing-clear", +1, True))
+        events.append(Event("torque-at-limit", 0, False))
         self.events = tuple(events)
         self.index = {e.name: i for i, e in enumerate(self.events)}
 
@@ -183,12 +211,13 @@ class EventSet:
             height + self._level,
             swing.hip_height - thr.min_hip_height,
             thr.max_torso_angle - abs(float(z[0])),
-            swing.torque_margin(),
+            beyond_limit_margin(swing),
             lam_n,
             thr.mu0 * lam_n - abs(lam_t),
         ]
         if not self.armed:
             g.append(height - thr.ground_tolerance)
+        g.append(at_limit_margin(swing))
         return g
 
     def value(self, i: int, swing: PinnedSwingModel, z: np.ndarray) -> float:
@@ -228,11 +257,11 @@ def describe(
             f"(λn = {lam_n:.4g} N, λt = {lam_t:.4g} N)"
         )
     if name == "torque-limit":
-        i = int(np.argmax(np.abs(swing.u_raw) - swing.limits))
-        verb = "reached" if located else "beyond"
+        i = int(np.argmax(np.abs(swing.u_raw) / swing.limits))
+        verb = "went beyond" if located else "is beyond"
         return (
-            f"torque {_JOINTS[i]} = {swing.u_raw[i]:.6g} N·m {verb} the effort limit "
-            f"{swing.limits[i]:.6g} N·m"
+            f"torque {_JOINTS[i]} = {swing.u_raw[i]:.10g} N·m {verb} the effort limit "
+            f"{swing.limits[i]:.6g} N·m (by more than {TORQUE_LIMIT_RTOL:g} of it)"
         )
     raise AssertionError(f"internal: no description for event {name!r}")
 
@@ -254,7 +283,7 @@ def check_point(
     checks = (
         ("hip-height", swing.hip_height - thr.min_hip_height),
         ("torso-angle", thr.max_torso_angle - abs(float(z[0]))),
-        ("torque-limit", swing.torque_margin() if torque_terminal else 1.0),
+        ("torque-limit", beyond_limit_margin(swing) if torque_terminal else 1.0),
         ("lift-off", float(swing.lam[0])),
         ("slip", float(thr.mu0 * swing.lam[0] - abs(swing.lam[1]))),
     )

@@ -53,8 +53,10 @@ class SimulationOptions:
         Fall when ``|q1|`` exceeds this [rad]. Default 45°.
     torque_policy
         ``"fail"``: a torque beyond the URDF effort limit stops the run with a
-        ``"torque-limit"`` failure. ``"saturate"``: torques are clipped to the limits and the
-        step record is flagged (``torque_saturated``).
+        ``"torque-limit"`` failure; a torque *at* the limit (a controller that clips) is
+        allowed. ``"saturate"``: torques are clipped to the limits and the step record is
+        flagged (``torque_saturated``). Either way the time spent at a limit is recorded
+        (``StepRecord.time_at_torque_limit``).
     """
 
     tolerance: float = 1e-10  # [-] rtol = atol on Z

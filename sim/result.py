@@ -59,6 +59,7 @@ _STEP_SCALARS = (
     "max_friction_ratio",
     "min_swing_clearance",
     "torque_saturated",
+    "time_at_torque_limit",
 )
 
 
@@ -120,7 +121,12 @@ class StepRecord:
         ``start + duration/4 ≤ t ≤ start + 3·duration/4`` (away from lift-off and
         touchdown, where it is 0 by definition) [m]; NaN if no sample falls there.
     torque_saturated
-        Whether a torque reached its effort limit during the step (policy ``"saturate"``).
+        Whether the controller asked for a torque beyond its effort limit during the step
+        (policy ``"saturate"``; the torque was clipped).
+    time_at_torque_limit
+        Time during which some torque was at its effort limit (``|u_i| ≥ limit_i·(1 −
+        1e-9)``), located by the simulator's torque-at-limit event [s]; 0.0 in records
+        written before it was recorded.
     """
 
     index: int
@@ -139,6 +145,7 @@ class StepRecord:
     max_friction_ratio: float
     min_swing_clearance: float
     torque_saturated: bool
+    time_at_torque_limit: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("z_post_impact_start", *_STEP_OPTIONAL):
@@ -270,6 +277,7 @@ class WalkResult:
             "max_friction_ratio": max((s.max_friction_ratio for s in self.steps), default=None),
             "min_swing_clearance": _nanmin([s.min_swing_clearance for s in self.steps]),
             "torque_saturated": any(s.torque_saturated for s in self.steps),
+            "time_at_torque_limit": sum(s.time_at_torque_limit for s in self.steps),
             "urdf": self.metadata.get("urdf"),
             "options": self.metadata.get("options"),
             "controller": self.metadata.get("controller"),
@@ -396,6 +404,8 @@ def load_result(path: str | Path) -> WalkResult:
         for i in range(n):
             kw: dict[str, Any] = {}
             for name in _STEP_SCALARS:
+                if name == "time_at_torque_limit" and f"steps_{name}" not in arrays:
+                    continue  # a record written before the field existed: its default
                 kw[name] = arrays[f"steps_{name}"][i].item()
             kw["z_post_impact_start"] = arrays["steps_z_post_impact_start"][i]
             for name in _STEP_OPTIONAL:

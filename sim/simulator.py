@@ -10,7 +10,8 @@ One run of :func:`simulate` alternates
 2. **events** (:mod:`rabbit_pin.sim.events`), checked at the end of every step and located
    by Brent's method on the step's dense output: touchdown (at the true ground crossing
    ``z_sw = 0``, armed once the swing foot has risen above ``ground_tolerance``) or scuff,
-   fall, stance lift-off, slip, torque limit; plus a non-finite state;
+   fall, stance lift-off, slip, torque beyond its limit, and the stretches at a torque
+   limit; plus a non-finite state;
 3. **impacts** at touchdown (:func:`rabbit_pin.impact.apply_impact`, eq. 34–36); a feasible
    impact is followed by the relabeling (eq. 4): the swing leg becomes the stance leg,
    pinned where it touched down, and ``controller.start_step`` is called.
@@ -44,7 +45,15 @@ from rabbit_pin.impact import apply_impact
 from rabbit_pin.model import Biped
 
 from .controller import Controller
-from .events import EVENT_KIND, EventSet, Thresholds, check_point, describe
+from .events import (
+    EVENT_KIND,
+    EventSet,
+    Thresholds,
+    at_limit_margin,
+    beyond_limit_margin,
+    check_point,
+    describe,
+)
 from .failure import Failure
 from .integrator import DOP853Stepper, ScipyDOP853Stepper, Stepper
 from .options import SimulationOptions
@@ -274,6 +283,20 @@ class _Step:
     saturated: bool = False
     #: Whether the touchdown is armed: the swing foot has been above ``ground_tolerance``.
     armed: bool = False
+    #: Time spent at a torque limit so far [s], and the start of the current stretch.
+    at_limit: float = 0.0
+    at_limit_since: float | None = None
+
+    def enter_limit(self, t: float) -> None:
+        """A torque reaches its limit at ``t`` (no-op if one already is)."""
+        if self.at_limit_since is None:
+            self.at_limit_since = t
+
+    def leave_limit(self, t: float) -> None:
+        """No torque is at its limit from ``t`` on (no-op if none was)."""
+        if self.at_limit_since is not None:
+            self.at_limit += t - self.at_limit_since
+            self.at_limit_since = None
 
 
 #: Result of one controller interval: ``("interval", t1, Z(t1))`` when it ran to its end,
@@ -353,6 +376,7 @@ class _Run:
                 v_post=imp.get("v_post"),
                 impulse=imp.get("impulse"),
                 torque_saturated=step.saturated,
+                time_at_torque_limit=step.at_limit,
                 **stats,
             )
         )
@@ -411,7 +435,7 @@ class _Run:
                     return "failure", foot_x0
                 if k == 0:
                     step.armed = bool(sw.swing_foot[1] > thr.ground_tolerance)
-                if sw.torque_margin() < 0:
+                if beyond_limit_margin(sw) < 0:
                     step.saturated = True
                 t1 = step.start_time + (k + 1) * self.tau
                 if t1 > duration - _MIN_INTERVAL:
@@ -455,6 +479,8 @@ class _Run:
         st.restart(t, z)
         sw.evaluate(t, z)  # cached: the interval start, checked by check_point
         g_old = events.values(sw, z)
+        if at_limit_margin(sw) < 0:
+            step.enter_limit(t)
         while True:  # one iteration per accepted step
             sw.non_finite = None
             try:
@@ -485,6 +511,7 @@ class _Run:
             if stop is None:
                 gi = self._record_grid(grid, gi, t_b, inclusive=True)
                 if t_b >= t1:
+                    step.leave_limit(t1)
                     rec.sample(t1, st.y)
                     return "interval", t1, st.y.copy()
                 g_old = g_new
@@ -493,6 +520,7 @@ class _Run:
             # the swing-clear point is not recorded: the grid up to it is, as at an interval end
             gi = self._record_grid(grid, gi, t_stop, inclusive=name == "swing-clear")
             z_e = st.y.copy() if t_stop == t_b else st.dense(t_stop)
+            step.leave_limit(t_stop)
             try:
                 sw.evaluate(t_stop, z_e)
             except NonFiniteStateError as exc:
@@ -504,6 +532,8 @@ class _Run:
                 events = self.events[True]
                 st.restart(t_stop, z_e)
                 g_old = events.values(sw, z_e)
+                if at_limit_margin(sw) < 0:
+                    step.enter_limit(t_stop)
                 continue
             rec.sample(t_stop, z_e)
             if name != "swing-ground":
@@ -525,8 +555,8 @@ class _Run:
     ) -> tuple[float, int] | None:
         """Locate the events that fired in the last step; return the first terminal one.
 
-        A non-terminal torque-limit event (policy ``"saturate"``) located before it sets the
-        saturation flag.
+        Non-terminal events located before it are applied: the saturation flag (policy
+        ``"saturate"``) and the start or end of a stretch at a torque limit.
         """
         st = self.stepper
         fired = [
@@ -542,6 +572,10 @@ class _Run:
                 return t_e, i
             if event.name == "torque-limit":
                 step.saturated = True
+            elif g_new[i] < g_old[i]:  # torque-at-limit: into the band at the limit
+                step.enter_limit(t_e)
+            else:
+                step.leave_limit(t_e)
         return None
 
     def _locate(

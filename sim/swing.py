@@ -298,10 +298,6 @@ class PinnedSwingModel:
         """Height of the hip [m]."""
         return float(self._hip[2] + self._base_xz[1])
 
-    def torque_margin(self) -> float:
-        """``min_i (limit_i − |u_raw,i|)`` [N·m]; negative beyond an effort limit."""
-        return float(np.min(self.limits - np.abs(self.u_raw)))
-
     def tau_joint(self) -> np.ndarray:
         """Return the applied torques in joint order (hip₀, knee₀, hip₁, knee₁) [N·m]."""
         return (self._to_tau @ self.u)[self.joint_v_index]

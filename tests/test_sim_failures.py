@@ -17,6 +17,7 @@ from rabbit_pin.sim import (
     PDPosture,
     SimulationOptions,
     ZeroTorque,
+    load_result,
     pinned_initial_state,
     simulate,
 )
@@ -212,12 +213,75 @@ def test_infeasible_impact_old_stance_foot_does_not_lift_off(biped):
     assert abs(res.swing_height[-1]) <= 1e-12  # at the touchdown
 
 
+class KneeTorque(Scripted):
+    """Swing-knee torque ``law(t)`` alone (Xc order), the other joints unactuated."""
+
+    def __init__(self, law):
+        super().__init__([0, 0, 0, 0])
+        self.law = law
+
+    def torque(self, t, q, v, stance, command):
+        return np.array([0.0, 0.0, 0.0, self.law(t)])
+
+
+LIMIT = 150.0  # [N·m], every joint of RABBIT
+RATE = 1400.0  # [N·m/s]
+
+
 def test_torque_limit_fail(biped, stand):
-    ctrl = Scripted([0, 0, 0, 0], rate=[0, 0, 0, 1400])
-    res = simulate(biped, ctrl, *stand, 0, 1.0, options=SimulationOptions(mu0=2.0))
+    # A ramp through the limit fails where it crosses it (1.1e-10 s later: the crossing of
+    # limit·(1 + 1e-9)), not at a sample and not later.
+    opts = SimulationOptions(mu0=2.0)
+    res = simulate(biped, KneeTorque(lambda t: RATE * t), *stand, 0, 1.0, options=opts)
     f = check(res, "torque-limit", 0.1, 0.11)
-    assert f.time == pytest.approx(150.0 / 1400.0, abs=1e-9)
-    assert "knee_sw" in f.message
+    assert abs(f.time - LIMIT / RATE) <= 1e-9
+    assert f.message.startswith("torque knee_sw = 150.0000002 N·m went beyond the effort limit")
+    # at the limit for the 2·1e-9·150 N·m it took to go through the band
+    assert res.steps[0].time_at_torque_limit == pytest.approx(2e-9 * LIMIT / RATE, rel=1e-3)
+
+
+def test_clipped_torque_at_the_limit_is_allowed_and_timed(biped, stand, tmp_path):
+    # u = min(1400 t, 150): the controller clips to exactly the limit from t = 0.1071 s on.
+    # At the limit is not beyond it: the run reaches its end, and the time at the limit is
+    # measured from the located start of the clipped stretch.
+    law = KneeTorque(lambda t: min(RATE * t, LIMIT))
+    res = simulate(biped, law, *stand, 0, 0.12, options=SimulationOptions(mu0=2.0))
+    assert res.failure is None and res.time[-1] == 0.12
+    step = res.steps[0]
+    assert abs(step.time_at_torque_limit - (0.12 - LIMIT / RATE)) <= 1e-9
+    assert not step.torque_saturated  # nothing was clipped by the simulator
+    assert step.max_abs_torque == LIMIT
+    assert res.summary()["time_at_torque_limit"] == step.time_at_torque_limit
+    knee_sw = xc_torques(biped, res)[:, 3]
+    np.testing.assert_array_equal(knee_sw, np.minimum(RATE * res.time, LIMIT))
+    res.save(tmp_path / "walk.npz")
+    assert load_result(tmp_path / "walk.npz").steps[0].time_at_torque_limit == (
+        step.time_at_torque_limit
+    )
+
+
+def test_constant_torque_at_the_limit_runs(biped, stand):
+    # 150 N·m from t = 0, over two controller intervals: at the limit all the time.
+    res = simulate(biped, KneeTorque(lambda t: LIMIT), *stand, 0, 0.07, SimulationOptions(mu0=20.0))
+    assert res.failure is None and res.time[-1] == 0.07
+    assert res.steps[0].time_at_torque_limit == pytest.approx(0.07, rel=0, abs=1e-15)
+
+
+def test_torque_just_beyond_the_limit_fails_at_once(biped, stand):
+    opts = SimulationOptions(mu0=20.0)
+    res = simulate(biped, KneeTorque(lambda t: 150.001), *stand, 0, 0.07, options=opts)
+    f = check(res, "torque-limit", 0.0, 0.0)
+    assert f.message.startswith("torque knee_sw = 150.001 N·m is beyond the effort limit 150 N·m")
+
+
+def test_clipped_then_beyond_fails_where_it_leaves_the_limit(biped, stand):
+    # At the limit from t = 0, beyond it from t = 0.07 s on (+1000 N·m/s): the failure is at
+    # 0.07 s (+1.5e-10 s), not anywhere in the clipped stretch before it.
+    law = KneeTorque(lambda t: LIMIT if t < 0.07 else LIMIT + 1000.0 * (t - 0.07))
+    res = simulate(biped, law, *stand, 0, 0.2, SimulationOptions(mu0=20.0))
+    f = check(res, "torque-limit", 0.0, 0.2)
+    assert abs(f.time - 0.07) <= 1e-9
+    assert res.steps[0].time_at_torque_limit == pytest.approx(f.time, rel=0, abs=1e-15)
 
 
 def test_torque_limit_huge_gain_pd(biped, stand):
@@ -238,6 +302,8 @@ def test_torque_limit_saturate(biped, stand):
     np.testing.assert_allclose(knee_sw, np.minimum(1400.0 * res.time, 150.0), rtol=0, atol=1e-9)
     assert np.count_nonzero(knee_sw == 150.0) > 0
     assert res.steps[0].max_abs_torque == 150.0
+    # at the limit from the (located) crossing on
+    assert abs(res.steps[0].time_at_torque_limit - (0.12 - 150.0 / 1400.0)) <= 1e-9
     # Held on, the whipping shank makes the stance foot slip at t = 0.1263 s (μ0 = 2).
     res = simulate(biped, ctrl, *stand, 0, 0.15, options=opts)
     check(res, "slip", 0.126, 0.127)
