@@ -129,14 +129,22 @@ class Thresholds:
         )
 
 
+def _limit_margin(swing: PinnedSwingModel, scale: float) -> float:
+    """``min_i (scale · limit_i − |u_i|)`` [N·m] over the four torques (plain floats: 4 values)."""
+    return min(
+        scale * lim - abs(u)
+        for lim, u in zip(swing.limits.tolist(), swing.u_raw.tolist(), strict=True)
+    )
+
+
 def beyond_limit_margin(swing: PinnedSwingModel) -> float:
     """``min_i (limit_i (1 + δ) − |u_i|)`` [N·m]: negative when a torque is beyond its limit."""
-    return float(np.min(swing.limits * (1.0 + TORQUE_LIMIT_RTOL) - np.abs(swing.u_raw)))
+    return _limit_margin(swing, 1.0 + TORQUE_LIMIT_RTOL)
 
 
 def at_limit_margin(swing: PinnedSwingModel) -> float:
     """``min_i (limit_i (1 − δ) − |u_i|)`` [N·m]: negative when a torque is at its limit."""
-    return float(np.min(swing.limits * (1.0 - TORQUE_LIMIT_RTOL) - np.abs(swing.u_raw)))
+    return _limit_margin(swing, 1.0 - TORQUE_LIMIT_RTOL)
 
 
 @dataclass(frozen=True)
@@ -205,7 +213,7 @@ class EventSet:
     def values(self, swing: PinnedSwingModel, z: np.ndarray) -> list[float]:
         """Every ``g`` at the workspace's current evaluation (of ``(t, z)``)."""
         thr = self.thr
-        height = float(swing.swing_foot[1])
+        height = swing.swing_height
         lam_n, lam_t = swing.lam.tolist()
         g = [
             height + self._level,

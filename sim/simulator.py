@@ -31,14 +31,14 @@ The output grid inside an interval is recorded from the dense output of the step
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, NoReturn
 
 import numpy as np
 from scipy.optimize import brentq
 
 import rabbit_pin
-from rabbit_pin.conventions import paper_coordinates, z_from_state
+from rabbit_pin.conventions import z_from_state
 from rabbit_pin.dynamics import BipedDynamics
 from rabbit_pin.exceptions import IntegrationError, SimulationInputError
 from rabbit_pin.impact import apply_impact
@@ -57,6 +57,7 @@ from .events import (
 from .failure import Failure
 from .integrator import DOP853Stepper, ScipyDOP853Stepper, Stepper
 from .options import SimulationOptions
+from .recorder import Recorder
 from .result import StepRecord, WalkResult
 from .swing import NonFiniteStateError, PinnedSwingModel
 
@@ -172,105 +173,6 @@ def _check_inputs(
     return name, q, v, st, float(duration)
 
 
-# --- recording --------------------------------------------------------------------------
-@dataclass
-class _Recorder:
-    """Accumulates output samples (rows) and per-step bookkeeping."""
-
-    biped: Biped
-    swing: PinnedSwingModel
-    rows: dict[str, list[Any]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        self.rows = {
-            k: []
-            for k in (
-                "time",
-                "q",
-                "v",
-                "paper_q",
-                "paper_v",
-                "z",
-                "stance_leg",
-                "torque",
-                "contact_force",
-                "swing_height",
-                "u_xc",
-            )
-        }
-        self._data = self.biped.create_data()
-
-    def __len__(self) -> int:
-        return len(self.rows["time"])
-
-    def sample(self, t: float, z: np.ndarray) -> None:
-        """Record the state ``z`` at ``t`` with the swing workspace's current phase and law."""
-        sw = self.swing
-        try:
-            sw.evaluate(t, z)
-            q, v = sw.q, sw.v
-            torque, u, lam = sw.tau_joint(), sw.u.copy(), sw.lam.copy()
-            height = float(sw.swing_foot[1])
-        except NonFiniteStateError:
-            q, v = sw.state(z)
-            torque = u = np.full(4, np.nan)
-            lam = np.full(2, np.nan)
-            height = math.nan
-        pq, pv = paper_coordinates(self.biped, self._data, q, v, sw.stance)
-        r = self.rows
-        r["time"].append(float(t))
-        r["q"].append(q.copy())
-        r["v"].append(v.copy())
-        r["paper_q"].append(pq)
-        r["paper_v"].append(pv)
-        r["z"].append(np.array(z, dtype=float))
-        r["stance_leg"].append(sw.stance)
-        r["torque"].append(torque)
-        r["u_xc"].append(u)
-        r["contact_force"].append(lam)
-        r["swing_height"].append(height)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Stacked sampled arrays (without the internal ``u_xc``)."""
-        shapes = {"q": 7, "v": 7, "paper_q": 7, "paper_v": 7, "z": 10, "torque": 4}
-        shapes["contact_force"] = 2
-        out: dict[str, np.ndarray] = {}
-        for k, rows in self.rows.items():
-            if k == "u_xc":
-                continue
-            if k in shapes:
-                out[k] = np.array(rows, dtype=float).reshape(-1, shapes[k])
-            elif k == "stance_leg":
-                out[k] = np.array(rows, dtype=np.int64)
-            else:
-                out[k] = np.array(rows, dtype=float)
-        return out
-
-    def step_statistics(self, i0: int, start: float, duration: float) -> dict[str, float]:
-        """Torque, force and clearance statistics over the rows ``i0:`` of one step."""
-        r = self.rows
-        u = np.array(r["u_xc"][i0:], dtype=float).reshape(-1, 4)
-        lam = np.array(r["contact_force"][i0:], dtype=float).reshape(-1, 2)
-        t = np.array(r["time"][i0:], dtype=float)
-        h = np.array(r["swing_height"][i0:], dtype=float)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(lam[:, 0] > 0, np.abs(lam[:, 1]) / lam[:, 0], np.inf)
-        ratio[np.isnan(lam[:, 0])] = np.nan
-        mid = (t >= start + 0.25 * duration) & (t <= start + 0.75 * duration)
-        return {
-            "max_abs_torque": _nan_reduce(np.max, np.abs(u)),
-            "min_normal_force": _nan_reduce(np.min, lam[:, 0]),
-            "max_friction_ratio": _nan_reduce(np.max, ratio),
-            "min_swing_clearance": _nan_reduce(np.min, h[mid]),
-        }
-
-
-def _nan_reduce(fun: Any, values: np.ndarray) -> float:
-    """``fun`` over the non-NaN entries of ``values``; NaN when there are none."""
-    kept = values[~np.isnan(values)]
-    return float(fun(kept)) if kept.size else math.nan
-
-
 @dataclass
 class _Step:
     """Bookkeeping of the step in progress."""
@@ -328,7 +230,7 @@ class _Run:
             armed: EventSet(self.thr, self.fail_on_torque, armed) for armed in (False, True)
         }
         self.stepper = _stepper(options, self.swing)
-        self.rec = _Recorder(biped, self.swing)
+        self.rec = Recorder(biped, self.swing)
         self.steps: list[StepRecord] = []
         self.touchdowns: list[tuple[float, float, float, float]] = []
         self.failure: Failure | None = None

@@ -294,6 +294,11 @@ class PinnedSwingModel:
         return np.array([self._swing[0] + bx, self._swing[2] + bz])
 
     @property
+    def swing_height(self) -> float:
+        """Height of the swing foot [m]."""
+        return float(self._swing[2] + self._base_xz[1])
+
+    @property
     def hip_height(self) -> float:
         """Height of the hip [m]."""
         return float(self._hip[2] + self._base_xz[1])

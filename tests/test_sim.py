@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from rabbit_pin import BipedDynamics, labeling, load_biped, pinned_configuration
-from rabbit_pin.conventions import Z_RELABEL, z_from_state
+from rabbit_pin.conventions import Z_RELABEL, paper_coordinates, z_from_state
 from rabbit_pin.exceptions import ResultFileError
 from rabbit_pin.sim import (
     CubicPosture,
@@ -323,6 +323,25 @@ def test_output_grid(stepped):
         assert getattr(stepped, name).shape == (t.size, *trailing), name
     assert stepped.stance_leg.dtype.kind == "i"
     assert stepped.touchdowns.shape == (1, 4)
+
+
+@pytest.mark.parametrize("which", ["stepped", "stepped_1"])
+def test_recorded_coordinates_are_the_conventions(which, request, biped):
+    """The recorder derives paper coordinates and joint-order torques over all rows at
+    once; they are those of rabbit_pin.conventions.paper_coordinates and of the labeling's
+    selection matrix, bit for bit, on every row (both stance legs, across the impact)."""
+    res: WalkResult = request.getfixturevalue(which)
+    data = biped.create_data()
+    for i in range(res.time.size):
+        stance = int(res.stance_leg[i])
+        pq, pv = paper_coordinates(biped, data, res.q[i], res.v[i], stance)
+        np.testing.assert_array_equal(res.paper_q[i], pq)
+        np.testing.assert_array_equal(res.paper_v[i], pv)
+        np.testing.assert_array_equal(res.z[i], z_from_state(biped, res.q[i], res.v[i], stance))
+        lab = labeling(biped, stance)
+        tau = lab.selection(biped.nv) @ xc_torque(biped, res.torque[i : i + 1], stance)[0]
+        np.testing.assert_array_equal(tau[PinnedSwingModel(biped).joint_v_index], res.torque[i])
+    assert set(res.stance_leg.tolist()) == {0, 1}
 
 
 def test_controller_samples_at_step_start_plus_k_tau(biped):

@@ -1,0 +1,144 @@
+"""The sampled record of a run: one row per output sample, stacked into arrays at the end.
+
+:meth:`Recorder.sample` evaluates the swing workspace at ``(t, Z)`` (free when the
+integrator just did) and keeps what only that evaluation knows: the state, the applied
+torque in Xc order, the contact force, the swing-foot height and the hip's position and
+velocity. Everything that follows from these is computed once per run in
+:meth:`Recorder.arrays`, over all rows at once: the torques in joint order (the
+labeling's signed permutation of ``u``) and the paper's coordinates
+(:func:`rabbit_pin.conventions.paper_coordinates`, whose angle part is a signed copy of
+``Z`` and whose hip point is the one recorded here; ``tests/test_sim.py`` checks the two
+agree bit for bit).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from rabbit_pin.conventions import NZ1, labeling
+from rabbit_pin.model import Biped
+
+from .swing import NonFiniteStateError, PinnedSwingModel
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_NAN4 = np.full(4, np.nan)
+_NAN2 = np.full(2, np.nan)
+
+
+class Recorder:
+    """Accumulates output samples (rows).
+
+    Parameters
+    ----------
+    biped
+        The model.
+    swing
+        The workspace whose evaluations are recorded.
+    """
+
+    def __init__(self, biped: Biped, swing: PinnedSwingModel) -> None:
+        self.biped = biped
+        self.swing = swing
+        self._data = biped.create_data()
+        self._hip = biped.legs[0].hip_joint
+        self.time: list[float] = []
+        self._stance: list[int] = []
+        self._z: list[np.ndarray] = []
+        self._q: list[np.ndarray] = []
+        self._v: list[np.ndarray] = []
+        self._u: list[np.ndarray] = []
+        self._lam: list[np.ndarray] = []
+        self._height: list[float] = []
+        self._hip_xzv: list[tuple[float, float, float, float]] = []
+        # joint-order torques of u (Xc order), per true stance leg: tau[joint_v_index] = M u
+        nv = biped.model.nv
+        self._to_joint = {
+            s: labeling(biped, s).selection(nv)[swing.joint_v_index] for s in (0, 1)
+        }
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    def sample(self, t: float, z: np.ndarray) -> None:
+        """Record the state ``z`` at ``t`` with the swing workspace's current phase and law."""
+        sw = self.swing
+        try:
+            sw.evaluate(t, z)
+            q, v, u, lam = sw.q, sw.v, sw.u.copy(), sw.lam
+            height = sw.swing_height
+        except NonFiniteStateError:
+            q, v = sw.state(z)
+            u, lam, height = _NAN4, _NAN2, math.nan
+        model, data = self.biped.model, self._data
+        pin.forwardKinematics(model, data, q, v)
+        p = data.oMi[self._hip].translation
+        w = pin.getVelocity(model, data, self._hip, _LWA).linear
+        self.time.append(float(t))
+        self._stance.append(sw.stance)
+        self._z.append(np.array(z, dtype=float))
+        self._q.append(q)
+        self._v.append(v)
+        self._u.append(u)
+        self._lam.append(lam)
+        self._height.append(height)
+        self._hip_xzv.append((p[0], p[2], w[0], w[2]))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The sampled arrays of :class:`~rabbit_pin.sim.WalkResult`."""
+        n = len(self.time)
+        z = np.array(self._z, dtype=float).reshape(n, 2 * NZ1)
+        stance = np.array(self._stance, dtype=np.int64)
+        u = np.array(self._u, dtype=float).reshape(n, 4)
+        torque = np.empty((n, 4))
+        for s, M in self._to_joint.items():
+            rows = stance == s
+            torque[rows] = u[rows] @ M.T
+        hip = np.array(self._hip_xzv, dtype=float).reshape(n, 4)
+        z1, z2 = z[:, :NZ1], z[:, NZ1:]
+        # paper_coordinates: (q31, q41, q32, q42, q1, x, y) = (π − hip_st, knee_st, π − hip_sw,
+        # knee_sw, q1, hip x, hip z), and their rates
+        paper_q = np.column_stack(
+            [np.pi - z1[:, 1], z1[:, 3], np.pi - z1[:, 2], z1[:, 4], z1[:, 0], hip[:, 0], hip[:, 1]]
+        )
+        paper_v = np.column_stack(
+            [-z2[:, 1], z2[:, 3], -z2[:, 2], z2[:, 4], z2[:, 0], hip[:, 2], hip[:, 3]]
+        )
+        return {
+            "time": np.array(self.time, dtype=float),
+            "q": np.array(self._q, dtype=float).reshape(n, -1),
+            "v": np.array(self._v, dtype=float).reshape(n, -1),
+            "paper_q": paper_q,
+            "paper_v": paper_v,
+            "z": z,
+            "stance_leg": stance,
+            "torque": torque,
+            "contact_force": np.array(self._lam, dtype=float).reshape(n, 2),
+            "swing_height": np.array(self._height, dtype=float),
+        }
+
+    def step_statistics(self, i0: int, start: float, duration: float) -> dict[str, float]:
+        """Torque, force and clearance statistics over the rows ``i0:`` of one step."""
+        u = np.array(self._u[i0:], dtype=float).reshape(-1, 4)
+        lam = np.array(self._lam[i0:], dtype=float).reshape(-1, 2)
+        t = np.array(self.time[i0:], dtype=float)
+        h = np.array(self._height[i0:], dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(lam[:, 0] > 0, np.abs(lam[:, 1]) / lam[:, 0], np.inf)
+        ratio[np.isnan(lam[:, 0])] = np.nan
+        mid = (t >= start + 0.25 * duration) & (t <= start + 0.75 * duration)
+        return {
+            "max_abs_torque": _nan_reduce(np.max, np.abs(u)),
+            "min_normal_force": _nan_reduce(np.min, lam[:, 0]),
+            "max_friction_ratio": _nan_reduce(np.max, ratio),
+            "min_swing_clearance": _nan_reduce(np.min, h[mid]),
+        }
+
+
+def _nan_reduce(fun: Any, values: np.ndarray) -> float:
+    """``fun`` over the non-NaN entries of ``values``; NaN when there are none."""
+    kept = values[~np.isnan(values)]
+    return float(fun(kept)) if kept.size else math.nan
