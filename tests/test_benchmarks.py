@@ -1,0 +1,63 @@
+"""Smoke test of ``python -m benchmarks --quick``: it runs, prints its table, writes its JSON.
+
+No timing is asserted: the figures depend on the machine. What is checked is that every
+figure of the table exists and is a number (or ``n/a`` by design) and that the QP solves
+compared agree.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "benchmarks", "--quick", "--json", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    text = proc.stdout
+    for line in (
+        "walk via rabbit_pin.app.walk: real-time factor",
+        "`rabbit-pin walk` command: wall time",
+        "simulator's share",
+        "right-hand side, one evaluation (no torque law)",
+        "bare pinocchio.forwardDynamics (floor)",
+        "evaluations per simulated s",
+        "integrator restarts",
+        "controller update: p99",
+        "controller torque law: per call",
+        "naive (PIQP setup each time)",
+        "scipy SLSQP",
+        "growth exponent",
+        f"written: {out}",
+    ):
+        assert line in text, line
+    results = json.loads(out.read_text())
+    assert {"command", "config", "machine", "walk", "qp", "horizon", "elapsed"} <= results.keys()
+    assert results["config"]["quick"] is True
+    current = results["walk"]["current"]
+    assert current["status"] == ["ok"]
+    for key in (
+        "real_time_factor", "walk_wall", "cli_real_time_factor", "cli_wall", "simulator_share",
+        "rhs_us", "forward_dynamics_us", "evaluations_per_second", "restarts", "update_median",
+        "update_p99", "torque_per_call", "qp_solve_median",
+    ):  # fmt: skip
+        figure = current[key]
+        assert figure["min"] <= figure["median"] <= figure["max"], key
+        assert figure["median"] > 0, key
+    qp = results["qp"]
+    assert qp["instances"] > 0 and qp["naive_max_distance"] <= 1e-6
+    assert qp["slsqp_tried"] == qp["slsqp_agree"] + qp["slsqp_farther"] + qp["slsqp_failed"]
+    rows = results["horizon"]["rows"]
+    assert [r["N"] for r in rows] == [24, 48]
+    assert results["horizon"]["exponent"] is not None
