@@ -253,6 +253,7 @@ class _Run:
 
     def _fail(self, kind: str, t: float, step: _Step, message: str) -> None:
         self.failure = Failure(kind=kind, time=float(t), step=step.index, message=message)
+        step.leave_limit(t)  # a stretch at a torque limit ends with the run
         self._close_step(step, t)
 
     def _close_step(

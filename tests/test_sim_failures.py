@@ -506,3 +506,20 @@ def test_pinned_initial_state_rejects_bad_z(biped):
         pinned_initial_state(biped, np.zeros(9), 0)
     with pytest.raises(SimulationInputError, match="stance"):
         pinned_initial_state(biped, np.zeros(10), 3)
+
+
+def test_time_at_the_limit_counts_up_to_a_failure_inside_an_interval(biped):
+    # The swing hip at its 150 N·m limit from t = 0 (clipped), the swing knee (no limit)
+    # blowing up from 0.0123 s on: the stretch at the limit ends with the run.
+    legs = tuple(dataclasses.replace(leg, hip_effort_limit=150.0) for leg in unlimited(biped).legs)
+    robot = dataclasses.replace(biped, legs=legs)
+    q0, v0 = pinned_initial_state(robot, STAND_Z, 0)
+
+    class HipAtLimitThenBlowup(Blowup):
+        def torque(self, t, q, v, stance, command):
+            return super().torque(t, q, v, stance, command) + np.array([0.0, 150.0, 0.0, 0.0])
+
+    opts = SimulationOptions(mu0=1e3)
+    res = simulate(robot, HipAtLimitThenBlowup(0.0123), q0, v0, 0, 1.0, options=opts)
+    f = check(res, "non-finite", 0.0123, 0.0123 + 1e-12)
+    assert res.steps[0].time_at_torque_limit == pytest.approx(f.time, rel=0, abs=1e-15)
