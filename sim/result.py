@@ -125,8 +125,7 @@ class StepRecord:
         (policy ``"saturate"``; the torque was clipped).
     time_at_torque_limit
         Time during which some torque was at its effort limit (``|u_i| ≥ limit_i·(1 −
-        1e-9)``), located by the simulator's torque-at-limit event [s]; 0.0 in records
-        written before it was recorded.
+        1e-9)``), located by the simulator's torque-at-limit event [s].
     """
 
     index: int
@@ -404,8 +403,6 @@ def load_result(path: str | Path) -> WalkResult:
         for i in range(n):
             kw: dict[str, Any] = {}
             for name in _STEP_SCALARS:
-                if name == "time_at_torque_limit" and f"steps_{name}" not in arrays:
-                    continue  # a record written before the field existed: its default
                 kw[name] = arrays[f"steps_{name}"][i].item()
             kw["z_post_impact_start"] = arrays["steps_z_post_impact_start"][i]
             for name in _STEP_OPTIONAL:

@@ -411,18 +411,6 @@ def test_save_load_round_trip(which, request, tmp_path):
     assert loaded == result
 
 
-def test_record_without_time_at_torque_limit_loads(stepped, tmp_path):
-    """A record written before StepRecord.time_at_torque_limit existed loads with 0.0."""
-    path = tmp_path / "walk.npz"
-    stepped.save(path)
-    with np.load(path) as npz:
-        arrays = {k: npz[k] for k in npz.files if k != "steps_time_at_torque_limit"}
-    np.savez(path, **arrays)
-    loaded = load_result(path)
-    assert [s.time_at_torque_limit for s in loaded.steps] == [0.0]
-    assert loaded == stepped
-
-
 def test_load_rejects_foreign_and_missing_files(tmp_path):
     with pytest.raises(ResultFileError, match="not found"):
         load_result(tmp_path / "missing.npz")
