@@ -96,6 +96,7 @@ _STEP_SCALARS = (
     "max_friction_ratio",
     "min_swing_clearance",
     "torque_saturated",
+    "time_at_torque_limit",
 )
 
 
@@ -157,7 +158,11 @@ class StepRecord:
         ``start + duration/4 ≤ t ≤ start + 3·duration/4`` (away from lift-off and
         touchdown, where it is 0 by definition) [m]; NaN if no sample falls there.
     torque_saturated
-        Whether a torque reached its effort limit during the step (policy ``"saturate"``).
+        Whether the controller asked for a torque beyond its effort limit during the step
+        (policy ``"saturate"``; the torque was clipped).
+    time_at_torque_limit
+        Time during which some torque was at its effort limit (``|u_i| ≥ limit_i·(1 −
+        1e-9)``), located by the simulator's torque-at-limit event [s].
     """
 
     index: int
@@ -176,6 +181,7 @@ class StepRecord:
     max_friction_ratio: float
     min_swing_clearance: float
     torque_saturated: bool
+    time_at_torque_limit: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("z_post_impact_start", *_STEP_OPTIONAL):
@@ -307,6 +313,7 @@ class WalkResult:
             "max_friction_ratio": max((s.max_friction_ratio for s in self.steps), default=None),
             "min_swing_clearance": _nanmin([s.min_swing_clearance for s in self.steps]),
             "torque_saturated": any(s.torque_saturated for s in self.steps),
+            "time_at_torque_limit": sum(s.time_at_torque_limit for s in self.steps),
             "urdf": self.metadata.get("urdf"),
             "options": self.metadata.get("options"),
             "controller": self.metadata.get("controller"),

@@ -9,9 +9,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-import rabbit_pin.sim.simulator as sim_simulator
 from rabbit_pin import BipedDynamics, labeling, load_biped, pinned_configuration
-from rabbit_pin.conventions import Z_RELABEL, z_from_state
+from rabbit_pin.conventions import Z_RELABEL, paper_coordinates, z_from_state
 from rabbit_pin.exceptions import ResultFileError
 from rabbit_pin.sim import (
     CubicPosture,
@@ -23,6 +22,7 @@ from rabbit_pin.sim import (
     pinned_initial_state,
     simulate,
 )
+from rabbit_pin.sim.integrator import DOP853Stepper
 from rabbit_pin.sim.result import SAMPLED_ARRAYS
 from rabbit_pin.sim.swing import PinnedSwingModel
 
@@ -325,6 +325,25 @@ def test_output_grid(stepped):
     assert stepped.touchdowns.shape == (1, 4)
 
 
+@pytest.mark.parametrize("which", ["stepped", "stepped_1"])
+def test_recorded_coordinates_are_the_conventions(which, request, biped):
+    """The recorder derives paper coordinates and joint-order torques over all rows at
+    once; they are those of rabbit_pin.conventions.paper_coordinates and of the labeling's
+    selection matrix, bit for bit, on every row (both stance legs, across the impact)."""
+    res: WalkResult = request.getfixturevalue(which)
+    data = biped.create_data()
+    for i in range(res.time.size):
+        stance = int(res.stance_leg[i])
+        pq, pv = paper_coordinates(biped, data, res.q[i], res.v[i], stance)
+        np.testing.assert_array_equal(res.paper_q[i], pq)
+        np.testing.assert_array_equal(res.paper_v[i], pv)
+        np.testing.assert_array_equal(res.z[i], z_from_state(biped, res.q[i], res.v[i], stance))
+        lab = labeling(biped, stance)
+        tau = lab.selection(biped.nv) @ xc_torque(biped, res.torque[i : i + 1], stance)[0]
+        np.testing.assert_array_equal(tau[PinnedSwingModel(biped).joint_v_index], res.torque[i])
+    assert set(res.stance_leg.tolist()) == {0, 1}
+
+
 def test_controller_samples_at_step_start_plus_k_tau(biped):
     class Spy(PDPosture):
         def __init__(self, *a, **k):
@@ -421,14 +440,20 @@ def test_held_command_restarts_integration(biped, monkeypatch):
     """A held command: the torque jumps exactly at t_step + k·τ, by exactly the command's
     jump, and is the (continuous) law of the held command in between; the integration is
     restarted at every sample, and both sides of every jump are recorded."""
-    spans = []
-    real_solve_ivp = sim_simulator.solve_ivp
+    spans, restarts = [], []
+    real_restart, real_advance = DOP853Stepper.restart, DOP853Stepper.advance
 
-    def spy(fun, t_span, *args, **kwargs):
-        spans.append(tuple(float(s) for s in t_span))
-        return real_solve_ivp(fun, t_span, *args, **kwargs)
+    def restart(self, t, y):
+        restarts.append(float(t))
+        return real_restart(self, t, y)
 
-    monkeypatch.setattr(sim_simulator, "solve_ivp", spy)
+    def advance(self, t_end):
+        ok = real_advance(self, t_end)
+        spans.append((self.t_old, self.t))  # one accepted step
+        return ok
+
+    monkeypatch.setattr(DOP853Stepper, "restart", restart)
+    monkeypatch.setattr(DOP853Stepper, "advance", advance)
     ctrl = stepping_controller(biped, hold=True)
     res = run_step(biped, max_steps=2, controller=ctrl)
     # The second step (re-starting the same posture script from the post-impact state)
@@ -444,12 +469,14 @@ def test_held_command_restarts_integration(biped, monkeypatch):
         n = int(np.ceil((t_end - t0) / tau))
         t_k = [t0 + k * tau for k in range(n + 1)]  # t_k[n] is past the end of the step
         assert t_k[-2] < t_end < t_k[-1]
-        # no integration span crosses a sample; every sample starts and ends a span
+        # no integration step crosses a sample; every sample ends a step, restarts the
+        # integrator and starts the next step
         for a, b in spans:
             if t0 <= a < t_end:
                 assert not any(a < tk < b for tk in t_k), (a, b)
         for tk in t_k[1:-1]:
             assert any(a == tk for a, _ in spans) and any(b == tk for _, b in spans), tk
+            assert tk in restarts, tk
         rows = np.flatnonzero((res.time >= t0) & (res.time <= t_end) & (res.stance_leg == stance))
         u = xc_torque(biped, res.torque[rows], stance)
         z, t = res.z[rows], res.time[rows]
