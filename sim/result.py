@@ -46,7 +46,7 @@ from .options import SimulationOptions
 FORMAT = "rabbit-pin-walk"
 #: Version of the file layout. Version 2 names the robot by the SHA-256 of its URDF;
 #: version 1 records (without it) are refused: re-run the walk to record it again.
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 #: Largest record file read, and largest total of its entries [bytes]: 256 MiB.
 MAX_RECORD_BYTES = 256 * 2**20
@@ -580,6 +580,8 @@ def _read_entries(p: Path) -> dict[str, np.ndarray]:
             if "metadata" in missing:
                 raise _Damaged("it has no metadata entry")
             if missing:
+                # an older format may lack entries: say which version it is, not "damaged"
+                _read_meta({"metadata": _read_entry(archive, infos["metadata.npy"], "metadata")})
                 raise _Damaged(f"missing entries {', '.join(missing[:4])}")
             sizes = {n: infos[f"{n}.npy"].file_size for n in RECORD_ENTRIES}
             largest = max(sizes, key=sizes.__getitem__)

@@ -42,8 +42,28 @@ def test_an_archive_of_many_members_is_refused_before_its_directory_is_parsed(
     entries = record_entries(saved_walk)
     entries.update({f"pad{i}": np.zeros(1) for i in range(300)})
     record = write_record(tmp_path / "many.npz", entries)
-    with pytest.raises(ResultFileError, match=r"has 334 members .* at most 256 members"):
+    members = len(entries)
+    with pytest.raises(ResultFileError, match=rf"has {members} members .* at most 256 members"):
         load_result(record)
+
+
+def test_a_record_of_an_older_version_names_its_version(saved_walk, tmp_path) -> None:
+    """Version 2 had no time-at-torque-limit entry: the error says the version, one line."""
+    import json
+
+    entries = record_entries(saved_walk)
+    meta = json.loads(str(entries["metadata"][()]))
+    meta["format_version"] = 2
+    entries["metadata"] = np.array(json.dumps(meta))
+    dropped = [name for name in entries if "torque_limit" in name]
+    assert dropped, "the version-3 entry this test drops"
+    for name in dropped:
+        del entries[name]
+    record = write_record(tmp_path / "v2.npz", entries)
+    with pytest.raises(ResultFileError, match=r"walk record of version 2; this rabbit-pin reads "
+                                              r"version 3 only") as info:
+        load_result(record)
+    assert "\n" not in str(info.value)
 
 
 def test_a_header_that_disagrees_with_the_zip_directory_is_refused(saved_walk, tmp_path) -> None:
