@@ -117,12 +117,12 @@ class GaitParameters:
     initial_knee_flexion: float = 0.1  # [rad]
     initial_torso_rate: float = math.radians(6.0)  # [rad/s]
     initial_torso_only: bool = True
-    tracking_weight: float = 20.0  # [1/(rad²·s)]
+    tracking_weight: float = 60.0  # [1/(rad²·s)]
     torso_weight: float = 2000.0  # [1/(rad²·s)]
     input_weight: float = 0.02  # [s³/rad²]
     terminal_position_weight: float = 1e7  # [1/rad²]
     terminal_velocity_weight: float = 1e6  # [s²/rad²]
-    smoothing_weight: float = 0.005  # [s⁵/rad²]
+    smoothing_weight: float = 0.01  # [s⁵/rad²]
     min_normal_force_ratio: float = 0.2  # [-] λ_min / (m g)
     torque_margin: float = 0.02  # [-]
     range_margin: float = 2e-3  # [rad]
