@@ -179,7 +179,7 @@ class _StepPlan:
     instants: _Instants
     residual: np.ndarray  # (N,) torso residual per hold [rad/s²]
     hold_residual: np.ndarray | None = None  # at the applied hold's collocation points
-    x: np.ndarray | None = None  # last QP solution (inputs k, k+1, …)
+    V: np.ndarray | None = None  # the last plan: the input of every hold from its sample on
     v_before: np.ndarray | None = None  # the input applied in the hold before
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
     rolling: int = 0
@@ -202,14 +202,15 @@ class _Rows:
     start_mask: np.ndarray  # (n, R): rows of the start set (index j − 1 ↔ state j)
     end_mask: np.ndarray  # (n, R)
     free3: np.ndarray  # (n, 10)
-    S_v3: np.ndarray  # (n, 10, 4n)
+    S_v3: np.ndarray  # (n, 10, 4s): ∂Z_{k+j}/∂x
+    of_hold: np.ndarray  # (n,) the segment of each hold k … N−1
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Row values of the three sets at ``x``: (C, R), (n, R) start, (n, R) end.
 
         Rows outside a set's mask hold meaningless values (ignored by the masks).
         """
-        V = x.reshape(-1, _NU)
+        V = x.reshape(-1, _NU)[self.of_hold]  # the input of every hold
         zh = self.hold_z0 + self.hold_gamma @ V[0]
         h = self.hold
         vh = h.a + np.einsum("prk,pk->pr", h.Gz, zh) + h.Gv @ V[0]
@@ -251,7 +252,7 @@ class _Rows:
                 continue
             gz = lt.Gz[j, r]
             G = np.einsum("qk,qkn->qn", gz, self.S_v3[j])
-            cols = _NU * (j + shift)[:, None] + np.arange(_NU)
+            cols = _NU * self.of_hold[j + shift][:, None] + np.arange(_NU)
             G[np.arange(j.size)[:, None], cols] += lt.Gv[j, r]
             const = lt.a[j, r] + np.einsum("qk,qk->q", gz, self.free3[j])
             blocks.append(G)
@@ -389,13 +390,13 @@ class ChemoriController:
         if step == 0:
             plan.v_before = np.zeros(_NU)  # the walk starts from a robot held still
         index = 0 if plan.v_before is not None else N
-        S_z, S_v, s_d = self.transitions.stacked(0)
+        S_z, _, s_d = self.transitions.stacked(0)
         free = S_z @ z + s_d
         x = self.cost.solve(index, -self._linear_cost(0, index, free, plan))
-        z_pred = (free + S_v @ x).reshape(N, _NX)
-        V = x.reshape(N, _NU)
+        z_pred = (free + self.cost.sensitivity[index] @ x).reshape(N, _NX)
+        V = self.cost.segments[index].expand(x)
         self._refresh(plan, np.arange(1, N + 1), z_pred, np.vstack([V[1:], V[-1:]]))
-        plan.x = x  # the first plan (4N inputs)
+        plan.V = V  # the first plan: the input of every hold
         plan.rolling = 0
         # a swing foot resting on the ground must not be pushed into it in the first hold
         height, rate, lift = self.chains[stance].swing_foot_lift(z, x[:_NU])
@@ -423,10 +424,10 @@ class ChemoriController:
         if x is None:
             self.stats.fallbacks += 1
             self.events.append(ControllerEvent(self._step, k, "fallback", "softened QP failed"))
-            plan.x = None
+            plan.V = None
             v_k = plan.v_ref[k].copy()
         else:
-            plan.x = x
+            plan.V = self.cost.segments[self._cost_index(k, plan)].expand(x)
             v_k = x[:_NU].copy()
         plan.v_before = v_k
         return v_k
@@ -452,6 +453,10 @@ class ChemoriController:
         return u
 
     # --- one sample -----------------------------------------------------------------------------
+    def _cost_index(self, k: int, plan: _StepPlan) -> int:
+        """The :class:`~rabbit_pin.horizon.HorizonCost` index of sample ``k``."""
+        return k if (k > 0 or plan.v_before is not None) else self.N
+
     def _linear_cost(self, k: int, index: int, free: np.ndarray, plan: _StepPlan) -> np.ndarray:
         n = self.N - k
         target = np.zeros((n, _NX))
@@ -464,23 +469,27 @@ class ChemoriController:
     def _solve_sample(self, k: int, z: np.ndarray, plan: _StepPlan) -> np.ndarray | None:
         N, n = self.N, self.N - k
         g, pr = self.gait, self.prediction
-        S_z, S_v, s_d = self.transitions.stacked(k)
+        S_z, _, s_d = self.transitions.stacked(k)
         S_r = pr.residual.stacked(k).S_v  # (10 n, n)
-        if plan.x is not None and plan.x.size == _NU * (n + 1):
-            x_guess = plan.x[_NU:].copy()
-        elif plan.x is not None and plan.x.size == _NU * n:  # the first plan of the step
-            x_guess = plan.x.copy()
+        index = self._cost_index(k, plan)
+        seg = self.cost.segments[index]
+        if plan.V is not None and plan.V.shape[0] == n + 1:
+            V = plan.V[1:]
+        elif plan.V is not None and plan.V.shape[0] == n:  # the first plan of the step
+            V = plan.V
         else:
-            x_guess = plan.v_ref[k:].reshape(-1).copy()
+            V = plan.v_ref[k:]
+        x_guess = seg.gather(V)
+        V = seg.expand(x_guess)
         base = S_z @ z + s_d
-        z_pred = (base + S_r @ plan.residual[k:] + S_v @ x_guess).reshape(n, _NX)
+        z_pred = (base + S_r @ plan.residual[k:] + self.cost.sensitivity[index] @ x_guess)
+        z_pred = z_pred.reshape(n, _NX)
         # the later instants to refresh: the next one and one in turn (all near the end)
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
         else:
             plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling < N else k + 2
             fresh = np.array([k + 1, plan.rolling])
-        V = x_guess.reshape(n, _NU)
         v_lin = V[0].copy()
         # one linearisation for the applied hold's points and the refreshed instants
         C = self.fractions.size
@@ -496,7 +505,6 @@ class ChemoriController:
         self._store(plan, fresh, _part(block, slice(C, None)), _take(pts, slice(C, None)),
                     foot_x[C:])
         hold_pts, hold_block = _take(pts, slice(0, C)), _part(block, slice(0, C))
-        index = k if plan.v_before is not None else N
         best: tuple[float, np.ndarray] | None = None
         radius: np.ndarray | None = None
         for attempt in range(MAX_PASSES):
@@ -506,7 +514,7 @@ class ChemoriController:
                 hold_pts, _ = self._points(self.chains[plan.stance], z_hold,
                                            np.tile(v_lin, (C, 1)), t_hold)
                 hold_block = self.rows[plan.stance].block(hold_pts)
-            rows = self._rows(k, z, base, v_lin, hold_pts, hold_block, plan)
+            rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
             trust = None if radius is None else (v_lin - radius, v_lin + radius)
             x = self._solve_rows(k, index, c, rows, x_guess, plan, trust)
@@ -528,6 +536,7 @@ class ChemoriController:
     def _rows(
         self,
         k: int,
+        index: int,
         z: np.ndarray,
         base: np.ndarray,
         v_lin: np.ndarray,
@@ -560,7 +569,6 @@ class ChemoriController:
             plan.hold_residual = np.zeros(C)
             carry = np.zeros((n, _NX))
         free3 = (base + S_r @ plan.residual[k:]).reshape(n, _NX) + carry
-        m = _NU * n
         inst = plan.instants
         sl = slice(k + 1, N + 1)
         later = RowBlock(a=inst.a[sl], Gz=inst.Gz[sl], Gv=inst.Gv[sl], lo=inst.lo[sl],
@@ -571,7 +579,8 @@ class ChemoriController:
         return _Rows(
             hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
             later=later, start_mask=start_mask & finite, end_mask=end_mask & finite,
-            free3=free3, S_v3=self.transitions.stacked(k).S_v.reshape(n, _NX, m),
+            free3=free3, S_v3=self.cost.sensitivity[index].reshape(n, _NX, -1),
+            of_hold=self.cost.segments[index].of_hold,
         )
 
     def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -588,6 +597,15 @@ class ChemoriController:
         end_mask = np.tile(_DYNAMIC, (n, 1))
         end_mask[0] = False  # Z_{k+1} with v_k: the hold's last point
         end_mask[-1, ~_DYNAMIC] = True  # Z_N has no later hold
+        # with holds shorter than the collocation spacing, the later instants are thinned to
+        # that spacing (the step's last one kept): rows 5 ms apart add nothing but size
+        stride = max(1, int(self.gait.collocation_spacing / self.gait.sample_time + 1e-9))
+        if stride > 1:
+            instants = self.N - n + 1 + np.arange(n)  # absolute index of Z_{k+j}, j = 1 … n
+            thin = (instants % stride != 0) & (instants != self.N)
+            thin[0] = False
+            start_mask[thin] = False
+            end_mask[thin] = False
         for mask in (hold_mask, start_mask, end_mask):
             mask.flags.writeable = False
         self._mask_cache[n] = (hold_mask, start_mask, end_mask)
@@ -607,7 +625,7 @@ class ChemoriController:
 
         ``trust``: bounds ``(lo, hi)`` on ``v_k`` (a trust region), or ``None``.
         """
-        m = _NU * (self.N - k)
+        m = rows.S_v3.shape[2]
         masks = rows.masks()
         (hlo, hhi), (llo, lhi) = rows.bounds()
         bounds = ((hlo, hhi), (llo, lhi), (llo, lhi))

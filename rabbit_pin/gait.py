@@ -17,15 +17,14 @@ _INTEGER_TOL = 1e-9
 
 #: Largest number of controller samples per step ``N = t_f / τ`` accepted.
 #:
-#: The QP (54) at sample ``k`` has ``4(N − k)`` inputs, and the controller keeps one dense
-#: ``4N × 4N`` Hessian (and the prediction matrices) per sample, built up front. Its
-#: memory grows as ``N³`` and the time of a step as ``N⁴``: measured on the paper's gait,
-#: ``N = 24`` (the paper's τ = 0.05 s) builds in 0.01 s and walks a step in 0.5 s; ``N = 96``
-#: needs 0.6 GB and 12 s a step; ``N = 160`` needs 1.1 GB before the first step, and
-#: ``N = 1200`` (τ = 1 ms) more than 17 GB. At the bound, 120 (τ = 10 ms at t_f = 1.2 s,
-#: five times the paper's rate), a walk needs 1.0 GB and 40 s a step (measured on 2 cores).
-#: The bound may rise when the controller's cost falls.
-MAX_SAMPLES_PER_STEP = 120
+#: The QP (54) keeps at most ``4·24`` unknowns whatever ``N`` (move blocking beyond 24
+#: samples, :class:`rabbit_pin.horizon.Segments`), and the controller keeps, per sample,
+#: its Hessian and the blocked prediction ``∂Z/∂x`` (10n × 4s): memory grows as ``N²``
+#: (:meth:`rabbit_pin.horizon.HorizonCost.estimated_bytes`: 3 MiB at ``N = 24``, 202 MiB at
+#: the bound), within the controller's 1 GiB budget. At the bound, 240 (τ = 5 ms at
+#: t_f = 1.2 s, ten times the paper's rate), the controller builds in about 0.4 s, and the
+#: longest walk's record (600 s) stays within ``MAX_RECORD_SAMPLES``.
+MAX_SAMPLES_PER_STEP = 240
 
 
 @dataclass(frozen=True)
@@ -163,7 +162,7 @@ class GaitParameters:
                 "step_time/sample_time",
                 ratio,
                 f"at most {MAX_SAMPLES_PER_STEP} controller samples per step (the controller's "
-                f"memory grows as N³); use a sample_time of at least "
+                f"memory grows as N²); use a sample_time of at least "
                 f"{self.step_time / MAX_SAMPLES_PER_STEP:.4g} s for step_time {self.step_time:g} s",
             )
         if abs(ratio - round(ratio)) > _INTEGER_TOL * max(1.0, ratio) or round(ratio) < 2:

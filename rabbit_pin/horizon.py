@@ -150,26 +150,110 @@ def _hat_response(a: float, tau: float, fractions: np.ndarray) -> np.ndarray:
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class HorizonCost:
-    """The Hessians of (54) for every sample index, their inverses and ``WΨ``.
+#: Largest number of input segments of the QP (54): with ``N ≤ MAX_SEGMENTS`` every hold has
+#: its own input (the paper's (54) exactly); beyond, later holds share inputs in blocks.
+MAX_SEGMENTS = 24
 
-    Index ``k = 0 … N−1`` is sample ``k`` with the input applied before it in the
-    smoothness term; index ``N`` is sample 0 of a step after an impact, which has no
-    input before it.
+
+@dataclass(frozen=True, eq=False)
+class Segments:
+    """Which holds share an input in the QP at one sample (move blocking).
+
+    The step's ``N`` holds are cut once into ``B = min(N, MAX_SEGMENTS)`` blocks of nearly
+    equal length. At sample ``k`` the applied hold ``k`` is always a segment of its own;
+    the rest of its block is the next, then one segment per later block. With
+    ``N ≤ MAX_SEGMENTS`` every block is one hold, so every hold ``k … N−1`` has its own input.
 
     Attributes
     ----------
-    hessian, hessian_chol, weighted_sv
-        Per index: ``P`` and its Cholesky factor (lower, for :func:`scipy.linalg.cho_solve`)
-        (4n × 4n), and ``WΨ`` (10n × 4n), ``n = N − k``.
+    start, stop
+        Absolute hold indices ``[start, stop)`` of each segment, shape (s,).
+    of_hold
+        Segment of each hold ``k … N−1``, shape (n,).
+    """
+
+    start: np.ndarray
+    stop: np.ndarray
+    of_hold: np.ndarray
+
+    @classmethod
+    def at(cls, k: int, N: int) -> Segments:
+        """The segments of sample ``k`` of a step of ``N`` holds."""
+        edges = np.round(np.linspace(0, N, min(N, MAX_SEGMENTS) + 1)).astype(int)
+        block_end = int(edges[np.searchsorted(edges, k, side="right")])
+        cuts = [k, k + 1] + ([block_end] if block_end > k + 1 else [])
+        cuts += [int(e) for e in edges if e > max(k + 1, block_end)]
+        start, stop = np.array(cuts[:-1]), np.array(cuts[1:])
+        of_hold = np.repeat(np.arange(start.size), stop - start)
+        for arr in (start, stop, of_hold):
+            arr.flags.writeable = False
+        return cls(start=start, stop=stop, of_hold=of_hold)
+
+    @property
+    def count(self) -> int:
+        """Number of segments."""
+        return int(self.start.size)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Holds per segment."""
+        return self.stop - self.start
+
+    def expand(self, x: np.ndarray) -> np.ndarray:
+        """Per-hold inputs (n, 4) of segment inputs ``x`` (4s,)."""
+        return x.reshape(-1, _NU)[self.of_hold]
+
+    def gather(self, V: np.ndarray) -> np.ndarray:
+        """Segment inputs (4s,) from per-hold inputs (n, 4): each segment's first hold's."""
+        k = int(self.start[0])
+        return V[self.start - k].reshape(-1)
+
+
+def blocked_sensitivity(prediction: Prediction, seg: Segments, k: int, N: int) -> np.ndarray:
+    """``∂Z_{k+j}/∂x`` for ``j = 1 … N−k`` with segment inputs ``x``, shape (10n, 4s).
+
+    ``Σ_{i ∈ segment, i < k+j} A_d^{k+j−1−i} B_d``, a difference of prefix sums of
+    ``A_d^m B_d`` (the columns of ``Ψ``), so no product with a blocking matrix is formed.
+    """
+    n = N - k
+    Psi = prediction.transitions.Psi  # (N+1, 10, 4N); Psi[i][:, 4l:4l+4] = A^(i-1-l) B
+    powers = Psi[N, :, :].reshape(_NX, N, _NU)[:, ::-1, :]  # powers[:, m] = A^m B
+    prefix = np.zeros((N + 1, _NX, _NU))
+    prefix[1:] = np.cumsum(np.transpose(powers, (1, 0, 2)), axis=0)  # Σ_{m<M} A^m B
+    j = np.arange(1, n + 1)[:, None]  # states k + j
+    hi = np.clip(k + j - seg.start[None, :], 0, None)  # m ranges over [k+j−stop, k+j−start)
+    lo = np.clip(k + j - seg.stop[None, :], 0, None)
+    S = prefix[hi] - prefix[lo]  # (n, s, 10, 4)
+    return np.transpose(S, (0, 2, 1, 3)).reshape(n * _NX, seg.count * _NU)
+
+
+@dataclass(frozen=True, eq=False)
+class HorizonCost:
+    """The Hessians of (54) for every sample index, their factors, and the blocked ``Ψ``.
+
+    Index ``k = 0 … N−1`` is sample ``k`` with the input applied before it in the
+    smoothness term; index ``N`` is sample 0 of a step after an impact, which has no
+    input before it. The unknowns of index ``k`` are its :class:`Segments`' inputs.
+
+    Attributes
+    ----------
+    segments
+        Per index, the inputs' segments.
+    sensitivity
+        Per index, ``∂(Z_{k+1} … Z_N)/∂x`` (10n × 4s) (:func:`blocked_sensitivity`).
+    hessian, hessian_chol
+        Per index: ``P`` and its Cholesky factor (lower) (4s × 4s).
+    weights
+        Per index: the diagonal of ``W`` (10n,).
     w_input, w_smooth
         The per-sample weights ``w_v τ`` and ``w_j/τ``.
     """
 
+    segments: tuple[Segments, ...]
+    sensitivity: tuple[np.ndarray, ...]
     hessian: tuple[np.ndarray, ...]
     hessian_chol: tuple[np.ndarray, ...]
-    weighted_sv: tuple[np.ndarray, ...]
+    weights: tuple[np.ndarray, ...]
     w_input: float
     w_smooth: float
 
@@ -185,28 +269,40 @@ class HorizonCost:
         w_final = np.concatenate(
             [np.full(NZ1, g.terminal_position_weight), np.full(NZ1, g.terminal_velocity_weight)]
         )
-        hess, chol, ws = [], [], []
+        segs: list[Segments] = []
+        sens: list[np.ndarray] = []
+        hess: list[np.ndarray] = []
+        chol: list[np.ndarray] = []
+        ws: list[np.ndarray] = []
         for index in range(N + 1):
             k = 0 if index == N else index
             n = N - k
+            seg = segs[0] if index == N else Segments.at(k, N)
+            S_v = sens[0] if index == N else blocked_sensitivity(prediction, seg, k, N)
             W = np.tile(w, (n, 1))
             W[-1] = W[-1] + w_final
-            S_v = prediction.transitions.stacked(k).S_v
-            WS = S_v * W.reshape(-1)[:, None]
-            m = _NU * n
-            D = np.eye(m) - np.eye(m, k=-_NU)  # its first row compares with the input before
+            W = W.reshape(-1)
+            WS = S_v * W[:, None]
+            m = _NU * seg.count
+            # Σ over holds of ‖v − v_ref‖²: each segment counts its holds; the smoothness
+            # compares consecutive segments (equal inside one), the first with the input before
+            D = np.eye(m) - np.eye(m, k=-_NU)
             if index == N:
                 D = D[_NU:]
-            P = S_v.T @ WS + w_input * np.eye(m) + w_smooth * (D.T @ D)
+            reg = np.diag(np.repeat(seg.lengths, _NU).astype(float))
+            P = S_v.T @ WS + w_input * reg + w_smooth * (D.T @ D)
             P = 0.5 * (P + P.T)
             L = scipy.linalg.cholesky(P, lower=True)
-            for arr in (P, L, WS):
+            for arr in (S_v, P, L, W):
                 arr.flags.writeable = False
+            segs.append(seg)
+            sens.append(S_v)
             hess.append(P)
             chol.append(L)
-            ws.append(WS)
-        return cls(hessian=tuple(hess), hessian_chol=tuple(chol), weighted_sv=tuple(ws),
-                   w_input=w_input, w_smooth=w_smooth)
+            ws.append(W)
+        return cls(segments=tuple(segs), sensitivity=tuple(sens), hessian=tuple(hess),
+                   hessian_chol=tuple(chol), weights=tuple(ws), w_input=w_input,
+                   w_smooth=w_smooth)
 
     def solve(self, index: int, rhs: np.ndarray) -> np.ndarray:
         """``P⁻¹ rhs`` for the Hessian of ``index`` (Cholesky, backward stable)."""
@@ -223,22 +319,25 @@ class HorizonCost:
         v_ref: np.ndarray,
         v_before: np.ndarray | None,
     ) -> np.ndarray:
-        """``c`` of ``½ṽᵀPṽ + cᵀṽ`` at a sample.
+        """``c`` of ``½xᵀPx + cᵀx`` at a sample.
 
         Parameters
         ----------
         index
             The Hessian index (module docstring).
         free
-            The prediction with ``ṽ = 0``, (10n,).
+            The prediction with ``x = 0``, (10n,).
         target
             ``Z̄`` stacked, (10n,).
         v_ref
-            The reference inputs, (4n,).
+            The reference input of every hold, (4n,).
         v_before
             The input applied before (``None`` after an impact).
         """
-        c = -(self.weighted_sv[index].T @ (target - free)) - self.w_input * v_ref
+        seg = self.segments[index]
+        per_segment = np.add.reduceat(v_ref.reshape(-1, _NU), seg.start - seg.start[0], axis=0)
+        weighted = self.weights[index] * (target - free)
+        c = -(self.sensitivity[index].T @ weighted) - self.w_input * per_segment.reshape(-1)
         if v_before is not None:
             c[:_NU] -= self.w_smooth * v_before
         return c
@@ -247,6 +346,9 @@ class HorizonCost:
     def estimated_bytes(gait: GaitParameters) -> int:
         """Memory the matrices of :meth:`build` and of :class:`Prediction` take [bytes]."""
         N = gait.samples_per_step
-        per_index = sum(2 * (4 * n) ** 2 + 10 * n * 4 * n for n in range(1, N + 1))
+        per_index = 0
+        for k in range(N):
+            n, s = N - k, Segments.at(k, N).count
+            per_index += 2 * (4 * s) ** 2 + 10 * n * 4 * s + 10 * n
         transitions = (N + 1) * (_NX * _NX + _NX * 4 * N + _NX + _NX * N)
-        return 8 * (per_index + (4 * N) ** 2 * 2 + 40 * N * N + transitions)
+        return 8 * (per_index * 17 // 16 + transitions)

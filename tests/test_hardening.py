@@ -143,14 +143,14 @@ def test_too_fine_a_sample_time_is_refused_by_the_gait(sample_time: float) -> No
 
 
 def test_the_sample_bound_is_exactly_n_max() -> None:
-    assert GaitParameters(sample_time=1.2 / MAX_SAMPLES_PER_STEP).samples_per_step == 120
-    with pytest.raises(ParameterError, match="at most 120"):
-        GaitParameters(step_time=1.21, sample_time=0.01)  # N = 121
+    assert GaitParameters(sample_time=1.2 / MAX_SAMPLES_PER_STEP).samples_per_step == 240
+    with pytest.raises(ParameterError, match="at most 240"):
+        GaitParameters(step_time=1.205, sample_time=0.005)  # N = 241
 
 
 def test_walk_with_a_1ms_sample_time_is_refused_at_once(tmp_path: Path) -> None:
     done = run_cli("walk", "--sample-time", "0.001", "--steps", "1", cwd=tmp_path)
-    done.assert_one_error_line(r"step_time/sample_time=1200\.0: at most 120 .*at least 0\.01 s")
+    done.assert_one_error_line(r"step_time/sample_time=1200\.0: at most 240 .*at least 0\.005 s")
 
 
 def test_a_frame_count_beyond_the_bound_is_refused_before_the_walk(tmp_path) -> None:

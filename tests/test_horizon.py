@@ -40,17 +40,20 @@ def _step(A, B, d, tau):
     return E[:10, :10], E[:10, 10:14], E[:10, 14]
 
 
-@pytest.mark.parametrize("k", [0, 7, 13, 23])
+@pytest.mark.parametrize(("tau", "k"), [(0.05, 0), (0.05, 7), (0.05, 13), (0.05, 23),
+                                         (0.025, 0), (0.025, 5), (0.025, 30)])
 @pytest.mark.parametrize("has_before", [True, False])
-def test_cost_is_the_explicit_sum_of_54(lm, k, has_before):
+def test_cost_is_the_explicit_sum_of_54(lm, tau, k, has_before):
     """½xᵀPx + cᵀx equals half the cost (54) summed term by term against the reference,
-    up to a constant: compared as differences between random input sequences."""
-    gait = GaitParameters()
+    up to a constant: compared as differences between random input sequences. With
+    τ = 25 ms (N = 48) later holds share inputs (move blocking): the explicit sum runs over
+    the holds, each with its segment's input."""
+    gait = GaitParameters(sample_time=tau)
     if not has_before and k != 0:
         pytest.skip("only the first sample of a step can have no input before it")
     pred = Prediction.build(lm, gait)
     cost = HorizonCost.build(pred, gait)
-    N, tau = gait.samples_per_step, gait.sample_time
+    N = gait.samples_per_step
     n = N - k
     rng = np.random.default_rng(k)
     z = 0.1 * rng.standard_normal(10)
@@ -67,8 +70,11 @@ def test_cost_is_the_explicit_sum_of_54(lm, k, has_before):
     w_f = np.r_[np.full(5, gait.terminal_position_weight),
                 np.full(5, gait.terminal_velocity_weight)]
 
+    seg = cost.segments[index]
+    assert (seg.count == n) == (N <= 24)
+
     def explicit(x: np.ndarray) -> float:
-        V = x.reshape(n, 4)
+        V = x.reshape(-1, 4)[seg.of_hold]  # the input of every hold
         Z, total = z.copy(), 0.0
         for j in range(n):
             Z = Ad @ Z + Bd @ V[j] + dd
@@ -90,13 +96,14 @@ def test_cost_is_the_explicit_sum_of_54(lm, k, has_before):
     def qp(x: np.ndarray) -> float:
         return float(0.5 * x @ P @ x + c @ x)
 
-    x0 = rng.standard_normal(4 * n)
+    m = 4 * seg.count
+    x0 = rng.standard_normal(m)
     for _ in range(3):
-        x1 = rng.standard_normal(4 * n)
+        x1 = rng.standard_normal(m)
         lhs = qp(x1) - qp(x0)
         rhs = 0.5 * (explicit(x1) - explicit(x0))
         assert lhs == pytest.approx(rhs, rel=1e-9, abs=1e-6 * abs(rhs)), (lhs, rhs)
-    rhs = rng.standard_normal(4 * n)
+    rhs = rng.standard_normal(m)
     np.testing.assert_allclose(cost.solve(index, rhs), np.linalg.solve(P, rhs), rtol=1e-6,
                                atol=1e-9 * np.abs(np.linalg.solve(P, rhs)).max())
 
@@ -156,3 +163,36 @@ def test_residual_transitions_predict_a_held_residual(lm):
                         rtol=1e-12, atol=1e-14)
         Z = sol.y[:, -1]
         np.testing.assert_allclose(pred_states[j], Z, atol=1e-9 * (1 + np.abs(Z).max()))
+
+
+@pytest.mark.parametrize(("N", "k"), [(24, 0), (24, 9), (48, 0), (48, 3), (240, 0), (240, 117),
+                                      (240, 239)])
+def test_segments_cover_the_remaining_holds_once(N, k):
+    from rabbit_pin.horizon import MAX_SEGMENTS, Segments
+
+    seg = Segments.at(k, N)
+    assert seg.start[0] == k and seg.stop[0] == k + 1  # the applied hold alone
+    np.testing.assert_array_equal(seg.start[1:], seg.stop[:-1])
+    assert seg.stop[-1] == N
+    assert seg.count <= MAX_SEGMENTS + 1
+    if N <= MAX_SEGMENTS:
+        assert seg.count == N - k
+    assert seg.of_hold.size == N - k
+    x = np.arange(4 * seg.count, dtype=float)
+    np.testing.assert_array_equal(seg.gather(seg.expand(x)), x)
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.025, 0.005])
+def test_blocked_sensitivity_is_the_prediction_of_the_expanded_inputs(lm, tau):
+    from rabbit_pin.horizon import Segments, blocked_sensitivity
+
+    gait = GaitParameters(sample_time=tau)
+    N = gait.samples_per_step
+    pred = Prediction.build(lm, gait)
+    rng = np.random.default_rng(4)
+    for k in (0, 1, N // 2, N - 1):
+        seg = Segments.at(k, N)
+        x = rng.standard_normal(4 * seg.count)
+        S_v = pred.transitions.stacked(k).S_v
+        np.testing.assert_allclose(blocked_sensitivity(pred, seg, k, N) @ x,
+                                   S_v @ seg.expand(x).reshape(-1), atol=1e-12)
