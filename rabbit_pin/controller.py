@@ -68,7 +68,9 @@ _NU = 4
 MEMORY_BUDGET = 2**30
 #: A row enters PIQP when the plan comes this close to its bound (scaled units: m·g for
 #: forces, the effort limit for torques, 1 cm for clearance, 0.1 rad for joint ranges).
-SCREEN_MARGIN = np.array([0.025, 0.025, 0.025, 0.04, 0.04, 0.04, 0.04, 0.075, 0.075, 0.075, 0.075, 0.075])
+SCREEN_MARGIN = np.array(
+    [0.025, 0.025, 0.025, 0.04, 0.04, 0.04, 0.04, 0.075, 0.075, 0.075, 0.075, 0.075]
+)
 #: Largest violation of a row by the solution (scaled units) before it is added.
 ROW_TOLERANCE = 1e-9
 #: Rows of the applied hold this close to a bound at the solution (scaled units) are

@@ -80,11 +80,12 @@ def test_other_gaits_walk(biped, speed, step_time):
 
 def test_literal_paper_reading_fails_as_it_should(biped):
     """Post-impact speed forced to the mean speed (the literal (43)): not a walk. From rest
-    it completes the first step and slips in the second (measured: t = 2.0 s, step 1)."""
+    it completes the first step and fails in the second (measured: an impact impulse
+    outside the friction cone, |λt|/λn = 7.5, t = 2.42 s)."""
     w = walk(biped, GaitParameters(post_impact_speed=0.132), steps=4)
     assert w.summary["status"] != "ok"
     assert w.summary["failure"]["kind"] in {
-        "fall", "scuff", "stance-lift-off", "slip", "torque-limit"
+        "fall", "scuff", "stance-lift-off", "slip", "torque-limit", "infeasible-impact"
     }
     assert len(w.summary["steps"]) < 4
     assert w.summary["failure"]["step"] <= 1, w.summary["failure"]
