@@ -31,9 +31,13 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
 * **Smooth starts and ends**: the change of input between samples is penalised, the
   first input against the one applied before it (zero at the start of the walk, from a
   robot held still; none after an impact).
-* An infeasible QP is never silent: the controller re-solves with every row softened into
-  an exact penalty, then falls back to the reference acceleration, and records each such
-  event in :attr:`ChemoriController.events`.
+* **An infeasible QP re-plans once per step**: when the rows, linearised along the plan,
+  admit no input, a trust-region SLP (:mod:`rabbit_pin.slp`) looks for inputs that meet
+  every row on the nonlinear model, the rows are re-linearised along them and the QP is
+  solved again (``"replanned"`` event).
+* An infeasible QP is never silent: after that, the controller re-solves with every row
+  softened into an exact penalty, then falls back to the reference acceleration, and
+  records each such event in :attr:`ChemoriController.events`.
 
 The inner law is the exact input–output linearisation ``u`` with ``Ẍc = v`` and the
 stance foot pinned (:meth:`~rabbit_pin.pinned.PinnedChain.outputs`), clipped to the URDF
@@ -43,6 +47,7 @@ without touchdown the controller coasts with ``v = 0`` until the swing foot land
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +64,7 @@ from .pinned import QDD1, TORQUES, PinnedChain
 from .qp import QPWorkspace, QuadraticProgram, polish
 from .reference import StepReference
 from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
+from .slp import Linearised, minimise_peak
 from .validation import require_biped, require_gait
 
 _NX = 2 * NZ1
@@ -91,6 +97,12 @@ FULL_REFRESH = 4
 #: step rests on the ground: the first input must lift it (its vertical acceleration ≥ 0).
 LIFT_HEIGHT = 1e-4
 LIFT_RATE = 1e-3
+#: Layout index given to that lift row where rows are listed (after :data:`ROW_NAMES`).
+LIFT_ROW = N_ROWS
+#: A re-plan (:meth:`ChemoriController._replan`): LPs allowed, and the first trust radius
+#: relative to ``1 + max|ṽ|`` of the plan.
+REPLAN_LPS = 30
+REPLAN_RADIUS = 0.25
 #: Exact-penalty weights of the slacks of a softened QP (linear, quadratic).
 _SLACK_LINEAR = 1e6
 _SLACK_QUADRATIC = 1.0
@@ -108,6 +120,7 @@ class ControllerEvent:
     step, sample
         Where it happened.
     kind
+        ``"replanned"`` (an SLP moved the plan to inputs that meet the rows),
         ``"softened"`` (rows turned into a penalty), ``"fallback"`` (reference
         acceleration used), ``"coast"`` (past ``t_f`` without touchdown) or
         ``"saturated"`` (a torque was clipped to its effort limit).
@@ -133,6 +146,7 @@ class ControllerStats:
     row_rounds: int = 0
     passes: int = 0
     polished: int = 0
+    replans: int = 0
     softened: int = 0
     fallbacks: int = 0
     saturations: int = 0
@@ -185,6 +199,7 @@ class _StepPlan:
     v_before: np.ndarray | None = None  # the input applied in the hold before
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
     rolling: int = 0
+    replanned: bool = False  # the step's one re-plan by SLP is spent
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,6 +221,8 @@ class _Rows:
     free3: np.ndarray  # (n, 10)
     S_v3: np.ndarray  # (n, 10, 4s): ∂Z_{k+j}/∂x
     of_hold: np.ndarray  # (n,) the segment of each hold k … N−1
+    hold_times: np.ndarray  # (C,) step time of the hold's points [s]
+    later_times: np.ndarray  # (n,) step time of Z_{k+1} … Z_N [s]
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Row values of the three sets at ``x``: (C, R), (n, R) start, (n, R) end.
@@ -233,20 +250,26 @@ class _Rows:
     def bounds(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
         return (self.hold.lo, self.hold.hi), (self.later.lo, self.later.hi)
 
-    def matrix(
+    def linear_forms(
         self, chosen: tuple[np.ndarray, np.ndarray, np.ndarray], m: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``G``, ``h_l``, ``h_u`` of the chosen rows of the three sets."""
-        blocks, lows, highs = [], [], []
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The chosen rows as ``value = const + G x``, with their layout index and time.
+
+        Returns ``G`` (q, m), ``const``, ``lo``, ``hi`` (q,), the row's index in
+        :data:`~rabbit_pin.rows.ROW_NAMES` (q,) and its time in the step [s] (q,).
+        """
+        blocks, consts, lows, highs, kinds, times = [], [], [], [], [], []
         p, r = np.nonzero(chosen[0])
         if p.size:
             h = self.hold
             G = np.zeros((p.size, m))
             G[:, :_NU] = np.einsum("qk,qku->qu", h.Gz[p, r], self.hold_gamma[p]) + h.Gv[p, r]
-            const = h.a[p, r] + np.einsum("qk,qk->q", h.Gz[p, r], self.hold_z0[p])
             blocks.append(G)
-            lows.append(h.lo[p, r] - const)
-            highs.append(h.hi[p, r] - const)
+            consts.append(h.a[p, r] + np.einsum("qk,qk->q", h.Gz[p, r], self.hold_z0[p]))
+            lows.append(h.lo[p, r])
+            highs.append(h.hi[p, r])
+            kinds.append(r)
+            times.append(self.hold_times[p])
         lt = self.later
         for mask, shift in ((chosen[1], 1), (chosen[2], 0)):
             j, r = np.nonzero(mask)  # j: index of state j + 1
@@ -256,13 +279,24 @@ class _Rows:
             G = np.einsum("qk,qkn->qn", gz, self.S_v3[j])
             cols = _NU * self.of_hold[j + shift][:, None] + np.arange(_NU)
             G[np.arange(j.size)[:, None], cols] += lt.Gv[j, r]
-            const = lt.a[j, r] + np.einsum("qk,qk->q", gz, self.free3[j])
             blocks.append(G)
-            lows.append(lt.lo[j, r] - const)
-            highs.append(lt.hi[j, r] - const)
+            consts.append(lt.a[j, r] + np.einsum("qk,qk->q", gz, self.free3[j]))
+            lows.append(lt.lo[j, r])
+            highs.append(lt.hi[j, r])
+            kinds.append(r)
+            times.append(self.later_times[j])
         if not blocks:
-            return np.zeros((0, m)), np.zeros(0), np.zeros(0)
-        return np.vstack(blocks), np.concatenate(lows), np.concatenate(highs)
+            empty = np.zeros(0)
+            return np.zeros((0, m)), empty, empty, empty, np.zeros(0, dtype=int), empty
+        cat = np.concatenate
+        return (np.vstack(blocks), cat(consts), cat(lows), cat(highs), cat(kinds), cat(times))
+
+    def matrix(
+        self, chosen: tuple[np.ndarray, np.ndarray, np.ndarray], m: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``G``, ``h_l``, ``h_u`` of the chosen rows of the three sets."""
+        G, const, lo, hi, _, _ = self.linear_forms(chosen, m)
+        return G, lo - const, hi - const
 
 
 class ChemoriController:
@@ -422,7 +456,14 @@ class ChemoriController:
             return np.zeros(_NU)
         lab = labeling(self.biped, stance)
         z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
-        x = self._solve_sample(k, z, plan)
+        can_replan = not plan.replanned
+        x = self._solve_sample(k, z, plan, soften=not can_replan)
+        if x is None and can_replan:
+            # the rows, linearised along the plan, admit no input: find inputs that meet
+            # them on the nonlinear model (SLP), re-linearise along those and solve again
+            plan.replanned = True
+            self._replan(k, z, plan)
+            x = self._solve_sample(k, z, plan)
         if x is None:
             self.stats.fallbacks += 1
             self.events.append(ControllerEvent(self._step, k, "fallback", "softened QP failed"))
@@ -468,7 +509,10 @@ class ChemoriController:
             index, free, target.reshape(-1), plan.v_ref[k:].reshape(-1), plan.v_before
         )
 
-    def _solve_sample(self, k: int, z: np.ndarray, plan: _StepPlan) -> np.ndarray | None:
+    def _solve_sample(
+        self, k: int, z: np.ndarray, plan: _StepPlan, soften: bool = True
+    ) -> np.ndarray | None:
+        """The QP (54) at sample ``k``; ``soften=False``: ``None`` if the hard QP is infeasible."""
         N, n = self.N, self.N - k
         g, pr = self.gait, self.prediction
         S_z, _, s_d = self.transitions.stacked(k)
@@ -519,7 +563,7 @@ class ChemoriController:
             rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
             trust = None if radius is None else (v_lin - radius, v_lin + radius)
-            x = self._solve_rows(k, index, c, rows, x_guess, plan, trust)
+            x = self._solve_rows(k, index, c, rows, x_guess, plan, trust, soften)
             if x is None:
                 return None if best is None else best[1]
             miss = self._hold_miss(rows, x, plan)
@@ -534,6 +578,95 @@ class ChemoriController:
             x_guess = x
         assert best is not None
         return best[1]
+
+    def _lift_row(self, plan: _StepPlan, m: int) -> tuple[np.ndarray, float]:
+        """``z̈_sw(v_0)/g ≥ bound`` for a swing foot resting on the ground, as (row, bound)."""
+        assert plan.lift is not None
+        row = np.zeros((1, m))
+        row[0, :_NU] = plan.lift[1:] / self.biped.gravity
+        return row, -float(plan.lift[0]) / self.biped.gravity
+
+    def _rows_along(self, k: int, z: np.ndarray, x: np.ndarray, plan: _StepPlan) -> _Rows:
+        """The rows of sample ``k`` with every instant re-linearised along the plan ``x``.
+
+        ``x`` holds the segment inputs of sample ``k`` (its :class:`~rabbit_pin.horizon.
+        Segments`); the plan's instants and torso residuals are left along ``x``.
+        """
+        N, pr, g = self.N, self.prediction, self.gait
+        n = N - k
+        index = self._cost_index(k, plan)
+        seg = self.cost.segments[index]
+        S_z, _, s_d = self.transitions.stacked(k)
+        base = S_z @ z + s_d
+        S_r = pr.residual.stacked(k).S_v
+        z_pred = base + S_r @ plan.residual[k:] + self.cost.sensitivity[index] @ x
+        V = seg.expand(x)
+        self._refresh(plan, np.arange(k + 1, N + 1), z_pred.reshape(n, _NX),
+                      np.vstack([V[1:], V[-1:]]))
+        C = self.fractions.size
+        v0 = V[0]
+        z_hold = pr.hold_states(z, v0, plan.residual[k])
+        hold_pts, _ = self._points(self.chains[plan.stance], z_hold, np.tile(v0, (C, 1)),
+                                   (k + self.fractions) * g.sample_time)
+        hold_block = self.rows[plan.stance].block(hold_pts)
+        return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan)
+
+    def row_linearisation(
+        self, k: int, z: np.ndarray, plan: _StepPlan
+    ) -> Callable[[np.ndarray], Linearised]:
+        """``x ↦`` the rows of sample ``k`` and the ten terminal conditions, exact at ``x``.
+
+        For :mod:`rabbit_pin.slp`: no peak forms; every row of every point set
+        (:meth:`_rows_along`), the swing-foot lift row at a standing start (layout index
+        :data:`LIFT_ROW`), and ``Z_N(x) = Zf`` with the prediction's torso residuals of the
+        first linearisation, so that the conditions are linear in ``x`` (the QP that
+        follows corrects them as every sample does).
+        """
+        terminal: list[np.ndarray] = []
+
+        def linearise(x: np.ndarray) -> Linearised:
+            rows = self._rows_along(k, z, x, plan)
+            if not terminal:
+                terminal.append(self.final_state.z - rows.free3[-1])
+            G, const, lo, hi, kind, time = rows.linear_forms(rows.masks(), x.size)
+            if k == 0 and plan.lift is not None:
+                row, bound = self._lift_row(plan, x.size)
+                G = np.vstack([G, row])
+                const, lo = np.append(const, 0.0), np.append(lo, bound)
+                hi, kind = np.append(hi, np.inf), np.append(kind, LIFT_ROW)
+                time = np.append(time, k * self.gait.sample_time)
+            A = rows.S_v3[-1]
+            empty = np.zeros(0)
+            return Linearised(f=empty, J=np.zeros((0, x.size)), f_time=empty,
+                              g=const + G @ x, G=G, lo=lo, hi=hi, kind=kind, time=time,
+                              A=A, b=terminal[0], x=x)
+
+        return linearise
+
+    def _replan(self, k: int, z: np.ndarray, plan: _StepPlan) -> None:
+        """Inputs from sample ``k`` on that meet every row, by SLP; the plan moves to them."""
+        n = self.N - k
+        index = self._cost_index(k, plan)
+        seg = self.cost.segments[index]
+        if plan.V is not None and plan.V.shape[0] == n + 1:
+            V = plan.V[1:]
+        elif plan.V is not None and plan.V.shape[0] == n:
+            V = plan.V
+        else:
+            V = plan.v_ref[k:]
+        x0 = seg.gather(V)
+        radius = REPLAN_RADIUS * (1.0 + float(np.abs(x0).max(initial=0.0)))
+        result = minimise_peak(self.row_linearisation(k, z, plan), x0, radius,
+                               max_iterations=REPLAN_LPS, stop_when_feasible=True)
+        at = result.at
+        self._rows_along(k, z, at.x, plan)  # the instants along the inputs kept
+        plan.V = seg.expand(at.x)
+        self.stats.replans += 1
+        worst = float(at.violation().max(initial=0.0))
+        self.events.append(ControllerEvent(
+            self._step, k, "replanned",
+            f"{result.linear_programs} LPs; rows {'met' if at.feasible() else 'missed'}"
+            f" (worst {worst:.2g}, terminal {at.condition_miss():.2g})"))
 
     def _rows(
         self,
@@ -583,6 +716,8 @@ class ChemoriController:
             later=later, start_mask=start_mask & finite, end_mask=end_mask & finite,
             free3=free3, S_v3=self.cost.sensitivity[index].reshape(n, _NX, -1),
             of_hold=self.cost.segments[index].of_hold,
+            hold_times=(k + self.fractions) * g.sample_time,
+            later_times=np.arange(k + 1, N + 1) * g.sample_time,
         )
 
     def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -622,10 +757,12 @@ class ChemoriController:
         x_guess: np.ndarray,
         plan: _StepPlan,
         trust: tuple[np.ndarray, np.ndarray] | None = None,
+        soften: bool = True,
     ) -> np.ndarray | None:
         """Solve with the rows that can bind, adding any the solution breaks.
 
-        ``trust``: bounds ``(lo, hi)`` on ``v_k`` (a trust region), or ``None``.
+        ``trust``: bounds ``(lo, hi)`` on ``v_k`` (a trust region), or ``None``;
+        ``soften``: whether an infeasible QP is softened (else ``None``).
         """
         m = rows.S_v3.shape[2]
         masks = rows.masks()
@@ -639,11 +776,10 @@ class ChemoriController:
         x: np.ndarray | None = None
         for _ in range(MAX_ROW_ROUNDS):
             G, h_l, h_u = rows.matrix(chosen, m)
-            if k == 0 and plan.lift is not None:  # z̈_sw(v_0) ≥ 0, scaled by g
-                row = np.zeros((1, m))
-                row[0, :_NU] = plan.lift[1:] / self.biped.gravity
+            if k == 0 and plan.lift is not None:
+                row, bound = self._lift_row(plan, m)
                 G = np.vstack([G, row])
-                h_l = np.append(h_l, -plan.lift[0] / self.biped.gravity)
+                h_l = np.append(h_l, bound)
                 h_u = np.append(h_u, np.inf)
             if trust is not None:
                 box = np.zeros((_NU, m))
@@ -652,7 +788,7 @@ class ChemoriController:
                 h_l = np.concatenate([h_l, trust[0]])
                 h_u = np.concatenate([h_u, trust[1]])
             problem = QuadraticProgram.unchecked(self.cost.hessian[index], c, G, h_l, h_u)
-            x = self._solve_problem(k, problem, index)
+            x = self._solve_problem(k, problem, index, soften)
             if x is None:
                 return None
             values = rows.values(x)
@@ -667,8 +803,10 @@ class ChemoriController:
         self.stats.rows += int(sum(ch.sum() for ch in chosen))
         return x
 
-    def _solve_problem(self, k: int, problem: QuadraticProgram, index: int) -> np.ndarray | None:
-        """Solve and polish; if PIQP fails, the softened problem (recorded)."""
+    def _solve_problem(
+        self, k: int, problem: QuadraticProgram, index: int, soften: bool = True
+    ) -> np.ndarray | None:
+        """Solve and polish; if PIQP fails, the softened problem (recorded) or ``None``."""
         sol = self.workspace.solve(problem)
         self.stats.solves += 1
         self.stats.iterations += sol.iterations
@@ -679,6 +817,8 @@ class ChemoriController:
                 self.stats.polished += 1
                 return x
             return np.asarray(sol.x, dtype=float)
+        if not soften:
+            return None
         self.stats.softened += 1
         self.events.append(ControllerEvent(self._step, k, "softened", sol.status))
         soft = self.soft_workspace.solve(self._softened(problem))

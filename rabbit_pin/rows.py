@@ -52,6 +52,8 @@ ROW_NAMES = (
     "range_knee_sw",
 )
 N_ROWS = len(ROW_NAMES)
+#: The unit of each row's value times its scale (:attr:`RowSet.scale`).
+ROW_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m", "N·m", "m", "rad", "rad", "rad", "rad")
 #: Rows that depend on the dynamics outputs ``y`` (the first seven).
 OUTPUT_ROWS = slice(0, 7)
 CLEARANCE = 7
@@ -158,6 +160,8 @@ class ConstraintRows:
         self.lo, self.hi = lo, hi
         self.limits = limits
         self.weight = float(weight)
+        #: What one unit of each row is, in :data:`ROW_UNITS`.
+        self.scale = np.concatenate([scale, [CLEARANCE_SCALE], np.full(4, RANGE_SCALE)])
 
     def block(self, pts: PointData) -> RowBlock:
         """The rows at every point of ``pts``, linearised there."""

@@ -13,6 +13,7 @@ from rabbit_pin.pinned import LAM_N, LAM_T, TORQUES
 from rabbit_pin.qp import QuadraticProgram
 from rabbit_pin.rows import CLEARANCE_SCALE, RANGE_SCALE, ROW_NAMES
 from rabbit_pin.scenario import standing_start
+from rabbit_pin.slp import FEASIBILITY
 
 
 @pytest.fixture()
@@ -187,3 +188,22 @@ def test_target_already_reached_needs_no_correction(biped):
     np.testing.assert_allclose(ctl.predicted_final_state(k, z_k, v_k), ctl.final_state.z,
                                atol=1e-8)
 
+
+
+def test_rows_infeasible_along_the_plan_are_replanned_not_softened(biped):
+    """At 0.25 m/s the rows linearised along the first plan (the QP without rows) admit
+    no input at sample 0; the SLP finds inputs that meet every row on the nonlinear
+    model, the QP solved along them is feasible, and nothing is softened."""
+    gait = GaitParameters(speed=0.25)
+    ctl = ChemoriController(biped, gait)
+    _, q0, v0, stance = standing_start(ctl.dyn, gait)
+    ctl.start_step(0, 0.0, q0, v0, stance)
+    ctl.update(0, 0.0, q0, v0, stance)
+    kinds = [e.kind for e in ctl.events]
+    assert kinds == ["replanned"] and "rows met" in ctl.events[0].detail
+    assert ctl.stats.softened == 0 and ctl.stats.fallbacks == 0 and ctl.stats.replans == 1
+    # the QP's answer meets every row, re-linearised at it (the terminal state is a cost)
+    plan = ctl._plan
+    z = z_from_state(biped, q0, v0, stance)
+    x = ctl.cost.segments[ctl._cost_index(0, plan)].gather(plan.V)
+    assert ctl.row_linearisation(0, z, plan)(x).violation().max() <= FEASIBILITY

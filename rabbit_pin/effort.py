@@ -1,0 +1,208 @@
+r"""The least peak effort any input sequence of one step can achieve.
+
+For a step that starts at a given state and must end at ``Zf`` (hard, all ten terminal
+conditions), two numbers say whether the gait is within the robot's reach:
+
+* the **least peak torque**, as a fraction of the effort limits,
+  ``σ* = min_ṽ max_{i,t} |u_i(t)|/limit_i``, with the controller's friction rows
+  (``|λt| ≤ αμ0 λn``) and every other row held;
+* the **least peak friction ratio**, ``ρ* = min_ṽ max_t |λt(t)|/λn(t)``, with the torques
+  within their limits (less the torque margin) and every other row held.
+
+The rows are the controller's own (:mod:`rabbit_pin.rows`), at the collocation points of
+the first hold and at both sides of every later sample instant; the prediction is the
+controller's (the linear model (20) corrected by the model's torso residual,
+:mod:`rabbit_pin.controller`), so ``ṽ`` ranges over the controller's input sequences (its
+move blocking included). Each minimisation is a sequential linear program with a trust
+region (:mod:`rabbit_pin.slp`): the rows are linearised exactly at the current inputs
+(Pinocchio derivatives, :mod:`rabbit_pin.pinned`), an LP gives the step, and the step is
+kept when the exact merit falls. Both start from the controller's own plan and end at a
+first-order stationary point of the true peak: what the controller's inputs can do at
+best near that plan, a local answer and not a global bound over every input.
+
+``σ* > 1`` or ``ρ* > μ0`` means the gait is beyond the robot for the controller's inputs.
+When no input meets the other rows at all, the row that stays violated is named
+(:meth:`PeakEffort.binding` says which limit binds, in words).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .conventions import labeling
+from .rows import N_ROWS, ROW_NAMES, ROW_UNITS
+from .slp import FEASIBILITY, Linearised, minimise_peak
+
+if TYPE_CHECKING:
+    from .controller import ChemoriController
+    from .gait import GaitParameters
+
+_FRICTION_PLUS = ROW_NAMES.index("friction+")
+_FRICTION_MINUS = ROW_NAMES.index("friction-")
+_TORQUES = tuple(ROW_NAMES.index(name) for name in
+                 ("u_hip_st", "u_hip_sw", "u_knee_st", "u_knee_sw"))
+#: First trust radius on the inputs, relative to ``1 + max|ṽ|`` of the plan [-].
+_FIRST_RADIUS = 0.25
+
+
+@dataclass(frozen=True)
+class PeakEffort:
+    """What the best input sequence of one step needs at its worst instant.
+
+    Attributes
+    ----------
+    torque_fraction
+        ``σ*``: the least achievable ``max |u_i|/limit_i`` [-], with the friction rows
+        held at ``αμ0`` (``inf`` when the other rows cannot all be met).
+    torque_time
+        When that peak occurs [s from the step's start].
+    friction_ratio
+        ``ρ*``: the least achievable ``max |λt|/λn`` [-], with the torques held within
+        their limits less the torque margin (``inf`` likewise).
+    friction_time
+        When that peak occurs [s].
+    torque_unmet, friction_unmet
+        Empty, or the row that the search for ``σ*`` (``ρ*``) could not meet, when and by
+        how much.
+    linear_programs
+        LPs solved, both minimisations together.
+    """
+
+    torque_fraction: float
+    torque_time: float
+    friction_ratio: float
+    friction_time: float
+    torque_unmet: str = ""
+    friction_unmet: str = ""
+    linear_programs: int = 0
+
+    def binding(self, gait: GaitParameters) -> str:
+        """The limit the gait is beyond, with the number that binds, or ``""``.
+
+        Parameters
+        ----------
+        gait
+            The gait whose bounds apply (``μ0``, ``α`` and the torque margin).
+        """
+        usable = 1.0 - gait.torque_margin
+        torque = (f"the least peak torque any input achieves is "
+                  f"{100 * self.torque_fraction:.1f}% of the effort limit "
+                  f"(at t = {self.torque_time:.3f} s)")
+        friction = (f"the least peak friction ratio any input achieves is "
+                    f"{self.friction_ratio:.3f} (at t = {self.friction_time:.3f} s)")
+        parts = []
+        if np.isfinite(self.torque_fraction) and self.torque_fraction > 1.0:
+            parts.append(torque)
+        if np.isfinite(self.friction_ratio) and self.friction_ratio > gait.mu0:
+            parts.append(f"{friction} > mu0 = {gait.mu0:g}")
+        if parts:
+            return "; ".join(parts)
+        if self.torque_unmet and self.friction_unmet:
+            return f"no input meets {self.torque_unmet}"
+        if self.torque_unmet:  # friction within reach, but not within the controller's bound
+            return f"{friction} > alpha*mu0 = {gait.alpha * gait.mu0:g}"
+        if self.friction_unmet:
+            return f"{torque}, more than the {100 * usable:.0f}% the controller may use"
+        return ""
+
+
+def least_peak_effort(
+    controller: ChemoriController,
+    q: np.ndarray,
+    v: np.ndarray,
+    stance: int,
+    step: int = 0,
+    max_iterations: int = 40,
+    tolerance: float = 1e-4,
+) -> PeakEffort:
+    """``σ*`` and ``ρ*`` of the step that starts at ``(q, v)`` (module docstring).
+
+    Parameters
+    ----------
+    controller
+        The controller (its plan is replaced; call ``start_step`` again before walking).
+    q, v
+        The step's initial Pinocchio state, ``stance`` the stance leg.
+    step
+        The step's index (0: the walk's first, whose first input is compared with rest).
+    max_iterations
+        Linear programs allowed for each of the two minimisations.
+    tolerance
+        Stop when an LP predicts a decrease of the peak below ``tolerance·(1 + peak)``
+        (:func:`rabbit_pin.slp.minimise_peak`); the peaks are then within about that of
+        the stationary point, far finer than a reach check needs.
+
+    Returns
+    -------
+    PeakEffort
+        The two least peaks, when they occur, and the rows that cannot be met, if any.
+    """
+    ctl = controller
+    ctl.start_step(step, 0.0, q, v, stance)
+    lab = labeling(ctl.biped, stance)
+    z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+    plan = ctl._plan
+    assert plan is not None and plan.V is not None
+    x0 = ctl.cost.segments[ctl._cost_index(0, plan)].gather(plan.V)
+    rows_at = ctl.row_linearisation(0, z, plan)
+    alpha_mu = ctl.gait.alpha * ctl.gait.mu0
+    scale = np.append(ctl.rows[stance].scale, ctl.biped.gravity)
+
+    def torques(x: np.ndarray) -> Linearised:
+        at = rows_at(x)
+        peak = np.isin(at.kind, _TORQUES)
+        return _split(at, peak, at.g[peak], at.G[peak])
+
+    def friction(x: np.ndarray) -> Linearised:
+        at = rows_at(x)
+        plus, minus = at.kind == _FRICTION_PLUS, at.kind == _FRICTION_MINUS
+        # the rows are (±λt − αμ0 λn)/(m g), in pairs at each point
+        g, G = at.g, at.G
+        lt, G_lt = 0.5 * (g[plus] - g[minus]), 0.5 * (G[plus] - G[minus])
+        ln = -0.5 * (g[plus] + g[minus]) / alpha_mu
+        G_ln = -0.5 * (G[plus] + G[minus]) / alpha_mu
+        # the normal-force row (held) keeps λn ≥ λ_min > 0 where the rows are met
+        ln = np.maximum(ln, 1e-9)
+        ratio = lt / ln
+        J = (G_lt - ratio[:, None] * G_ln) / ln[:, None]
+        return _split(at, plus | minus, ratio, J, at.time[plus])
+
+    radius = _FIRST_RADIUS * (1.0 + float(np.abs(x0).max(initial=0.0)))
+    sigma = minimise_peak(torques, x0, radius, max_iterations, tolerance=tolerance)
+    rho = minimise_peak(friction, x0, radius, max_iterations, tolerance=tolerance)
+    (s, s_t), unmet_s = _answer(sigma.at, scale)
+    (r, r_t), unmet_r = _answer(rho.at, scale)
+    return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
+                      torque_unmet=unmet_s, friction_unmet=unmet_r,
+                      linear_programs=sigma.linear_programs + rho.linear_programs)
+
+
+def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,
+           f_time: np.ndarray | None = None) -> Linearised:
+    """``at`` with the rows ``peak`` taken out of the rows and ``(f, J)`` as peak forms."""
+    rest = ~peak
+    return Linearised(f=f, J=J, f_time=at.time[peak] if f_time is None else f_time,
+                      g=at.g[rest], G=at.G[rest], lo=at.lo[rest], hi=at.hi[rest],
+                      kind=at.kind[rest], time=at.time[rest], A=at.A, b=at.b, x=at.x)
+
+
+def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str]:
+    """The peak at the SLP's answer, or ``inf`` and the row it could not meet."""
+    if at.feasible():
+        return at.peak(), ""
+    violation = at.violation()
+    if violation.max(initial=0.0) <= FEASIBILITY:
+        return (np.inf, float("nan")), (f"the terminal conditions Z_N = Zf "
+                                         f"(missed by {at.condition_miss():.3g})")
+    i = int(np.argmax(violation))
+    k = int(at.kind[i])
+    name, unit = (ROW_NAMES[k], ROW_UNITS[k]) if k < N_ROWS else ("swing-foot lift", "m/s²")
+    side = "short" if at.g[i] < at.lo[i] else "over"
+    return (np.inf, float(at.time[i])), (f"the {name} row at t = {at.time[i]:.3f} s "
+                                         f"({side} by {violation[i] * scale[k]:.3g} {unit})")
+
+
+__all__ = ["PeakEffort", "least_peak_effort"]

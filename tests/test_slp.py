@@ -1,0 +1,83 @@
+"""The trust-region SLP (:mod:`rabbit_pin.slp`) on problems whose answers are known."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rabbit_pin.slp import FEASIBILITY, Linearised, minimise_peak
+
+
+def _problem(x: np.ndarray, a: np.ndarray, G: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+             A: np.ndarray, b: np.ndarray, g_of=None, G_of=None) -> Linearised:
+    g = G @ x if g_of is None else g_of(x)
+    Gx = G if G_of is None else G_of(x)
+    return Linearised(f=x - a, J=np.eye(x.size), f_time=np.arange(x.size, dtype=float),
+                      g=g, G=Gx, lo=lo, hi=hi, kind=np.zeros(lo.size, dtype=int),
+                      time=np.zeros(lo.size), A=A, b=b, x=x)
+
+
+def test_linear_minimax_reaches_the_exact_vertex():
+    """min max|x_i| s.t. x0 + x1 >= 1, x2 = 0.5: the answer is (0.5, 0.5, 0.5), peak 0.5."""
+    G = np.array([[1.0, 1.0, 0.0]])
+    A, b = np.array([[0.0, 0.0, 1.0]]), np.array([0.5])
+
+    def lin(x):
+        return _problem(x, np.zeros(3), G, np.array([1.0]), np.array([np.inf]), A, b)
+
+    result = minimise_peak(lin, np.array([3.0, -2.0, 1.0]), radius=1.0)
+    assert result.converged and result.at.feasible()
+    assert abs(result.at.peak()[0] - 0.5) < 1e-9
+    np.testing.assert_allclose(result.at.x[:2].sum(), 1.0, atol=1e-9)
+    assert abs(result.at.x[2] - 0.5) < 1e-12
+
+
+def test_nonlinear_minimax_outside_a_circle():
+    """min max(|x0|, |x1|) s.t. x0² + x1² >= 1: the peak is 1/√2 (on a diagonal).
+
+    The row is nonlinear, so every LP step is a linearisation; the trust region must bring
+    the iterates to the stationary point, to the stopping tolerance.
+    """
+    A, b = np.zeros((0, 2)), np.zeros(0)
+
+    def lin(x):
+        return _problem(x, np.zeros(2), np.zeros((1, 2)), np.array([1.0]),
+                        np.array([np.inf]), A, b, g_of=lambda y: np.array([y @ y]),
+                        G_of=lambda y: 2.0 * y[None, :])
+
+    result = minimise_peak(lin, np.array([2.0, 1.5]), radius=0.5, max_iterations=200,
+                           tolerance=1e-12)
+    assert result.at.violation().max() <= FEASIBILITY
+    assert abs(result.at.peak()[0] - 1.0 / np.sqrt(2.0)) < 1e-6
+
+
+def test_contradictory_rows_are_reported_not_met():
+    """x0 >= 1 and x0 <= 0 cannot both hold: the search ends infeasible, never claims a
+    peak, and the violation left is the least possible (1, split between the rows)."""
+    G = np.array([[1.0, 0.0], [1.0, 0.0]])
+    A, b = np.zeros((0, 2)), np.zeros(0)
+
+    def lin(x):
+        return _problem(x, np.zeros(2), G, np.array([1.0, -np.inf]),
+                        np.array([np.inf, 0.0]), A, b)
+
+    result = minimise_peak(lin, np.array([0.3, 0.0]), radius=1.0)
+    assert not result.at.feasible()
+    assert abs(result.at.violation().sum() - 1.0) < 1e-9
+
+
+def test_feasibility_search_stops_at_the_first_feasible_point():
+    """With no peak forms and ``stop_when_feasible``, a point already feasible costs no LP."""
+    G = np.eye(2)
+    A, b = np.zeros((0, 2)), np.zeros(0)
+
+    def lin(x):
+        return Linearised(f=np.zeros(0), J=np.zeros((0, 2)), f_time=np.zeros(0), g=G @ x,
+                          G=G, lo=np.zeros(2), hi=np.ones(2), kind=np.zeros(2, dtype=int),
+                          time=np.zeros(2), A=A, b=b, x=x)
+
+    assert minimise_peak(lin, np.array([0.5, 0.5]), 1.0,
+                         stop_when_feasible=True).linear_programs == 0
+    out = minimise_peak(lin, np.array([3.0, -2.0]), 1.0, stop_when_feasible=True)
+    # |d| <= 1 first (to x0 = 2, x1 = -1, the LP's full step), then the radius doubles to
+    # 2 and the second LP reaches the box
+    assert out.at.feasible() and out.linear_programs == 2
