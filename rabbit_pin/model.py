@@ -1,9 +1,27 @@
-"""Loading a planar biped from a URDF into Pinocchio, with its structure identified.
+"""Loading a planar biped from a URDF (or a Pinocchio model) with its structure identified.
 
 The URDF holds the fixed kinematic tree only. :func:`load_biped` adds the planar floating
 base (x, z, pitch) as a composite root joint ``PX · PZ · RY`` and identifies the two legs
 by structure: the base carries exactly two chains of two revolute joints about the
 sagittal normal (±y), each ending in a foot frame. Names are not used to find the legs.
+
+Real-world descriptions carry more than that; the loader reduces them to the same
+structure, so that everything downstream (the pinned chain, the simulator, the
+controller) sees one kind of model:
+
+* **zero-mass links** (foot frames, sensor links on fixed joints) are merged into the body
+  they hang from, as Pinocchio's URDF parser does; only the *moving* bodies (the torso and
+  the four leg segments, with everything fixed to them) must have mass;
+* **extra joints** are locked at given values (``locked={"FL_HAA": 0.0}``) with Pinocchio's
+  ``buildReducedModel``; the locked bodies merge into their parents;
+* **the feet** can be named (``feet=("FL_FOOT", "FR_FOOT")``) when the frame farthest from
+  the knee is not the foot, or two frames are equally far;
+* **a floating base** is replaced by the planar one: in a URDF, a massless root link
+  (``world``) joined to the robot by a ``floating``, ``planar`` or ``fixed`` joint is
+  dropped, so that the robot's own base link becomes the root; in a Pinocchio model, a
+  multi-dof root joint (a free-flyer) is locked at its neutral configuration;
+* a **Pinocchio model** built in code (with its visual geometry) is accepted in place of a
+  URDF; a fixed-base model gets the planar root joint through ``pin.appendModel``.
 
 The returned :class:`Biped` is an immutable description. Pinocchio ``Data`` (scratch
 space) lives in the workspaces of :mod:`rabbit_pin.dynamics`.
@@ -20,18 +38,24 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import xml.parsers.expat
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InertialParameterError, NotAPlanarBipedError, URDFError
+from .exceptions import (
+    InertialParameterError,
+    NotAPlanarBipedError,
+    ParameterError,
+    ParameterTypeError,
+    URDFError,
+)
 from .resources import urdf_path
-from .validation import require_path
+from .validation import require_instance, require_number, require_path
 
 #: Standard gravity used by every model [m/s²].
 GRAVITY = 9.81
@@ -50,6 +74,13 @@ BODY_MASS_RANGE = (1e-6, 1e6)
 #: double; at 1e8 half are left, the least that the simulator's tolerance (1e-10 on the
 #: state) and the controller need. RABBIT's is 2.7e2, the Westervelt example's 1.1e2.
 MAX_MASS_MATRIX_CONDITION = 1e8
+
+#: Name of the planar root joint ``PX · PZ · RY`` given to a Pinocchio model built in code
+#: (a URDF's root joint has Pinocchio's name, ``root_joint``; a locked free-flyer keeps
+#: that name as a fixed frame).
+PLANAR_BASE = "planar_base"
+#: URDF joint types that join a dropped massless root link (``world``) to the robot.
+_ROOT_JOINT_TYPES = ("floating", "planar", "fixed")
 
 _AXIS_TOL = 1e-9
 _STRAIGHT_TOL = 1e-6
@@ -133,7 +164,8 @@ class Biped:
     name
         Robot name from the URDF.
     urdf
-        Absolute path of the URDF it was loaded from.
+        Absolute path of the URDF it was loaded from; for a Pinocchio model given in code,
+        the placeholder ``<pinocchio model NAME>`` (no file).
     model
         The Pinocchio model, root joint ``PX · PZ · RY`` (``nq = nv = 7``). Treat it as
         read-only.
@@ -149,7 +181,23 @@ class Biped:
         Gravity magnitude [m/s²], along −z.
     urdf_sha256
         SHA-256 (hex) of the URDF file's bytes as they were read: the identity of the robot
-        that walk records carry (see :func:`rabbit_pin.sim.result.load_record_robot`).
+        that walk records carry (see :func:`rabbit_pin.sim.result.load_record_robot`). For
+        a model given in code, the SHA-256 of its numbers (:func:`model_sha256`).
+    locked
+        The joints locked at load, ``(name, value)`` in the order given [rad or m].
+    dropped
+        What the loader removed to reach the planar structure: the massless root links
+        and their joints (a URDF's ``world`` and floating joint), or the root joint of a
+        model given in code.
+    package_dirs
+        Folders in which ``package://`` mesh names of the URDF are looked up (the
+        viewer adds example-robot-data's and ``ROS_PACKAGE_PATH``).
+    description
+        The URDF text the model was built from (after dropping a massless root), so that
+        the viewer reads the same ``<visual>`` elements; ``""`` for a model given in code.
+    geometry
+        The visual geometry given with a Pinocchio model (re-rooted and reduced with it),
+        or ``None``: the viewer then reads :attr:`description`.
     """
 
     name: str
@@ -161,6 +209,11 @@ class Biped:
     total_mass: float
     gravity: float = GRAVITY
     urdf_sha256: str = ""
+    locked: tuple[tuple[str, float], ...] = ()
+    dropped: tuple[str, ...] = ()
+    package_dirs: tuple[Path, ...] = ()
+    description: str = field(default="", repr=False)
+    geometry: pin.GeometryModel | None = field(default=None, repr=False, compare=False)
 
     @property
     def nq(self) -> int:
@@ -362,23 +415,91 @@ def symmetric_eigenvalues(matrix: np.ndarray) -> np.ndarray:
 
 
 def _check_link_inertials(robot: Any) -> None:
+    """Every link's declared inertial is physically possible.
+
+    A mass of 0 is allowed (a foot frame, a sensor link): Pinocchio merges such a link into
+    the body it is fixed to, and :func:`_check_bodies` then asks every *moving* body for
+    mass. A link with mass needs a positive-definite inertia; a massless one a finite,
+    positive-semidefinite one (what it adds to its body).
+    """
     for link in robot.robot.links:
         inertial = link.inertial
         if inertial is None:
             continue
-        if inertial.mass is None or not np.isfinite(inertial.mass) or inertial.mass <= 0.0:
+        if inertial.mass is None or not np.isfinite(inertial.mass) or inertial.mass < 0.0:
             raise InertialParameterError(
-                link.name, f"mass {inertial.mass} kg; every mass must be positive"
+                link.name, f"mass {inertial.mass} kg; a mass must be positive (or 0 for a "
+                "massless link fixed to a body)"
             )
         inertia = np.asarray(inertial.inertia, dtype=float)
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
             raise InertialParameterError(link.name, "inertia tensor is missing or not finite")
         eig = symmetric_eigenvalues(inertia)
-        if not np.all(eig > 0.0):
+        if inertial.mass > 0.0 and not np.all(eig > 0.0):
             raise InertialParameterError(
                 link.name,
                 f"inertia tensor is not positive definite (eigenvalues {np.round(eig, 6)})",
             )
+        if inertial.mass == 0.0 and not np.all(eig >= -1e-12 * max(1.0, abs(eig).max())):
+            raise InertialParameterError(
+                link.name,
+                f"massless link with a negative inertia (eigenvalues {np.round(eig, 6)})",
+            )
+
+
+def _joint_link(joint: ET.Element, end: str) -> str | None:
+    """The link named by a joint's ``<parent>`` or ``<child>`` element (``end``)."""
+    element = joint.find(end)
+    return None if element is None else element.get("link")
+
+
+def _dummy_roots(root: ET.Element) -> list[tuple[ET.Element, ET.Element]]:
+    """The massless root links (``world``) to drop, each with the one joint below it.
+
+    A root link qualifies when it has no mass (no ``<inertial>``, or mass 0), no visual,
+    and exactly one child joint, of type ``floating``, ``planar`` or ``fixed``: it stands
+    for the world or a floating base, which the planar root joint replaces. Repeated while
+    the new root qualifies.
+    """
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = list(root.findall("joint"))
+    dropped: list[tuple[ET.Element, ET.Element]] = []
+    while True:
+        children = {_joint_link(j, "child") for j in joints}
+        roots = [name for name in links if name not in children]
+        if len(roots) != 1:
+            return dropped
+        link = links[roots[0]]
+        below = [j for j in joints if _joint_link(j, "parent") == roots[0]]
+        mass = link.find("inertial/mass")
+        massless = mass is None or float(mass.get("value", "0")) == 0.0
+        if not (massless and link.find("visual") is None and len(below) == 1):
+            return dropped
+        if below[0].get("type") not in _ROOT_JOINT_TYPES:
+            return dropped
+        dropped.append((link, below[0]))
+        del links[roots[0]]
+        joints.remove(below[0])
+
+
+def _drop_dummy_roots(text: str, root: ET.Element) -> tuple[str, tuple[str, ...]]:
+    """The URDF text without its massless root links (:func:`_dummy_roots`), and their names."""
+    dropped = _dummy_roots(root)
+    if not dropped:
+        return text, ()
+    tree = ET.fromstring(text)  # a copy: the caller's tree is left as read
+    names = set()
+    for link, joint in dropped:
+        names.add(("link", link.get("name")))
+        names.add(("joint", joint.get("name")))
+    for element in list(tree):
+        if (element.tag, element.get("name")) in names:
+            tree.remove(element)
+    described = tuple(
+        f"link {link.get('name')!r} and its {joint.get('type')} joint {joint.get('name')!r}"
+        for link, joint in dropped
+    )
+    return ET.tostring(tree, encoding="unicode"), described
 
 
 def _planar_root() -> pin.JointModelComposite:
@@ -455,33 +576,110 @@ def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
     return float(np.sign(ang[1]))
 
 
-def _foot_frame(model: pin.Model, data: pin.Data, knee: int) -> int:
-    """The frame on the knee's body farthest from the knee axis: the point foot."""
-    best, best_d = -1, _STRAIGHT_TOL
+def _foot_frame(model: pin.Model, knee: int, named: Sequence[int] = ()) -> int:
+    """The point foot on the knee's body: a named frame, or the one farthest from the knee.
+
+    With ``named`` (frame ids given by the user), the one on the knee's body. Otherwise the
+    frame (not a joint frame) farthest from the knee axis in the sagittal plane; frames at
+    one point (a fixed joint and its child link) are one candidate, the link's frame
+    preferred. Two candidates at different points equally far are ambiguous.
+    """
+    if named:
+        mine = [fid for fid in named if model.frames[fid].parentJoint == knee]
+        if len(mine) != 1:
+            raise NotAPlanarBipedError(
+                f"the leg ending at joint {model.names[knee]!r} has {len(mine)} of the named "
+                f"feet ({[model.frames[f].name for f in named]}) on its shank; name one foot "
+                "frame per leg"
+            )
+        return mine[0]
+    candidates: list[tuple[float, int]] = []
     for fid, frame in enumerate(model.frames):
         if frame.parentJoint != knee or frame.type == pin.FrameType.JOINT:
             continue
         d = float(np.linalg.norm(frame.placement.translation[[0, 2]]))
-        if d >= best_d - 1e-12:
-            best, best_d = fid, d
-    if best < 0:
+        if d >= _STRAIGHT_TOL:
+            candidates.append((d, fid))
+    if not candidates:
         raise NotAPlanarBipedError(
             f"the leg ending at joint {model.names[knee]!r} has no foot frame; add a fixed "
             "joint and a link at the tip of the shank"
         )
-    return best
+    far = max(d for d, _ in candidates)
+    tips = [fid for d, fid in candidates if d >= far - 1e-12]
+    points = [model.frames[fid].placement.translation[[0, 2]] for fid in tips]
+    if any(np.linalg.norm(p - points[0]) > _STRAIGHT_TOL for p in points):
+        raise NotAPlanarBipedError(
+            f"the foot of the leg ending at joint {model.names[knee]!r} is ambiguous: frames "
+            f"{[model.frames[f].name for f in tips]} are equally far from the knee at "
+            "different points; name the feet (feet=(...), --feet A,B)"
+        )
+    bodies = [fid for fid in tips if model.frames[fid].type == pin.FrameType.BODY]
+    return (bodies or tips)[-1]
 
 
-def _identify_legs(model: pin.Model, path: Path) -> tuple[Leg, Leg]:
+def _named_frames(model: pin.Model, feet: Sequence[str] | None) -> tuple[int, ...]:
+    """Frame ids of the named feet, checked: two distinct names of existing frames."""
+    if feet is None:
+        return ()
+    if isinstance(feet, str) or not isinstance(feet, Sequence):
+        raise ParameterTypeError(
+            "feet", feet, f"must be a pair of frame names, got {type(feet).__name__}"
+        )
+    names = list(feet)
+    if len(names) != 2 or len(set(names)) != 2 or not all(isinstance(n, str) for n in names):
+        raise ParameterError("feet", feet, "must name two different foot frames")
+    ids = []
+    children = _children(model)
+    for name in names:
+        if not model.existFrame(name):
+            shank = sorted(
+                {
+                    f.name
+                    for f in model.frames
+                    if f.type != pin.FrameType.JOINT
+                    and f.parentJoint > 1
+                    and not children[f.parentJoint]
+                }
+            )
+            raise NotAPlanarBipedError(
+                f"no frame named {name!r} for a foot (frames on the shanks: {shank})"
+            )
+        ids.append(int(model.getFrameId(name)))
+    return tuple(ids)
+
+
+def _children(model: pin.Model) -> dict[int, list[int]]:
+    """Child joints of every joint."""
+    children: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
+    for j in range(1, model.njoints):
+        children[model.parents[j]].append(j)
+    return children
+
+
+def _not_sagittal(model: pin.Model, data: pin.Data) -> list[str]:
+    """Names of the 1-dof joints below the root that do not turn about ±y: lock candidates."""
+    names = []
+    for j in range(2, model.njoints):
+        jm = model.joints[j]
+        if jm.nv != 1:
+            names.append(model.names[j])
+            continue
+        ang = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.WORLD)[3:, jm.idx_v]
+        if abs(abs(ang[1]) - 1.0) > _AXIS_TOL:
+            names.append(model.names[j])
+    return names
+
+
+def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple[Leg, Leg]:
     data = model.createData()
     q0 = pin.neutral(model)
     pin.forwardKinematics(model, data, q0)
     pin.updateFramePlacements(model, data)
     pin.computeJointJacobians(model, data, q0)
 
-    children: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
-    for j in range(2, model.njoints):
-        children[model.parents[j]].append(j)
+    named = _named_frames(model, feet)
+    children = _children(model)
     hips = children[1]
     if len(hips) != 2:
         raise NotAPlanarBipedError(
@@ -489,9 +687,17 @@ def _identify_legs(model: pin.Model, path: Path) -> tuple[Leg, Leg]:
             f"({[model.names[h] for h in hips]}); a biped has exactly two legs"
         )
     if model.njoints - 2 != 4:
+        extra = _not_sagittal(model, data)
+        hint = (
+            f"; lock the joints that do not turn about ±y ({', '.join(extra)}) with "
+            f"locked={{{', '.join(repr(n) + ': 0.0' for n in extra)}}} or --lock "
+            + ",".join(f"{n}=0" for n in extra)
+            if extra and model.njoints - 2 - len(extra) == 4
+            else ""
+        )
         raise NotAPlanarBipedError(
             f"found {model.njoints - 2} actuated joints; a planar five-link biped has four "
-            "(a hip and a knee per leg)"
+            f"(a hip and a knee per leg){hint}"
         )
     legs = []
     for hip in hips:
@@ -509,7 +715,7 @@ def _identify_legs(model: pin.Model, path: Path) -> tuple[Leg, Leg]:
             )
         hip_sign = _joint_axis_y(model, data, hip)
         knee_sign = _joint_axis_y(model, data, knee)
-        foot = _foot_frame(model, data, knee)
+        foot = _foot_frame(model, knee, named)
         p_hip = data.oMi[hip].translation
         p_knee = data.oMi[knee].translation
         p_foot = data.oMf[foot].translation
@@ -566,18 +772,15 @@ def _identify_legs(model: pin.Model, path: Path) -> tuple[Leg, Leg]:
 def body_name(model: pin.Model, joint: int) -> str:
     """Link name of the rigid body moved by ``joint`` (fixed child links merged into it).
 
-    The name of the joint itself when no body frame hangs directly from its joint frame.
+    The body frame that hangs directly from the joint frame; else the first body frame on
+    the joint (a model re-rooted by ``appendModel`` has a fixed frame in between); else the
+    name of the joint itself.
     """
-    return next(
-        (
-            f.name
-            for f in model.frames
-            if f.parentJoint == joint
-            and f.type == pin.FrameType.BODY
-            and model.frames[f.parentFrame].type == pin.FrameType.JOINT
-        ),
-        model.names[joint],
-    )
+    bodies = [
+        f for f in model.frames if f.parentJoint == joint and f.type == pin.FrameType.BODY
+    ]
+    direct = [f for f in bodies if model.frames[f.parentFrame].type == pin.FrameType.JOINT]
+    return (direct or bodies)[0].name if bodies else str(model.names[joint])
 
 
 def _check_bodies(model: pin.Model) -> None:
@@ -622,14 +825,218 @@ def _check_conditioning(model: pin.Model) -> None:
         )
 
 
-def load_biped(urdf: str | Path | None = None) -> Biped:
-    """Load a planar biped from a URDF and identify its legs by structure.
+@dataclass(frozen=True)
+class _Source:
+    """A robot description turned into a planar-rooted Pinocchio model, before locking."""
+
+    model: pin.Model
+    geometry: pin.GeometryModel | None
+    path: Path
+    sha256: str
+    description: str = ""
+    dropped: tuple[str, ...] = ()
+    warnings: str = ""
+    robot: Any = None  # the yourdfpy reading of a URDF, for the link-level checks
+
+
+def _urdf_source(urdf: str | os.PathLike[str] | None) -> _Source:
+    path = require_path(urdf, "urdf").expanduser().resolve() if urdf is not None else urdf_path()
+    read = _read_safely(path)
+    robot = _parse_with_yourdfpy(path, read.text)
+    text, dropped = _drop_dummy_roots(read.text, read.root)
+    model, warnings = _build_model(path, text)
+    return _Source(
+        model=model,
+        geometry=None,
+        path=path,
+        sha256=read.sha256,
+        description=text,
+        dropped=dropped,
+        warnings=warnings,
+        robot=robot,
+    )
+
+
+def _is_planar_root(model: pin.Model) -> bool:
+    """Joint 1 is the planar base ``PX · PZ · RY`` under the universe."""
+    if model.njoints < 2 or model.parents[1] != 0:
+        return False
+    jm = model.joints[1]
+    if jm.shortname() != "JointModelComposite":
+        return False
+    parts = [j.shortname() for j in jm.extract().joints]
+    return parts == ["JointModelPX", "JointModelPZ", "JointModelRY"]
+
+
+def model_sha256(model: pin.Model) -> str:
+    """SHA-256 of a Pinocchio model's structure and numbers: its identity in walk records.
+
+    Joint names, types, parents, placements, inertias and limits, and the frames' names,
+    parents and placements, in order. Two models with the same value hash alike.
+    """
+    h = hashlib.sha256()
+    for j in range(model.njoints):
+        jm, inertia = model.joints[j], model.inertias[j]
+        h.update(f"{model.names[j]}|{jm.shortname()}|{model.parents[j]}|".encode())
+        h.update(np.asarray(model.jointPlacements[j].homogeneous, dtype=float).tobytes())
+        h.update(np.asarray([inertia.mass, *inertia.lever], dtype=float).tobytes())
+        h.update(np.asarray(inertia.inertia, dtype=float).tobytes())
+    for limits in (model.effortLimit, model.lowerPositionLimit, model.upperPositionLimit):
+        h.update(np.asarray(limits, dtype=float).tobytes())
+    for f in model.frames:
+        h.update(f"{f.name}|{f.parentJoint}|{int(f.type)}|".encode())
+        h.update(np.asarray(f.placement.homogeneous, dtype=float).tobytes())
+    return h.hexdigest()
+
+
+def _reduce(
+    model: pin.Model, geometry: pin.GeometryModel | None, joints: list[int], q: np.ndarray
+) -> tuple[pin.Model, pin.GeometryModel | None]:
+    """``pin.buildReducedModel`` with or without a geometry model."""
+    if geometry is None:
+        return pin.buildReducedModel(model, joints, q), None
+    reduced, geoms = pin.buildReducedModel(model, [geometry], joints, q)
+    return reduced, geoms[0]
+
+
+def _model_source(model: pin.Model, geometry: pin.GeometryModel | None) -> _Source:
+    """A Pinocchio model built in code, given the planar root joint if it lacks it."""
+    if geometry is not None:
+        geometry = require_instance(geometry, "geometry", pin.GeometryModel)
+    numbers = [np.asarray(p.homogeneous) for p in model.jointPlacements]
+    numbers += [np.asarray(f.placement.homogeneous) for f in model.frames]
+    if not all(np.all(np.isfinite(x)) for x in numbers):
+        raise NotAPlanarBipedError(
+            f"model {model.name!r}: a joint or frame placement is not finite"
+        )
+    gravity = np.asarray(model.gravity.linear, dtype=float)
+    if not np.allclose(gravity, [0.0, 0.0, -GRAVITY], rtol=0.0, atol=1e-12):
+        raise NotAPlanarBipedError(
+            f"model {model.name!r}: gravity {gravity.tolist()} m/s^2; rabbit-pin walks under "
+            f"(0, 0, -{GRAVITY}) m/s^2"
+        )
+    name = model.name or "model"
+    sha = model_sha256(model)
+    path = Path(f"<pinocchio model {name}>")
+    geometry = geometry.copy() if geometry is not None else None
+    if _is_planar_root(model):
+        return _Source(model=pin.Model(model), geometry=geometry, path=path, sha256=sha)
+    dropped: tuple[str, ...] = ()
+    roots = _children(model)[0]
+    if len(roots) == 1 and model.joints[roots[0]].nv > 1:  # a floating base: a free-flyer
+        dropped = (f"root joint {model.names[roots[0]]!r} ({model.joints[roots[0]].shortname()})",)
+        model, geometry = _reduce(model, geometry, [roots[0]], pin.neutral(model))
+    if model.existFrame(PLANAR_BASE):
+        raise NotAPlanarBipedError(
+            f"model {name!r} has a frame named {PLANAR_BASE!r}, the name of the planar root "
+            "joint it is given; rename it"
+        )
+    base = pin.Model()
+    base.name = name
+    root = base.addJoint(0, _planar_root(), pin.SE3.Identity(), PLANAR_BASE)
+    frame = base.addJointFrame(root, 0)
+    if geometry is None:
+        rooted, geometry = pin.appendModel(base, model, frame, pin.SE3.Identity()), None
+    else:
+        rooted, geometry = pin.appendModel(
+            base, model, pin.GeometryModel(), geometry, frame, pin.SE3.Identity()
+        )
+    rooted.name = name
+    return _Source(model=rooted, geometry=geometry, path=path, sha256=sha, dropped=dropped)
+
+
+def _lock_joints(
+    model: pin.Model,
+    geometry: pin.GeometryModel | None,
+    locked: Mapping[str, Any] | None,
+) -> tuple[pin.Model, pin.GeometryModel | None, tuple[tuple[str, float], ...]]:
+    """Lock the named joints at their values (``pin.buildReducedModel``).
+
+    The bodies of the locked joints merge into their parents; their frames stay, on the
+    parent joint, so the links keep their names (and the viewer finds their visuals).
+    """
+    if locked is None or len(locked) == 0:
+        return model, geometry, ()
+    if not isinstance(locked, Mapping):
+        raise ParameterTypeError(
+            "locked",
+            locked,
+            f"must map joint names to values, e.g. {{'FL_HAA': 0.0}}, got {type(locked).__name__}",
+        )
+    q = pin.neutral(model)
+    joints: list[int] = []
+    pairs: list[tuple[str, float]] = []
+    movable = [str(model.names[j]) for j in range(2, model.njoints)]
+    for name, raw in locked.items():
+        if not isinstance(name, str):
+            raise ParameterTypeError("locked", name, "joint names must be strings")
+        value = require_number(raw, f"locked[{name!r}]", "[rad or m]")
+        if name not in movable:
+            raise ParameterError(
+                "locked", name, f"no joint of the model to lock by that name (joints: {movable})"
+            )
+        j = int(model.getJointId(name))
+        jm = model.joints[j]
+        if jm.nv != 1:
+            raise ParameterError(
+                "locked", name, f"joint {name!r} has {jm.nv} degrees of freedom; only 1-dof "
+                "joints are locked at a value"
+            )
+        if jm.nq == 1:
+            lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            if not lo <= value <= hi:
+                raise ParameterError(
+                    f"locked[{name!r}]", value, f"outside the joint's range [{lo:g}, {hi:g}]"
+                )
+            q[jm.idx_q] = value
+        else:  # a continuous joint: (cos, sin)
+            q[jm.idx_q : jm.idx_q + 2] = (math.cos(value), math.sin(value))
+        joints.append(j)
+        pairs.append((name, value))
+    reduced, geometry = _reduce(model, geometry, sorted(joints), q)
+    reduced.name = model.name
+    return reduced, geometry, tuple(pairs)
+
+
+def _package_dirs(package_dirs: Sequence[str | Path]) -> tuple[Path, ...]:
+    if isinstance(package_dirs, (str, os.PathLike)):
+        package_dirs = [package_dirs]
+    dirs = []
+    for i, d in enumerate(package_dirs):
+        path = require_path(d, f"package_dirs[{i}]").expanduser().resolve()
+        if not path.is_dir():
+            raise ParameterError(f"package_dirs[{i}]", str(d), "must be an existing folder")
+        dirs.append(path)
+    return tuple(dirs)
+
+
+def load_biped(
+    urdf: str | Path | pin.Model | None = None,
+    *,
+    locked: Mapping[str, float] | None = None,
+    feet: Sequence[str] | None = None,
+    package_dirs: Sequence[str | Path] = (),
+    geometry: pin.GeometryModel | None = None,
+) -> Biped:
+    """Load a planar biped from a URDF (or a Pinocchio model) and identify its legs.
 
     Parameters
     ----------
     urdf
-        Path of the URDF file (``str`` or ``os.PathLike``), at most :data:`MAX_URDF_BYTES`.
-        ``None`` loads the built-in RABBIT.
+        Path of the URDF file (``str`` or ``os.PathLike``), at most :data:`MAX_URDF_BYTES`;
+        or a ``pinocchio.Model`` built in code (fixed base, a free-flyer root, or already
+        the planar root ``PX · PZ · RY``). ``None`` loads the built-in RABBIT.
+    locked
+        Joints to lock, ``{name: value}`` [rad, or m for a prismatic joint]: the extra
+        joints of a robot that is not planar (Bolt's hip abduction ``FL_HAA``, ``FR_HAA``).
+    feet
+        Names of the two foot frames, when the frame farthest from each knee is not the
+        foot (or two frames are equally far).
+    package_dirs
+        Folders in which the viewer resolves ``package://`` mesh names (the model itself
+        needs no mesh).
+    geometry
+        The visual geometry of a ``pinocchio.Model`` given as ``urdf`` (optional).
 
     Returns
     -------
@@ -640,25 +1047,45 @@ def load_biped(urdf: str | Path | None = None) -> Biped:
     Raises
     ------
     ParameterTypeError
-        ``urdf`` is not a path.
+        ``urdf`` is neither a path nor a ``pinocchio.Model``; ``locked``, ``feet`` or
+        ``geometry`` of the wrong type.
+    ParameterError
+        ``locked`` names no joint of the model, or a value outside its range; ``feet`` does
+        not name two frames; a ``package_dirs`` entry is not a folder.
     URDFError
         Missing or too large a file, malformed XML, an entity declaration, nesting deeper
         than :data:`MAX_XML_DEPTH`, a numeric attribute that is not finite, or a parser
         rejection.
     NotAPlanarBipedError
-        The tree is not two hip–knee–foot chains of revolute joints about ±y.
+        The tree (after locking) is not two hip–knee–foot chains of revolute joints about
+        ±y, or a named foot is not on a shank.
     InertialParameterError
-        A mass or inertia that is not finite, not positive, a body mass outside
-        :data:`BODY_MASS_RANGE`, or a mass matrix whose condition number exceeds
-        :data:`MAX_MASS_MATRIX_CONDITION`.
+        A mass or inertia that is not finite, negative, a moving body without mass, a body
+        mass outside :data:`BODY_MASS_RANGE`, or a mass matrix whose condition number
+        exceeds :data:`MAX_MASS_MATRIX_CONDITION`.
     """
-    path = require_path(urdf, "urdf").expanduser().resolve() if urdf is not None else urdf_path()
-    read = _read_safely(path)
-    robot = _parse_with_yourdfpy(path, read.text)
-    model, warnings = _build_model(path, read.text)
+    if isinstance(urdf, pin.Model):
+        source = _model_source(urdf, geometry)
+    elif urdf is None or isinstance(urdf, (str, os.PathLike)):
+        if geometry is not None:
+            raise ParameterError(
+                "geometry", geometry, "goes with a pinocchio.Model; a URDF's own <visual> "
+                "elements are read"
+            )
+        source = _urdf_source(urdf)
+    else:
+        raise ParameterTypeError(
+            "urdf",
+            urdf,
+            "must be a path (str or os.PathLike) of a URDF or a pinocchio.Model, got "
+            f"{type(urdf).__name__}",
+        )
+    dirs = _package_dirs(package_dirs)
+    model, visual, locks = _lock_joints(source.model, source.geometry, locked)
     # structure first: a non-biped is reported as such, not for a massless dummy link
-    legs = _identify_legs(model, path)
-    _check_link_inertials(robot)
+    legs = _identify_legs(model, feet)
+    if source.robot is not None:
+        _check_link_inertials(source.robot)
     _check_bodies(model)
     _check_conditioning(model)
     torso_frame = next(
@@ -672,15 +1099,20 @@ def load_biped(urdf: str | Path | None = None) -> Biped:
     if torso_frame < 0:
         raise NotAPlanarBipedError("no torso body attached to the floating base")
     total_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
-    if warnings:
-        sys.stderr.write(warnings)  # urdfdom's warnings of a model that passed every check
+    if source.warnings:
+        sys.stderr.write(source.warnings)  # urdfdom's warnings of a model that passed
     return Biped(
         name=model.name,
-        urdf=path,
+        urdf=source.path,
         model=model,
         legs=legs,
         torso_frame=torso_frame,
         torso_name=model.frames[torso_frame].name,
         total_mass=total_mass,
-        urdf_sha256=read.sha256,
+        urdf_sha256=source.sha256,
+        locked=locks,
+        dropped=source.dropped,
+        package_dirs=dirs,
+        description=source.description,
+        geometry=visual,
     )
