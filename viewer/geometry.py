@@ -1,18 +1,30 @@
-"""Visual geometry of the biped: the URDF ``<visual>`` elements, or default shapes.
+"""Visual geometry of the biped: its ``<visual>`` elements and meshes, or default shapes.
 
-:func:`visual_model` reads the ``<visual>`` elements of ``biped.urdf`` against
-``biped.model`` (which carries the planar root joint ``PX · PZ · RY``). A URDF without any
-visual gets default shapes built from the leg lengths: a box for the torso, a cylinder per
-femur and tibia and a sphere per foot, leg 0 in blue and leg 1 in red.
+:func:`visual_model` returns, in this order of preference:
+
+1. the geometry given with a Pinocchio model (``load_biped(model, geometry=...)``), which
+   the loader re-rooted and reduced with the model;
+2. the ``<visual>`` elements of the URDF the model was built from (``biped.description``,
+   after the loader dropped a massless root), read against ``biped.model``. Links whose
+   joints were locked keep their frames, so their visuals are found. Mesh names resolve
+   through :func:`mesh_folders`: the URDF's own folder, ``biped.package_dirs``
+   (``--package-dir``), ``ROS_PACKAGE_PATH`` and the installed example-robot-data, so that
+   ``package://example-robot-data/robots/...`` (Bolt's meshes) is found;
+3. for a robot without any visual, default shapes built from the leg lengths: a box for
+   the torso, a cylinder per femur and tibia and a sphere per foot, leg 0 in blue and
+   leg 1 in red.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from rabbit_pin.exceptions import ViewerError
 from rabbit_pin.model import Biped
+from rabbit_pin.resources import package_search_path
 
 #: Colours (RGBA) of the default shapes and touchdown markers, per leg index.
 LEG_COLORS: tuple[tuple[float, float, float, float], tuple[float, float, float, float]] = (
@@ -23,8 +35,18 @@ TORSO_COLOR = (0.55, 0.55, 0.58, 1.0)
 FOOT_COLOR = (0.1, 0.1, 0.1, 1.0)
 
 
+def mesh_folders(biped: Biped) -> list[Path]:
+    """Folders in which the biped's mesh file names (``package://``, relative) are found.
+
+    The URDF's folder, then :func:`rabbit_pin.resources.package_search_path` of
+    ``biped.package_dirs`` (those, ``ROS_PACKAGE_PATH``, example-robot-data's ``share``).
+    """
+    own = [biped.urdf.parent] if biped.description else []
+    return package_search_path([*own, *biped.package_dirs])
+
+
 def visual_model(biped: Biped) -> pin.GeometryModel:
-    """Return the visual geometry of the biped, with default shapes if the URDF has none.
+    """Return the visual geometry of the biped, with default shapes if it has none.
 
     Parameters
     ----------
@@ -39,14 +61,30 @@ def visual_model(biped: Biped) -> pin.GeometryModel:
     Raises
     ------
     ViewerError
-        Pinocchio cannot read the visual elements (for example a missing mesh file).
+        Pinocchio cannot read the visual elements (for example a mesh file that is not
+        found in :func:`mesh_folders`).
     """
-    try:
-        geom = pin.buildGeomFromUrdf(biped.model, str(biped.urdf), pin.GeometryType.VISUAL)
-    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad visuals
-        raise ViewerError(
-            f"cannot read the <visual> elements of {biped.urdf} ({exc}); fix or remove them"
-        ) from None
+    if biped.geometry is not None:
+        geom = biped.geometry.copy()
+    elif biped.description:
+        folders = mesh_folders(biped)
+        try:
+            geom = pin.buildGeomFromUrdfString(
+                biped.model,
+                biped.description,
+                pin.GeometryType.VISUAL,
+                package_dirs=[str(f) for f in folders],
+            )
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad visuals
+            where = ", ".join(str(f) for f in folders) or "no folder"
+            raise ViewerError(
+                f"cannot read the <visual> elements of {biped.urdf} ({' '.join(str(exc).split())}"
+                f"); meshes were looked up in: {where}. Give the folder in which its "
+                "package:// names resolve with --package-dir DIR (load_biped(..., "
+                "package_dirs=[DIR])) or ROS_PACKAGE_PATH, or fix the file names"
+            ) from None
+    else:
+        geom = pin.GeometryModel()
     if geom.ngeoms == 0:
         geom = default_visual_model(biped)
     return geom

@@ -26,14 +26,16 @@ from .trajectory import CheckedTrajectory
 
 #: Name of the world node under the visualizer root.
 WORLD_NODE = "rabbit"
-#: Camera distance from the sagittal plane [m].
-CAMERA_DISTANCE = 2.4
-#: Camera height above the look-at point [m].
-CAMERA_RISE = 0.3
+#: Camera distance from the sagittal plane [leg lengths]: 2.4 m for RABBIT's 0.8 m leg.
+CAMERA_DISTANCE = 3.0
+#: Camera height above the look-at point [leg lengths].
+CAMERA_RISE = 0.375
 GROUND_RGBA = (0.72, 0.78, 0.72, 1.0)
 TRACE_RGB = 0x333333
-MARKER_RADIUS = 0.03  # [m]
+MARKER_RADIUS = 0.0375  # [leg lengths]
 GROUND_THICKNESS = 0.02  # [m]
+#: Width of the ground across the sagittal plane [leg lengths].
+GROUND_WIDTH = 1.5
 
 
 def _rgb_int(rgba: tuple[float, ...]) -> int:
@@ -150,7 +152,7 @@ class WalkScene:
         x_lo, x_hi = float(x.min()) - 6.0, float(x.max()) + 6.0
         ground = vis[f"{WORLD_NODE}/ground"]
         ground.set_object(
-            mg.Box([x_hi - x_lo, 1.2, GROUND_THICKNESS]),
+            mg.Box([x_hi - x_lo, GROUND_WIDTH * self.biped.leg_length, GROUND_THICKNESS]),
             mg.MeshLambertMaterial(color=_rgb_int(GROUND_RGBA)),
         )
         T = np.eye(4)
@@ -175,7 +177,7 @@ class WalkScene:
             leg_i = int(leg)
             node = vis[f"{WORLD_NODE}/touchdowns/{i}"]
             node.set_object(
-                mg.Sphere(MARKER_RADIUS),
+                mg.Sphere(MARKER_RADIUS * self.biped.leg_length),
                 mg.MeshLambertMaterial(color=_rgb_int(self.leg_colors[leg_i])),
             )
             T = np.eye(4)
@@ -190,7 +192,8 @@ class WalkScene:
         # The camera node "rotated" maps three.js (x, y, z) to the world (x, −z, y).
         vis["/Cameras/default"].set_transform(np.eye(4))
         vis["/Cameras/default/rotated/<object>"].set_property(
-            "position", [0.0, CAMERA_RISE, CAMERA_DISTANCE]
+            "position",
+            [0.0, CAMERA_RISE * self.biped.leg_length, CAMERA_DISTANCE * self.biped.leg_length],
         )
 
     def show(self, vis: Any, q: np.ndarray, time: float) -> None:
