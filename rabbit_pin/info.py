@@ -6,14 +6,15 @@ what the library will simulate, not what the URDF's comments claim.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pinocchio as pin
 
 from .conventions import pinned_configuration
 from .model import Biped, body_name
-from .validation import require_biped
+from .scaling import REFERENCE_LEG_LENGTH, DerivedGait
+from .validation import require_biped, require_instance
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,8 @@ def format_info(biped: Biped) -> str:
     -------
     str
         Name, URDF path and SHA-256, bodies (mass, length, COM in the parent joint frame,
-        I_yy about the COM), total mass, effort limits, leg structure and standing hip height.
+        I_yy about the COM), total mass, effort limits, joint ranges, locked joints, what
+        the loader dropped, leg structure and standing hip height.
     """
     biped = require_biped(biped)
     model = biped.model
@@ -123,6 +125,18 @@ def format_info(biped: Biped) -> str:
         )
     )
     lines.append(f"effort limits [N m]: {limits}")
+    ranges = ", ".join(
+        f"{model.names[j]} [{model.lowerPositionLimit[model.joints[j].idx_q]:g}, "
+        f"{model.upperPositionLimit[model.joints[j].idx_q]:g}]"
+        for leg in biped.legs
+        for j in (leg.hip_joint, leg.knee_joint)
+    )
+    lines.append(f"joint ranges [rad]: {ranges}")
+    if biped.locked:
+        locks = ", ".join(f"{name} = {value:g}" for name, value in biped.locked)
+        lines.append(f"locked joints [rad]: {locks}")
+    for dropped in biped.dropped:
+        lines.append(f"dropped (replaced by the planar base): {dropped}")
     lines.append("legs (sign: +1 if the URDF axis is +y, -1 if -y):")
     for i, leg in enumerate(biped.legs):
         lines.append(
@@ -132,4 +146,73 @@ def format_info(biped: Biped) -> str:
             f"femur {leg.femur_length:.4f} m, tibia {leg.tibia_length:.4f} m"
         )
     lines.append(f"standing hip height: {standing_hip_height(biped):.4f} m")
+    return "\n".join(lines)
+
+
+#: Units of the gait fields shown by :func:`format_gait` (the weights' are in ``gait``).
+_GAIT_UNITS = {
+    "speed": "m/s",
+    "step_time": "s",
+    "sample_time": "s",
+    "impact_velocity": "m/s",
+    "post_impact_speed": "m/s",
+    "initial_torso_rate": "rad/s",
+    "swing_clearance": "m",
+    "velocity_bound": "rad/s",
+    "collocation_spacing": "s",
+    "knee_flexion": "rad",
+    "swing_knee_bump": "rad",
+    "initial_knee_flexion": "rad",
+    "range_margin": "rad",
+}
+
+
+def format_gait(source: DerivedGait) -> str:
+    """The gait of a robot, field by field, saying which values were derived or given.
+
+    Parameters
+    ----------
+    source
+        A gait from :func:`rabbit_pin.scaling.derive_gait`.
+
+    Returns
+    -------
+    str
+        A header with the leg length and the scales, one line per gait field (value, unit,
+        ``derived`` from the size, ``given`` by the caller, ``kept`` (dimensionless) or
+        ``paper`` (``paper=True``)) and the dimensionless numbers.
+    """
+    source = require_instance(source, "source", DerivedGait, "from derive_gait(biped)")
+    if source.derived:
+        how = (
+            f"the paper's gait scaled to the leg length {source.leg_length:.4f} m (lengths "
+            f"x{source.length_scale:.4g}, times x{source.time_scale:.4g} against RABBIT's "
+            f"{REFERENCE_LEG_LENGTH} m)"
+        )
+    else:
+        how = "the paper's literal values (--gait paper)"
+    lines = [f"gait: {how}:"]
+    width = max(len(f.name) for f in fields(source.gait))
+    for f in fields(source.gait):
+        value = getattr(source.gait, f.name)
+        if f.name in source.given:
+            status = "given"
+        elif f.name in source.derived:
+            status = "derived"
+        else:
+            status = "kept" if source.derived else "paper"
+        if value is None:
+            shown, status = "-", f"{status} (None: the final state's pendulum sets it)"
+        elif isinstance(value, bool):
+            shown = str(value)
+        else:
+            shown = f"{value:.6g}"
+        unit = _GAIT_UNITS.get(f.name, "")
+        lines.append(f"  {f.name:<{width}}  {shown:>12} {unit:<6} {status}")
+    d = source.dimensionless
+    lines.append(
+        f"dimensionless: step/leg {d.step_length:.4g}, Froude v^2/(g l) {d.froude:.4g}, "
+        f"t_f sqrt(g/l) {d.step_time:.4g}, v_p/sqrt(g l) {d.impact_velocity:.4g}, "
+        f"q1dot(0) sqrt(l/g) {d.torso_rate:.4g}, N {d.samples_per_step}"
+    )
     return "\n".join(lines)

@@ -825,6 +825,29 @@ def _check_conditioning(model: pin.Model) -> None:
         )
 
 
+def read_urdf(urdf: str | os.PathLike[str]) -> Any:
+    """Read a URDF with the loader's safety checks and parse it with yourdfpy.
+
+    yourdfpy is the human-readable inspector (links, joints, axes, limits as written);
+    :func:`load_biped` is the strict loader. Used by ``rabbit-pin check``.
+
+    Returns
+    -------
+    yourdfpy.URDF
+        The parsed file (no meshes loaded).
+
+    Raises
+    ------
+    URDFError
+        What :func:`load_biped` raises for the file itself (missing, too large, unsafe,
+        malformed, refused by yourdfpy).
+    InertialParameterError
+        A mass or inertia attribute that is not a finite number.
+    """
+    path = require_path(urdf, "urdf").expanduser().resolve()
+    return _parse_with_yourdfpy(path, _read_safely(path).text)
+
+
 @dataclass(frozen=True)
 class _Source:
     """A robot description turned into a planar-rooted Pinocchio model, before locking."""

@@ -1,0 +1,159 @@
+"""Named robots: a built-in description, and how it is reduced to a planar biped.
+
+``--robot NAME`` (and :func:`load_robot`) picks one. Each :class:`RobotSpec` says where
+its URDF is and what the loader must be told (joints to lock, the foot frames); the model,
+the controller and the simulator then treat it as any other URDF (no code knows the
+names). The robots:
+
+``rabbit``
+    RABBIT, the paper's robot (``urdf/rabbit.urdf``).
+``heron``
+    A five-link biped of this project's design, with RABBIT's structure and other
+    proportions (``urdf/heron.urdf``; its parameters are documented in the file).
+``bolt``
+    ODRI's Bolt as example-robot-data ships it
+    (``robots/bolt_description/robots/bolt.urdf`` of the installed package), reduced to
+    the sagittal plane: its hip abduction joints ``FL_HAA`` and ``FR_HAA`` locked at 0,
+    the planar base, feet ``FL_FOOT`` and ``FR_FOOT``.
+
+Every other URDF shipped with rabbit-pin is a robot too, by its file name without
+``.urdf`` (``westervelt_example``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .exceptions import ParameterError, RabbitPinError
+from .model import MAX_URDF_BYTES, Biped, load_biped
+from .resources import example_robot_data_file, shipped_urdfs, urdf_path
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A built-in robot: its URDF and what the loader needs to be told.
+
+    Attributes
+    ----------
+    name
+        The name ``--robot`` takes.
+    summary
+        One line on what it is.
+    urdf
+        Finds the URDF file (it may belong to an installed package).
+    locked
+        Joints locked at load, ``(name, value)`` [rad].
+    feet
+        Names of the foot frames, or ``None`` to find them by structure.
+    """
+
+    name: str
+    summary: str
+    urdf: Callable[[], Path]
+    locked: tuple[tuple[str, float], ...] = ()
+    feet: tuple[str, str] | None = None
+
+    def load(
+        self,
+        *,
+        locked: Mapping[str, float] | None = None,
+        feet: Sequence[str] | None = None,
+        package_dirs: Sequence[str | Path] = (),
+    ) -> Biped:
+        """Load the robot; ``locked`` adds to (or changes) its locks, ``feet`` replaces its feet."""
+        locks = dict(self.locked)
+        locks.update(locked or {})
+        return load_biped(
+            self.urdf(),
+            locked=locks or None,
+            feet=feet if feet is not None else self.feet,
+            package_dirs=package_dirs,
+        )
+
+
+def _shipped(file_name: str) -> Callable[[], Path]:
+    return lambda: urdf_path(file_name)
+
+
+def _example_robot_data(relative: str) -> Callable[[], Path]:
+    return lambda: example_robot_data_file(relative)
+
+
+#: The named robots (module docstring); shipped URDFs are added by :func:`robots`.
+NAMED_ROBOTS: tuple[RobotSpec, ...] = (
+    RobotSpec(
+        "rabbit", "RABBIT, the paper's five-link biped (32 kg, 0.8 m legs)", _shipped("rabbit.urdf")
+    ),
+    RobotSpec(
+        "heron",
+        "a five-link biped of this project's design: heavy torso, long thigh (26 kg, 0.95 m)",
+        _shipped("heron.urdf"),
+    ),
+    RobotSpec(
+        "bolt",
+        "ODRI Bolt from example-robot-data, HAA joints locked: a 1.25 kg biped, 0.4 m legs",
+        _example_robot_data("bolt_description/robots/bolt.urdf"),
+        locked=(("FL_HAA", 0.0), ("FR_HAA", 0.0)),
+        feet=("FL_FOOT", "FR_FOOT"),
+    ),
+)
+
+
+def robots() -> dict[str, RobotSpec]:
+    """Every robot ``--robot`` accepts, by name: the named ones and the shipped URDFs."""
+    found = {spec.name: spec for spec in NAMED_ROBOTS}
+    for file_name in shipped_urdfs():  # a named robot's name is its shipped file's stem
+        stem = file_name.removesuffix(".urdf")
+        if stem not in found:
+            found[stem] = RobotSpec(stem, f"the shipped {file_name}", _shipped(file_name))
+    return found
+
+
+def robot_spec(name: str) -> RobotSpec:
+    """The robot called ``name``.
+
+    Raises
+    ------
+    ParameterError
+        No robot has that name (the message lists them).
+    """
+    known = robots()
+    if not isinstance(name, str) or name not in known:
+        raise ParameterError("robot", name, f"no such robot; the robots: {', '.join(known)}")
+    return known[name]
+
+
+def load_robot(
+    name: str,
+    *,
+    locked: Mapping[str, float] | None = None,
+    feet: Sequence[str] | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> Biped:
+    """Load the named robot (:func:`robot_spec`), reduced as its spec says.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name.
+    RabbitPinError
+        What :func:`~rabbit_pin.model.load_biped` raises (an uninstalled example-robot-data
+        is a :class:`~rabbit_pin.exceptions.URDFError`).
+    """
+    return robot_spec(name).load(locked=locked, feet=feet, package_dirs=package_dirs)
+
+
+def robot_with_sha256(sha256: str) -> RobotSpec | None:
+    """The named robot whose URDF file has this SHA-256 (what walk records carry), if any."""
+    for spec in robots().values():
+        try:
+            with open(spec.urdf(), "rb") as f:
+                data = f.read(MAX_URDF_BYTES + 1)
+        except (OSError, RabbitPinError):  # an uninstalled package, an unreadable file
+            continue
+        if hashlib.sha256(data).hexdigest() == sha256:
+            return spec
+    return None
