@@ -18,6 +18,7 @@ from rabbit_pin.controller import ChemoriController
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
+from rabbit_pin.scaling import DerivedGait, derive_gait
 from rabbit_pin.scenario import standing_start
 from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
 from rabbit_pin.sim.result import MAX_RECORD_SAMPLES
@@ -119,7 +120,7 @@ def check_walk(
 
 def walk(
     biped: Biped,
-    gait: GaitParameters | None = None,
+    gait: GaitParameters | DerivedGait | None = None,
     steps: int = 10,
     options: SimulationOptions | None = None,
 ) -> Walk:
@@ -130,7 +131,10 @@ def walk(
     biped
         The robot.
     gait
-        Gait parameters (the paper's section V by default).
+        Gait parameters; by default the gait derived from the robot's size
+        (:func:`rabbit_pin.scaling.derive_gait`: the paper's section V gait for RABBIT).
+        A :class:`~rabbit_pin.scaling.DerivedGait` is walked with its parameters and its
+        record of what was derived goes into the summary (``gait.source``).
     steps
         Number of steps to walk, in ``[1, MAX_STEPS]``; the walk's simulated time is at
         most :data:`MAX_WALK_DURATION` (see :func:`check_walk`).
@@ -148,7 +152,10 @@ def walk(
         A wrong type or an out-of-bounds value, before anything is computed.
     """
     biped = require_biped(biped)
-    gait = require_gait(gait) if gait is not None else GaitParameters()
+    if gait is None:
+        gait = derive_gait(biped)
+    source = gait if isinstance(gait, DerivedGait) else None
+    gait = require_gait(source.gait if source is not None else gait)
     opts = options if options is not None else simulation_options(gait)
     steps, duration = check_walk(gait, steps, opts)
     wall = time.perf_counter()
@@ -156,7 +163,7 @@ def walk(
     _, q0, v0, stance = standing_start(controller.dyn, gait)
     result = simulate(biped, controller, q0, v0, stance, duration, opts, max_steps=steps)
     wall = time.perf_counter() - wall
-    summary = summarize(biped, gait, controller, result, steps, wall)
+    summary = summarize(biped, gait, controller, result, steps, wall, source)
     return Walk(result=result, controller=controller, summary=summary, requested_steps=steps)
 
 
@@ -174,8 +181,14 @@ def summarize(
     result: WalkResult,
     requested_steps: int,
     wall_time: float,
+    source: DerivedGait | None = None,
 ) -> dict[str, Any]:
-    """The JSON summary of a walk (keys listed in the README)."""
+    """The JSON summary of a walk (keys listed in the README).
+
+    ``gait.source`` says how the gait was made: the fields derived from the robot's size
+    and those given (``source``, a :class:`~rabbit_pin.scaling.DerivedGait`), or
+    ``{"derived": [], "given": "all"}`` for a gait passed as ``GaitParameters``.
+    """
     dyn = controller.dyn
     steps = []
     prev: np.ndarray | None = None
@@ -221,7 +234,13 @@ def summarize(
     return {
         "status": status,
         "failure": failure,
-        "robot": {"name": biped.name, "urdf": str(biped.urdf), "total_mass": biped.total_mass},
+        "robot": {
+            "name": biped.name,
+            "urdf": str(biped.urdf),
+            "total_mass": biped.total_mass,
+            "leg_length": biped.leg_length,
+            "locked": dict(biped.locked),
+        },
         "gait": {
             "speed": gait.speed,
             "step_time": gait.step_time,
@@ -230,6 +249,9 @@ def summarize(
             "post_impact_speed": controller.final_state.post_impact_speed,
             "mu0": gait.mu0,
             "alpha": gait.alpha,
+            "initial_torso_rate": gait.initial_torso_rate,
+            "swing_clearance": gait.swing_clearance,
+            "source": source.summary() if source is not None else {"derived": [], "given": "all"},
         },
         "linear_model": {
             "a": controller.linear_model.a,
@@ -253,12 +275,27 @@ def summarize(
 
 
 def format_table(summary: dict[str, Any]) -> str:
-    """One row per step, then one line that says whether the walk succeeded."""
+    """The gait (derived or given), one row per step, then whether the walk succeeded."""
 
     def f(x: Any, fmt: str) -> str:
         return "-" if x is None else format(x, fmt)
 
+    gait = summary["gait"]
+    source = gait.get("source", {})
+    given = f"; given: {', '.join(source['given'])}" if source.get("given") else ""
+    if source.get("base") == "derived":
+        how = (
+            f"derived from the leg length {source['leg_length']:.3f} m "
+            f"({len(source['derived'])} fields scaled from the paper's gait{given})"
+        )
+    elif source.get("base") == "paper":
+        how = f"the paper's values ({given[2:] or 'as printed'})"
+    else:
+        how = "as given"
     lines = [
+        f"gait {how}: speed {gait['speed']:.4f} m/s, step time {gait['step_time']:.4f} s, "
+        f"sample time {gait['sample_time']:.4f} s, v_p {gait['impact_velocity']:.4f} m/s, "
+        f"torso rate {math.degrees(gait['initial_torso_rate']):.2f} deg/s",
         f"{'step':>4} {'duration':>9} {'cycle err':>10} {'max|u|':>8} {'min λn':>8} "
         f"{'max|λt|/λn':>10} {'min clear':>10}",
         f"{'':>4} {'[s]':>9} {'[-]':>10} {'[N m]':>8} {'[N]':>8} {'[-]':>10} {'[m]':>10}",

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import math
 import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
-from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.exceptions import ParameterError, ResultFileError
+
+if TYPE_CHECKING:
+    from rabbit_pin.model import Biped
 
 PROG = "rabbit-pin"
 #: Exit status of a usage error or of any RabbitPinError.
@@ -69,6 +73,106 @@ def add_urdf_argument(
 ) -> None:
     """Add the common ``--urdf PATH`` option."""
     parser.add_argument("--urdf", type=Path, default=None, metavar="PATH", help=help)
+
+
+def add_robot_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    positional: bool = False,
+    urdf_help: str = "URDF of a planar biped (default: the built-in RABBIT)",
+) -> None:
+    """The options that choose and reduce the robot, shared by ``walk``, ``info``, ``check``.
+
+    ``--urdf PATH`` (or the positional ``URDF`` with ``positional=True``) or ``--robot
+    NAME``; ``--lock NAME=VALUE,...``, ``--feet A,B`` and ``--package-dir DIR`` (repeatable)
+    are passed to the loader (:func:`load_robot_from`).
+    """
+    from rabbit_pin.robots import robots
+
+    if positional:
+        parser.add_argument("urdf", nargs="?", type=Path, default=None, metavar="URDF",
+                            help=urdf_help)
+    else:
+        add_urdf_argument(parser, urdf_help)
+    parser.add_argument("--robot", metavar="NAME", default=None,
+                        help=f"a built-in robot: {', '.join(robots())}")
+    parser.add_argument("--lock", metavar="JOINT=VALUE,...", default=None,
+                        help="lock joints at values [rad], e.g. FL_HAA=0,FR_HAA=0")
+    parser.add_argument("--feet", metavar="FRAME,FRAME", default=None,
+                        help="names of the two foot frames, e.g. FL_FOOT,FR_FOOT")
+    parser.add_argument("--package-dir", dest="package_dirs", action="append", type=Path,
+                        default=[], metavar="DIR",
+                        help="folder in which package:// mesh names resolve (repeatable)")
+
+
+def parse_lock(text: str) -> dict[str, float]:
+    """``"FL_HAA=0,FR_HAA=0.1"`` → ``{"FL_HAA": 0.0, "FR_HAA": 0.1}``.
+
+    Raises
+    ------
+    ParameterError
+        A part that is not ``NAME=NUMBER``, or a name given twice.
+    """
+    locked: dict[str, float] = {}
+    for part in text.split(","):
+        name, sep, raw = part.partition("=")
+        name = name.strip()
+        try:
+            value = float(raw)
+        except ValueError:
+            value = math.nan
+        if not (sep and name and math.isfinite(value)):
+            raise ParameterError(
+                "--lock", part, "must be JOINT=VALUE[,JOINT=VALUE...] with finite values [rad]"
+            )
+        if name in locked:
+            raise ParameterError("--lock", name, "names the joint twice")
+        locked[name] = value
+    return locked
+
+
+def parse_feet(text: str) -> tuple[str, str]:
+    """``"FL_FOOT,FR_FOOT"`` → ``("FL_FOOT", "FR_FOOT")``.
+
+    Raises
+    ------
+    ParameterError
+        Not two non-empty names.
+    """
+    names = [n.strip() for n in text.split(",")]
+    if len(names) != 2 or not all(names):
+        raise ParameterError("--feet", text, "must be two frame names, FRAME,FRAME")
+    return names[0], names[1]
+
+
+def robot_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The loader's keyword arguments from ``--lock``, ``--feet`` and ``--package-dir``."""
+    return {
+        "locked": parse_lock(args.lock) if args.lock is not None else None,
+        "feet": parse_feet(args.feet) if args.feet is not None else None,
+        "package_dirs": list(args.package_dirs),
+    }
+
+
+def load_robot_from(args: argparse.Namespace) -> Biped:
+    """Load the robot the options name (:func:`add_robot_arguments`).
+
+    Raises
+    ------
+    ParameterError
+        Both ``--urdf`` and ``--robot``, or a malformed ``--lock`` / ``--feet``.
+    RabbitPinError
+        What the loader raises.
+    """
+    from rabbit_pin.model import load_biped
+    from rabbit_pin.robots import load_robot
+
+    options = robot_options(args)
+    if args.robot is not None:
+        if args.urdf is not None:
+            raise ParameterError("--robot", args.robot, "give a URDF or --robot, not both")
+        return load_robot(args.robot, **options)
+    return load_biped(args.urdf, **options)
 
 
 def add_view_options(p: argparse.ArgumentParser) -> None:

@@ -1,22 +1,26 @@
-"""``rabbit-pin info``: describe a biped (bodies, masses, legs, limits)."""
+"""``rabbit-pin info``: describe a biped (bodies, masses, legs, limits) and its gait."""
 
 from __future__ import annotations
 
 import argparse
 
-from ._base import Subcommand, add_urdf_argument
+from ._base import Subcommand, add_robot_arguments, load_robot_from
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_urdf_argument(parser)
+    add_robot_arguments(parser)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from rabbit_pin.info import format_info
-    from rabbit_pin.model import load_biped
+    from rabbit_pin.info import format_gait, format_info
+    from rabbit_pin.scaling import derive_gait
 
-    print(format_info(load_biped(args.urdf)))
+    biped = load_robot_from(args)
+    print(format_info(biped))
+    print(format_gait(derive_gait(biped)))
     return 0
 
 
-COMMAND = Subcommand(_add_arguments, _run, "describe a biped: bodies, masses, legs, limits")
+COMMAND = Subcommand(
+    _add_arguments, _run, "describe a biped: bodies, masses, legs, limits, derived gait"
+)

@@ -5,11 +5,20 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rabbit_pin.model import Biped
+from rabbit_pin.exceptions import RobotMismatchError
+from rabbit_pin.model import Biped, load_biped
+from rabbit_pin.robots import robot_with_sha256
 from rabbit_pin.sim import WalkResult, load_result
 from rabbit_pin.sim.result import load_record_robot
 
-from ._base import Subcommand, add_urdf_argument, add_view_options, check_view_options, writable
+from ._base import (
+    Subcommand,
+    add_robot_arguments,
+    add_view_options,
+    check_view_options,
+    load_robot_from,
+    writable,
+)
 
 
 def show(biped: Biped, result: WalkResult, args: argparse.Namespace) -> None:
@@ -38,12 +47,51 @@ def check_drawable(biped: Biped, args: argparse.Namespace) -> None:
         viewer.check_drawable(biped)
 
 
+def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
+    """The robot of a record, loaded as the options say, and refused if it is another one.
+
+    With ``--robot``, ``--lock`` or ``--feet`` the robot is loaded as they say and must have
+    the recorded SHA-256. Without them, a named robot whose URDF has the recorded SHA-256
+    and that needs locks or feet (Bolt) is loaded with them; otherwise
+    :func:`~rabbit_pin.sim.result.load_record_robot` finds it (``--urdf``, the recorded
+    path, or a shipped URDF).
+
+    Raises
+    ------
+    RobotMismatchError
+        The robot given is not the record's.
+    """
+    recorded = str(result.metadata["urdf_sha256"])
+    if args.robot is not None or args.lock is not None or args.feet is not None:
+        biped = load_robot_from(args)
+        if biped.urdf_sha256 != recorded:
+            raise RobotMismatchError(
+                str(result.metadata["urdf"]),
+                recorded,
+                str(biped.urdf),
+                biped.urdf_sha256,
+                f"the robot {biped.name!r} ({str(biped.urdf)!r}, SHA-256 "
+                f"{biped.urdf_sha256[:12]}…) is not the robot of this record (SHA-256 "
+                f"{recorded[:12]}…)",
+            )
+        return biped
+    spec = robot_with_sha256(recorded) if args.urdf is None else None
+    if spec is not None and (spec.locked or spec.feet is not None):
+        return spec.load(package_dirs=args.package_dirs)
+    biped = load_record_robot(result, args.urdf)
+    if args.package_dirs:
+        biped = load_biped(biped.urdf, package_dirs=args.package_dirs)
+    return biped
+
+
 def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("result", type=Path, metavar="RESULT.npz", help="a walk record (--save)")
-    add_urdf_argument(
+    add_robot_arguments(
         p,
-        "where the record's robot is now, if its URDF has moved (it must be the same robot: "
-        "the same SHA-256 as recorded)",
+        urdf_help=(
+            "where the record's robot is now, if its URDF has moved (it must be the same "
+            "robot: the same SHA-256 as recorded)"
+        ),
     )
     add_view_options(p)
 
@@ -55,7 +103,7 @@ def _run(args: argparse.Namespace) -> int:
     check_view_options(args, float(result.time[-1] - result.time[0]))
     if args.html is not None:
         writable(args.html, "HTML")
-    biped = load_record_robot(result, args.urdf)
+    biped = record_robot(result, args)
     check_drawable(biped, args)
     show(biped, result, args)
     return 0

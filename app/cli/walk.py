@@ -8,35 +8,37 @@ import math
 from pathlib import Path
 
 from rabbit_pin.exceptions import ResultFileError
-from rabbit_pin.gait import GaitParameters
-from rabbit_pin.model import load_biped
+from rabbit_pin.scaling import derive_gait
 
 from ._base import (
     EXIT_WALK_FAILED,
     Subcommand,
-    add_urdf_argument,
+    add_robot_arguments,
     add_view_options,
     check_view_options,
+    load_robot_from,
     writable,
 )
 from .view import check_drawable, show
 
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
-    add_urdf_argument(p)
-    d = GaitParameters()
+    add_robot_arguments(p)
     p.add_argument("--steps", type=int, default=10, help="steps to walk (default 10)")
-    p.add_argument("--speed", type=float, default=d.speed, help="mean speed [m/s]")
-    p.add_argument("--step-time", type=float, default=d.step_time, help="t_f [s]")
-    p.add_argument("--sample-time", type=float, default=d.sample_time, help="tau [s]")
     p.add_argument(
-        "--impact-velocity", type=float, default=d.impact_velocity, help="v_p < 0 [m/s]"
+        "--gait",
+        choices=("derived", "paper"),
+        default="derived",
+        help="derived: the paper's gait scaled to the robot's leg length (default; for "
+        "RABBIT the paper's values); paper: the paper's literal values (0.132 m/s, 1.2 s, "
+        "0.05 s, -0.07 m/s, 6 deg/s). The options below override either.",
     )
+    p.add_argument("--speed", type=float, default=None, help="mean speed [m/s]")
+    p.add_argument("--step-time", type=float, default=None, help="t_f [s]")
+    p.add_argument("--sample-time", type=float, default=None, help="tau [s]")
+    p.add_argument("--impact-velocity", type=float, default=None, help="v_p < 0 [m/s]")
     p.add_argument(
-        "--torso-rate",
-        type=float,
-        default=math.degrees(d.initial_torso_rate),
-        help="initial torso rate q1dot(0) [deg/s]",
+        "--torso-rate", type=float, default=None, help="initial torso rate q1dot(0) [deg/s]"
     )
     p.add_argument(
         "--post-impact-speed",
@@ -55,15 +57,21 @@ def _run(args: argparse.Namespace) -> int:
     from ..figures import write_figures
     from ..walk import check_walk, format_table, simulation_options, walk
 
-    # everything that can be checked is checked before the walk: bounds, outputs, meshes
-    gait = GaitParameters(
+    # everything that can be checked is checked before the walk: robot, bounds, outputs,
+    # meshes
+    biped = load_robot_from(args)
+    torso_rate = None if args.torso_rate is None else math.radians(args.torso_rate)
+    source = derive_gait(
+        biped,
+        paper=args.gait == "paper",
         speed=args.speed,
         step_time=args.step_time,
         sample_time=args.sample_time,
         impact_velocity=args.impact_velocity,
-        initial_torso_rate=math.radians(args.torso_rate),
+        initial_torso_rate=torso_rate,
         post_impact_speed=args.post_impact_speed,
     )
+    gait = source.gait
     steps, duration = check_walk(gait, args.steps, simulation_options(gait))
     check_view_options(args, duration)
     outputs = ((args.json, "JSON summary"), (args.save, "walk record"), (args.html, "HTML"))
@@ -76,9 +84,8 @@ def _run(args: argparse.Namespace) -> int:
         except OSError as exc:
             msg = f"cannot create the plots folder {str(args.plots)!r}: {exc}"
             raise ResultFileError(msg) from None
-    biped = load_biped(args.urdf)
     check_drawable(biped, args)
-    w = walk(biped, gait, steps=steps)
+    w = walk(biped, source, steps=steps)
     print(format_table(w.summary))
     try:
         if args.json is not None:

@@ -1,0 +1,27 @@
+"""``rabbit-pin check``: is a URDF (or a named robot) a usable planar biped, and why not."""
+
+from __future__ import annotations
+
+import argparse
+
+from ._base import EXIT_ERROR, Subcommand, add_robot_arguments, robot_options
+
+
+def _add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_robot_arguments(parser, positional=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from rabbit_pin.check import check_robot, format_check
+
+    report = check_robot(args.urdf, robot=args.robot, **robot_options(args))
+    print(format_check(report))
+    return 0 if report.usable else EXIT_ERROR
+
+
+COMMAND = Subcommand(
+    _add_arguments,
+    _run,
+    "check a robot: usable planar biped or not (and why), parameters, torso model, gait; "
+    "exit 0 if usable, 2 if not",
+)
