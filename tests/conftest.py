@@ -5,8 +5,12 @@ Session fixtures
 ``biped`` / ``dyn``
     The built-in RABBIT and its dynamics workspace.
 ``any_biped`` / ``any_dyn``
-    Parametrized over every shipped URDF (RABBIT and the Westervelt example robot):
-    a physics test that asks for them runs once per robot.
+    Parametrized over RABBIT and the Westervelt example robot: a physics test that asks
+    for them runs once per robot.
+``every_biped`` / ``every_dyn``
+    Those two and every robot of the URDF swap (issue #11): HERON, Bolt (reduced from
+    example-robot-data), RABBIT scaled x0.5 and x1.5 (efforts x1.5^4) and RABBIT given
+    as a free-flyer ``pinocchio.Model``. ``load_robot_named(name, folder)`` loads one.
 
 Bad URDFs
 ---------
@@ -74,6 +78,51 @@ def any_biped(request: pytest.FixtureRequest) -> Biped:
 @pytest.fixture(scope="session")
 def any_dyn(any_biped: Biped) -> BipedDynamics:
     return BipedDynamics(any_biped)
+
+
+#: The robots of the URDF swap beyond the two above (see the module docstring).
+NEW_ROBOTS = ("heron", "bolt", "rabbit_x0.5", "rabbit_x1.5", "rabbit_model")
+#: Scaled RABBITs: name -> (length scale, effort factor).
+SCALED = {"rabbit_x0.5": (0.5, 1.0), "rabbit_x1.5": (1.5, 1.5**4)}
+
+
+def load_robot_named(name: str, folder: Path) -> Biped:
+    """Load one of :data:`SHIPPED` or :data:`NEW_ROBOTS` (scaled URDFs written to ``folder``)."""
+    from scaled import scaled_rabbit
+
+    from rabbit_pin.robots import load_robot
+
+    if name in SCALED:
+        scale, effort = SCALED[name]
+        path = folder / f"{name}.urdf"
+        if not path.is_file():
+            path.write_text(scaled_rabbit(scale, effort, name=name), encoding="utf-8")
+        return load_biped(path)
+    if name == "rabbit_model":
+        return load_biped(pin.buildModelFromUrdf(str(urdf_path()), pin.JointModelFreeFlyer()))
+    if name.endswith(".urdf"):
+        return load_biped(urdf_path(name))
+    return load_robot(name)
+
+
+@pytest.fixture(scope="session")
+def robot_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Where the scaled RABBITs are written, once per session."""
+    return tmp_path_factory.mktemp("robots")
+
+
+@pytest.fixture(
+    scope="session",
+    params=SHIPPED + NEW_ROBOTS,
+    ids=lambda name: name.removesuffix(".urdf"),
+)
+def every_biped(request: pytest.FixtureRequest, robot_folder: Path) -> Biped:
+    return load_robot_named(request.param, robot_folder)
+
+
+@pytest.fixture(scope="session")
+def every_dyn(every_biped: Biped) -> BipedDynamics:
+    return BipedDynamics(every_biped)
 
 
 # --- state builders -----------------------------------------------------------------------
@@ -222,6 +271,26 @@ def _ankle_joint() -> str:
         '<link name="left_foot">',
         '<link name="left_foot">\n    <inertial><mass value="0.1"/>'
         '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>',
+    )
+
+
+def _ambiguous_foot() -> str:
+    """A marker on the left tibia exactly as far from the knee as the foot (0.4 m)."""
+    text = _rabbit_text()
+    marker = (
+        '  <joint name="left_marker_fix" type="fixed">\n    <parent link="left_tibia"/>\n'
+        '    <child link="left_marker"/>\n    <origin xyz="0.24 0 -0.32" rpy="0 0 0"/>\n'
+        '  </joint>\n  <link name="left_marker"/>\n'
+    )
+    return text.replace("  <!-- right leg -->", marker + "  <!-- right leg -->")
+
+
+def _massless_link_negative_inertia() -> str:
+    text = _rabbit_text()
+    return text.replace(
+        '<link name="left_foot">',
+        '<link name="left_foot">\n    <inertial><mass value="0"/>'
+        '<inertia ixx="-1e-3" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>',
     )
 
 
@@ -417,6 +486,25 @@ BAD_URDFS: tuple[BadURDF, ...] = (
             'ixx="0.20" ixy="0" ixz="0" iyy="0.20" iyz="0" izz="0.01"',
             'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"',
         ),
+    ),
+    BadURDF(
+        "massless_shank",
+        InertialParameterError,
+        "left_tibia.*mass 0",
+        text=_edit('<mass value="3.2"/>', '<mass value="0"/>'),
+    ),
+    BadURDF(
+        "massless_link_negative_inertia",
+        InertialParameterError,
+        "left_foot.*massless link with a negative inertia",
+        text=_massless_link_negative_inertia,
+    ),
+    BadURDF("ambiguous_foot", NotAPlanarBipedError, "ambiguous.*feet", text=_ambiguous_foot),
+    BadURDF(
+        "bolt_unlocked",
+        NotAPlanarBipedError,
+        "6 actuated joints.*--lock FL_HAA=0,FR_HAA=0",
+        path="bolt_description/robots/bolt.urdf",
     ),
     BadURDF(
         "ur5_arm",

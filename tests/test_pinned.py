@@ -19,19 +19,23 @@ def _random(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("stance", STANCES)
-def test_outputs_match_the_floating_base_kkt_solve(any_biped, any_dyn, stance):
+def test_outputs_match_the_floating_base_kkt_solve(every_biped, every_dyn, stance):
     """Same robot, two models: the fixed-base chain rooted at the foot and the planar
-    floating base with the stance contact (eq. 2). q̈1, λ and u agree to rounding."""
-    chain = PinnedChain(any_biped, stance)
+    floating base with the stance contact (eq. 2). q̈1, λ and u agree to rounding, on
+    every robot the loader makes (merged, locked, re-rooted, scaled from 1 kg to 100 kg;
+    for the small ones the tolerances shrink with the robot's weight m g and torque m g l)."""
+    chain = PinnedChain(every_biped, stance)
+    weight = every_biped.total_mass * every_biped.gravity
+    torque = weight * every_biped.leg_length
     rng = np.random.default_rng(10 + stance)
     for _ in range(20):
         z, v = _random(rng)
-        q, K_prime = pinned_configuration(any_biped, any_dyn.data, z[:NZ1], stance, 0.0)
-        ref = any_dyn.pinned_inverse_dynamics(q, K_prime @ z[NZ1:], v, stance)
+        q, K_prime = pinned_configuration(every_biped, every_dyn.data, z[:NZ1], stance, 0.0)
+        ref = every_dyn.pinned_inverse_dynamics(q, K_prime @ z[NZ1:], v, stance)
         y = chain.outputs(z, v)
-        assert abs(y[QDD1] - ref.a[2]) < 1e-10
-        np.testing.assert_allclose(y[[LAM_N, LAM_T]], ref.lam, atol=1e-9)
-        np.testing.assert_allclose(y[TORQUES], ref.u, atol=1e-9)
+        assert abs(y[QDD1] - ref.a[2]) < 1e-10 * max(1.0, abs(ref.a[2]))
+        np.testing.assert_allclose(y[[LAM_N, LAM_T]], ref.lam, atol=min(1e-9, 3e-12 * weight))
+        np.testing.assert_allclose(y[TORQUES], ref.u, atol=min(1e-9, 3e-12 * torque))
 
 
 @pytest.mark.parametrize("stance", STANCES)
@@ -104,15 +108,15 @@ def test_batched_linearisation_equals_the_single_one(biped, stance):
 
 
 @pytest.mark.parametrize("stance", STANCES)
-def test_swing_foot_matches_the_floating_model(any_biped, any_dyn, stance):
-    chain = PinnedChain(any_biped, stance)
+def test_swing_foot_matches_the_floating_model(every_biped, every_dyn, stance):
+    chain = PinnedChain(every_biped, stance)
     rng = np.random.default_rng(9)
     h = 1e-6
     for _ in range(5):
         z1 = 0.4 * rng.standard_normal(NZ1)
-        q, _ = pinned_configuration(any_biped, any_dyn.data, z1, stance, 0.0)
+        q, _ = pinned_configuration(every_biped, every_dyn.data, z1, stance, 0.0)
         p, J = chain.swing_foot(z1)
-        np.testing.assert_allclose(p, any_dyn.foot_position(q, 1 - stance), atol=1e-12)
+        np.testing.assert_allclose(p, every_dyn.foot_position(q, 1 - stance), atol=1e-12)
         fd = np.column_stack([
             (chain.swing_foot(z1 + h * e)[0] - chain.swing_foot(z1 - h * e)[0]) / (2 * h)
             for e in np.eye(NZ1)

@@ -71,3 +71,33 @@ def test_exported_walk_draws_and_plays(tmp_path: Path) -> None:
     b0, r0 = _masks(shots[0])
     b1, r1 = _masks(shots[1])
     assert (b0 ^ b1).sum() > 100 or (r0 ^ r1).sum() > 100
+
+
+def _mesh_grey(rgb: np.ndarray) -> np.ndarray:
+    """Bolt's meshes: neutral grey (URDF rgba 0.8 0.8 0.8), lit; not the white page, not
+    the green-grey ground, not the dark hip trace."""
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    neutral = (np.abs(r - g) < 0.02) & (np.abs(g - b) < 0.02)
+    return neutral & (r > 0.45) & (r < 0.97)
+
+
+def test_bolt_is_drawn_with_its_meshes(tmp_path: Path) -> None:
+    """Bolt (example-robot-data, HAA locked) exported with its STL meshes: grey mesh
+    pixels where the robot is, in the middle of the view, and none at the sides."""
+    from rabbit_pin.robots import load_robot
+
+    bolt = load_robot("bolt")
+    walk = scripted_walk(bolt, n_steps=4, step_period=0.5)
+    html = viewer.export_html(bolt, walk, tmp_path / "bolt.html")
+    png = viewer.screenshot_html(html, tmp_path / "bolt.png", width=WIDTH, height=HEIGHT,
+                                 virtual_time_ms=300, timeout=40.0,
+                                 chromium=shutil.which("chromium"))
+    rgb = np.asarray(image.imread(png))[..., :3].astype(float)
+    np.testing.assert_allclose(rgb[:20, :20], 1.0, atol=0.02, err_msg="background")
+    grey = _mesh_grey(rgb)
+    rows, cols = slice(HEIGHT // 5, 4 * HEIGHT // 5), slice(WIDTH // 3, 2 * WIDTH // 3)
+    assert grey[rows, cols].sum() > 300, f"{grey[rows, cols].sum()} mesh pixels at the centre"
+    # above the far edge of the ground (whose antialiased line is grey too), nothing grey at
+    # the sides: the robot is drawn once, in the middle
+    above = slice(HEIGHT // 5, 3 * HEIGHT // 5)
+    assert grey[above, : WIDTH // 5].sum() < 20 and grey[above, -WIDTH // 5 :].sum() < 20

@@ -1,0 +1,140 @@
+"""``rabbit-pin check``: the verdict on good robots, on every broken URDF of the catalogue,
+and what the report shows (issue #11)."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from rabbit_pin.app.cli import main
+from rabbit_pin.check import check_robot, format_check
+from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.resources import example_robot_data_file, urdf_path
+
+GOOD = {
+    "rabbit": {"robot": "rabbit"},
+    "heron": {"urdf": urdf_path("heron.urdf")},
+    "westervelt": {"urdf": urdf_path("westervelt_example.urdf")},
+    "bolt": {"robot": "bolt"},
+    "bolt_by_hand": {
+        "urdf": example_robot_data_file("bolt_description/robots/bolt.urdf"),
+        "locked": {"FL_HAA": 0.0, "FR_HAA": 0.0},
+        "feet": ("FL_FOOT", "FR_FOOT"),
+    },
+}
+
+
+@pytest.mark.parametrize("name", GOOD)
+def test_good_robots_are_usable(name) -> None:
+    report = check_robot(**GOOD[name])
+    assert report.usable, report.problem
+    assert report.biped is not None and report.final_state is not None
+    text = format_check(report)
+    assert text.splitlines()[-1] == "verdict: usable planar biped"
+    for part in ("as written (yourdfpy)", "as loaded (Pinocchio)", "total mass:",
+                 "effort limits [N m]:", "joint ranges [rad]:", "COM x [m]",
+                 "linear torso model (20): a = ", "gait: the paper's gait scaled",
+                 "final state (52): feasible"):
+        assert part in text, part
+
+
+def test_the_report_has_the_torso_model_of_the_controller() -> None:
+    from rabbit_pin.controller import ChemoriController
+    from rabbit_pin.robots import load_robot
+
+    report = check_robot(robot="bolt")
+    assert report.linear_model is not None
+    lm = ChemoriController(load_robot("bolt")).linear_model
+    assert report.linear_model.a == lm.a
+    assert f"a = {lm.a:.6g} 1/s^2" in format_check(report)
+
+
+def test_every_broken_urdf_gets_its_reason(bad_urdf, bad_case) -> None:
+    """The whole catalogue of tests/conftest.py (missing file, entities, three legs, a
+    missing knee, a wrong axis, bad masses, ...): not usable, with the loader's message."""
+    report = check_robot(bad_urdf)
+    assert not report.usable and report.biped is None
+    assert report.problem_kind == bad_case.error.__name__
+    assert re.search(bad_case.fragment, report.problem, re.IGNORECASE), report.problem
+    assert format_check(report).splitlines()[-1].startswith(
+        f"verdict: NOT usable ({bad_case.error.__name__}): "
+    )
+
+
+def test_a_readable_but_broken_urdf_is_listed_as_written(bad_urdfs, tmp_path) -> None:
+    path = bad_urdfs["hip_axis_x"].materialise(tmp_path)
+    text = format_check(check_robot(path))
+    assert "as written (yourdfpy): robot 'rabbit', 7 links, 6 joints" in text
+    assert "left_hip: revolute, torso -> left_femur axis (1, 0, 0)" in text
+    assert "as loaded" not in text
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "kind", "fragment"),
+    [
+        ({"feet": ("left_femur", "right_foot")}, "NotAPlanarBipedError", "0 of the named feet"),
+        ({"feet": ("left_foot", "nowhere")}, "NotAPlanarBipedError", "no frame named 'nowhere'"),
+        ({"locked": {"left_ankle": 0.0}}, "ParameterError", "no joint of the model"),
+        ({"locked": {"left_knee": 0.3}}, "NotAPlanarBipedError", "1 joint|four|knee"),
+    ],
+)
+def test_bad_reduction_options_are_reasons_too(kwargs, kind, fragment) -> None:
+    report = check_robot(urdf_path(), **kwargs)
+    assert not report.usable and report.problem_kind == kind
+    assert re.search(fragment, report.problem), report.problem
+
+
+def test_an_infeasible_gait_names_the_binding_condition(robot_folder) -> None:
+    """RABBIT x0.5 with the paper's literal gait (the issue's first failure): the velocity
+    box binds. Its derived gait is feasible."""
+    from conftest import load_robot_named
+
+    biped = load_robot_named("rabbit_x0.5", robot_folder)
+    derived = check_robot(biped.urdf)
+    assert derived.usable
+    paper = check_robot(biped.urdf, paper=True)
+    assert not paper.usable and paper.biped is not None
+    assert paper.problem_kind == "InfeasibleGaitError"
+    assert "binding: velocity box" in paper.problem
+
+
+def test_check_command_exit_status(capsys, tmp_path, bad_urdfs) -> None:
+    assert main(["check", "--robot", "bolt"]) == 0
+    out = capsys.readouterr().out
+    assert "verdict: usable planar biped" in out and "locked joints [rad]: FL_HAA = 0" in out
+    assert main(["check", str(urdf_path("heron.urdf"))]) == 0
+    assert "robot: heron" in capsys.readouterr().out
+    bolt = str(example_robot_data_file("bolt_description/robots/bolt.urdf"))
+    assert main(["check", bolt]) == 2
+    assert "--lock FL_HAA=0,FR_HAA=0" in capsys.readouterr().out.splitlines()[-1]
+    assert main(["check", bolt, "--lock", "FL_HAA=0,FR_HAA=0", "--feet", "FL_FOOT,FR_FOOT"]) == 0
+    capsys.readouterr()
+    path = bad_urdfs["three_legs"].materialise(tmp_path)
+    assert main(["check", str(path)]) == 2
+    assert "exactly two legs" in capsys.readouterr().out.splitlines()[-1]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["check", "--robot", "atlas"],
+        ["check", str(urdf_path()), "--robot", "bolt"],
+        ["check", "--lock", "FL_HAA"],
+        ["check", "--lock", "FL_HAA=zero"],
+        ["check", "--feet", "FL_FOOT"],
+        ["walk", "--robot", "bolt", "--lock", "FL_HAA=0,FL_HAA=1"],
+        ["info", "--robot", "nope"],
+    ],
+)
+def test_bad_options_are_one_line_exit_2(argv, capsys) -> None:
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rabbit-pin: error: "), lines
+
+
+def test_check_robot_refuses_both_a_urdf_and_a_name() -> None:
+    with pytest.raises(ParameterError, match="not both"):
+        check_robot(urdf_path(), robot="rabbit")

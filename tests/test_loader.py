@@ -1,0 +1,328 @@
+"""Real-world descriptions load (issue #11): zero-mass links, locked joints, named feet,
+floating bases, Pinocchio models, named robots; each reduced to the one planar structure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rabbit_pin.exceptions import (
+    InertialParameterError,
+    NotAPlanarBipedError,
+    ParameterError,
+    ParameterTypeError,
+    URDFError,
+)
+from rabbit_pin.model import PLANAR_BASE, Biped, load_biped, model_sha256
+from rabbit_pin.resources import (
+    example_robot_data_file,
+    example_robot_data_share,
+    package_search_path,
+    urdf_path,
+)
+from rabbit_pin.robots import load_robot, robot_spec, robot_with_sha256, robots
+
+BOLT = "bolt_description/robots/bolt.urdf"
+BOLT_LOCKS = {"FL_HAA": 0.0, "FR_HAA": 0.0}
+
+
+def _rabbit() -> str:
+    return urdf_path().read_text(encoding="utf-8")
+
+
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _same_dynamics(a: Biped, b: Biped) -> None:
+    """Mass matrix and bias forces agree at random states (the same planar robot)."""
+    rng = np.random.default_rng(4)
+    da, db = a.create_data(), b.create_data()
+    for _ in range(5):
+        q, v = rng.normal(size=7), rng.normal(size=7)
+        np.testing.assert_allclose(pin.crba(a.model, da, q), pin.crba(b.model, db, q), atol=1e-12)
+        np.testing.assert_allclose(
+            pin.nonLinearEffects(a.model, da, q, v),
+            pin.nonLinearEffects(b.model, db, q, v),
+            atol=1e-10,
+        )
+
+
+def _structure(biped: Biped) -> None:
+    """What PinnedChain and the simulator rely on: root joint 1 = PX·PZ·RY carrying the
+    torso, then per leg hip -> knee -> a foot frame on the knee's body."""
+    m = biped.model
+    assert m.nq == m.nv == 7 and m.njoints == 6
+    root = m.joints[1]
+    assert [j.shortname() for j in root.extract().joints] == [
+        "JointModelPX", "JointModelPZ", "JointModelRY"
+    ]
+    assert m.frames[biped.torso_frame].parentJoint == 1
+    for leg in biped.legs:
+        assert m.parents[leg.hip_joint] == 1 and m.parents[leg.knee_joint] == leg.hip_joint
+        assert m.frames[leg.foot_frame].parentJoint == leg.knee_joint
+
+
+# --- Bolt -------------------------------------------------------------------------------
+
+
+def test_bolt_is_a_seven_dof_planar_biped_of_1254_g() -> None:
+    bolt = load_robot("bolt")
+    _structure(bolt)
+    assert bolt.name == "bolt"
+    assert bolt.total_mass == pytest.approx(1.254, abs=5e-4)
+    for leg in bolt.legs:
+        assert leg.femur_length == pytest.approx(0.2, abs=1e-12)
+        assert leg.tibia_length == pytest.approx(0.2, abs=1e-12)
+    assert [leg.foot_frame_name for leg in bolt.legs] == ["FL_FOOT", "FR_FOOT"]
+    assert [leg.name for leg in bolt.legs] == ["FL_HFE", "FR_HFE"]
+    assert bolt.locked == (("FL_HAA", 0.0), ("FR_HAA", 0.0))
+    assert bolt.torso_name == "base_link"
+    # the shoulders (and the massless feet) merged into the bodies they are fixed to
+    masses = [bolt.model.inertias[j].mass for j in range(1, 6)]
+    assert masses[0] == pytest.approx(0.61436936 + 0.14004265 + 0.14004412)
+    assert bolt.urdf == example_robot_data_file(BOLT)
+
+
+def test_bolt_is_found_through_the_installed_package() -> None:
+    share = example_robot_data_share()
+    assert share is not None and (share / "example-robot-data").is_dir()
+    assert "site-packages" in share.parts or "dist-packages" in share.parts
+    assert robot_spec("bolt").urdf() == share / "example-robot-data" / "robots" / BOLT
+    assert share in package_search_path()
+
+
+def test_bolt_without_locks_says_which_joints_to_lock() -> None:
+    with pytest.raises(NotAPlanarBipedError, match=r"6 actuated joints.*--lock FL_HAA=0,FR_HAA=0"):
+        load_biped(example_robot_data_file(BOLT))
+
+
+def test_locked_joints_by_hand_give_the_named_robot() -> None:
+    by_hand = load_biped(example_robot_data_file(BOLT), locked=BOLT_LOCKS)
+    assert [leg.foot_frame_name for leg in by_hand.legs] == ["FL_FOOT", "FR_FOOT"]
+    _same_dynamics(by_hand, load_robot("bolt"))
+
+
+def test_a_joint_locked_away_from_zero_moves_its_bodies() -> None:
+    """HAA locked at 0.1 rad tilts each leg out of the sagittal plane: the knees are then
+    no longer about ±y, and the loader says so."""
+    with pytest.raises(NotAPlanarBipedError, match="±y"):
+        load_biped(example_robot_data_file(BOLT), locked={"FL_HAA": 0.1, "FR_HAA": -0.1})
+
+
+@pytest.mark.parametrize(
+    ("locked", "error", "fragment"),
+    [
+        ({"FL_HAA": 0.0, "NO_SUCH": 0.0}, ParameterError, "no joint of the model.*FL_HFE"),
+        ({"FL_HAA": 20.0, "FR_HAA": 0.0}, ParameterError, r"outside the joint's range \[-10, 10\]"),
+        ({"FL_HAA": "0", "FR_HAA": 0.0}, ParameterTypeError, "must be a finite number"),
+        ({"FL_HAA": float("nan")}, ParameterError, "finite"),
+        ({"root_joint": 0.0}, ParameterError, "no joint of the model"),
+        ([("FL_HAA", 0.0)], ParameterTypeError, "must map joint names"),
+    ],
+)
+def test_bad_locks_are_typed_errors(locked, error, fragment) -> None:
+    with pytest.raises(error, match=fragment):
+        load_biped(example_robot_data_file(BOLT), locked=locked)
+
+
+# --- feet -------------------------------------------------------------------------------
+
+
+def test_named_feet_resolve_an_ambiguous_foot(tmp_path, bad_urdfs) -> None:
+    path = bad_urdfs["ambiguous_foot"].materialise(tmp_path)
+    with pytest.raises(NotAPlanarBipedError, match=r"ambiguous.*left_marker.*left_foot|"
+                       r"ambiguous.*left_foot.*left_marker"):
+        load_biped(path)
+    biped = load_biped(path, feet=("right_foot", "left_foot"))  # in any order
+    assert [leg.foot_frame_name for leg in biped.legs] == ["left_foot", "right_foot"]
+    _same_dynamics(biped, load_biped())
+    with pytest.raises(NotAPlanarBipedError, match="foot of leg 'left_hip' is not straight"):
+        load_biped(path, feet=("right_foot", "left_marker"))  # named, but not below the knee
+
+
+@pytest.mark.parametrize(
+    ("feet", "error", "fragment"),
+    [
+        (("left_foot", "no_such_frame"), NotAPlanarBipedError, "no frame named 'no_such_frame'"),
+        (("left_femur", "right_foot"), NotAPlanarBipedError, "0 of the named feet"),
+        (("left_foot", "left_tibia"), NotAPlanarBipedError, "2 of the named feet"),
+        (("left_foot", "left_foot"), ParameterError, "two different"),
+        (("left_foot",), ParameterError, "two different"),
+        ("left_foot,right_foot", ParameterTypeError, "pair of frame names"),
+    ],
+)
+def test_bad_feet_are_typed_errors(feet, error, fragment) -> None:
+    with pytest.raises(error, match=fragment):
+        load_biped(urdf_path(), feet=feet)
+
+
+# --- zero-mass links, floating bases ------------------------------------------------------
+
+
+def test_zero_mass_links_are_merged_as_pinocchio_does(tmp_path) -> None:
+    """Massless feet with an inertial (Bolt's), a massless sensor link on the torso and a
+    massless marker: the robot is RABBIT, give or take the feet's tiny inertia."""
+    text = _rabbit()
+    for side in ("left", "right"):
+        text = text.replace(
+            f'<link name="{side}_foot">',
+            f'<link name="{side}_foot">\n    <inertial><origin xyz="0 0 0.0004"/>'
+            '<mass value="0.0"/><inertia ixx="5.7e-7" ixy="0" ixz="0" iyy="8.4e-7" iyz="0" '
+            'izz="5.3e-7"/></inertial>',
+        )
+    text = text.replace(
+        "  <!-- left leg -->",
+        '  <joint name="imu_fix" type="fixed"><parent link="torso"/><child link="imu"/>'
+        '<origin xyz="0 0 0.3"/></joint>\n  <link name="imu"><inertial><mass value="0"/>'
+        '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>\n'
+        "  <!-- left leg -->",
+    )
+    biped = load_biped(_write(tmp_path, "massless", text))
+    rabbit = load_biped()
+    assert biped.total_mass == rabbit.total_mass
+    tibia = biped.model.inertias[biped.legs[0].knee_joint]
+    ref = rabbit.model.inertias[rabbit.legs[0].knee_joint]
+    assert tibia.mass == ref.mass
+    np.testing.assert_allclose(tibia.inertia, ref.inertia, atol=1e-6)
+    assert biped.model.existFrame("imu")
+
+
+@pytest.mark.parametrize("joint_type", ["floating", "planar", "fixed"])
+def test_a_floating_base_is_replaced_by_the_planar_one(tmp_path, joint_type) -> None:
+    text = _rabbit().replace(
+        '<robot name="rabbit">',
+        f'<robot name="rabbit">\n  <link name="world"/>\n  <joint name="base" type="{joint_type}">'
+        '<parent link="world"/><child link="torso"/></joint>',
+    )
+    biped = load_biped(_write(tmp_path, f"world_{joint_type}", text))
+    _structure(biped)
+    assert biped.torso_name == "torso"
+    assert biped.dropped == (f"link 'world' and its {joint_type} joint 'base'",)
+    _same_dynamics(biped, load_biped())
+    # the viewer reads the visuals of the text the model was built from
+    from rabbit_pin.viewer.geometry import visual_model
+
+    assert visual_model(biped).ngeoms == 7
+
+
+# --- a Pinocchio model given in code -----------------------------------------------------
+
+
+@pytest.mark.parametrize("root", ["fixed", "free-flyer", "planar"])
+def test_a_pinocchio_model_is_accepted(root) -> None:
+    from rabbit_pin.model import _planar_root
+
+    text = _rabbit()
+    joint = {"fixed": None, "free-flyer": pin.JointModelFreeFlyer(), "planar": _planar_root()}
+    model = pin.buildModelFromXML(text) if joint[root] is None else pin.buildModelFromXML(
+        text, joint[root]
+    )
+    geometry = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL)
+    before = model_sha256(model)
+    biped = load_biped(model, geometry=geometry)
+    _structure(biped)
+    _same_dynamics(biped, load_biped())
+    assert model_sha256(model) == before, "the caller's model is not changed"
+    assert biped.urdf_sha256 == before and biped.urdf == Path("<pinocchio model rabbit>")
+    assert biped.geometry is not None and biped.geometry.ngeoms == 7
+    assert (root == "free-flyer") == bool(biped.dropped)
+    if root != "planar":
+        assert biped.model.names[1] == PLANAR_BASE
+    from rabbit_pin.viewer.geometry import visual_model
+
+    assert [o.parentJoint for o in visual_model(biped).geometryObjects] == [1, 2, 3, 3, 4, 5, 5]
+
+
+def test_a_reduced_bolt_model_is_accepted() -> None:
+    """What the issue reported as a raw TypeError: load_biped(<reduced pin.Model>)."""
+    full = pin.buildModelFromUrdf(str(example_robot_data_file(BOLT)), pin.JointModelFreeFlyer())
+    ids = [full.getJointId(n) for n in BOLT_LOCKS]
+    reduced = pin.buildReducedModel(full, ids, pin.neutral(full))
+    biped = load_biped(reduced)
+    _structure(biped)
+    _same_dynamics(biped, load_robot("bolt"))
+    # and locking in the loader is the same
+    _same_dynamics(load_biped(full, locked=BOLT_LOCKS), biped)
+
+
+def test_wrong_inputs_are_typed_errors() -> None:
+    with pytest.raises(ParameterTypeError, match="path .* or a pinocchio.Model, got int"):
+        load_biped(3)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="geometry.*goes with a pinocchio.Model"):
+        load_biped(urdf_path(), geometry=pin.GeometryModel())
+    with pytest.raises(ParameterTypeError, match="geometry"):
+        load_biped(pin.buildModelFromXML(_rabbit()), geometry="visuals")  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="package_dirs.*existing folder"):
+        load_biped(urdf_path(), package_dirs=["/no/such/folder"])
+    weird = pin.buildModelFromXML(_rabbit())
+    weird.gravity = pin.Motion(np.array([0.0, 0.0, -1.62, 0.0, 0.0, 0.0]))
+    with pytest.raises(NotAPlanarBipedError, match="gravity"):
+        load_biped(weird)
+
+
+def test_a_model_without_mass_is_refused() -> None:
+    model = pin.buildModelFromXML(_rabbit())
+    model.inertias[model.getJointId("left_knee")] = pin.Inertia.Zero()
+    with pytest.raises(InertialParameterError, match="left_tibia.*mass 0"):
+        load_biped(model)
+
+
+# --- named robots -------------------------------------------------------------------------
+
+
+def test_named_robots() -> None:
+    assert {"rabbit", "heron", "bolt", "westervelt_example"} <= set(robots())
+    assert load_robot("rabbit").urdf == urdf_path()
+    assert load_robot("westervelt_example").name == "westervelt_example"
+    heron = load_robot("heron")
+    assert heron.total_mass == pytest.approx(26.0)
+    assert heron.leg_length == pytest.approx(0.95)
+    with pytest.raises(ParameterError, match="no such robot.*rabbit, heron, bolt"):
+        load_robot("atlas")
+    sha = load_robot("bolt").urdf_sha256
+    spec = robot_with_sha256(sha)
+    assert spec is not None and spec.name == "bolt"
+    assert robot_with_sha256("0" * 64) is None
+
+
+def test_a_named_robot_takes_extra_options() -> None:
+    bolt = load_robot("bolt", feet=("FR_FOOT", "FL_FOOT"))
+    assert [leg.foot_frame_name for leg in bolt.legs] == ["FL_FOOT", "FR_FOOT"]
+    with pytest.raises(ParameterError, match="outside the joint's range"):
+        load_robot("bolt", locked={"FL_HAA": 11.0})
+
+
+def test_a_missing_example_robot_data_is_a_urdf_error(monkeypatch) -> None:
+    import rabbit_pin.resources as res
+
+    monkeypatch.setattr(res, "example_robot_data_share", lambda: None)
+    with pytest.raises(URDFError, match="example-robot-data is not installed"):
+        res.example_robot_data_file(BOLT)
+
+
+def test_heron_documents_its_numbers() -> None:
+    """The table in urdf/heron.urdf is the model's, and the knees cannot hyperextend."""
+    heron = load_robot("heron")
+    text = urdf_path("heron.urdf").read_text(encoding="utf-8")
+    from rabbit_pin.info import body_infos
+
+    bodies = {b.name: b for b in body_infos(heron)}
+    for name, mass, length, com, inertia in (
+        ("torso", 14.0, 0.55, 0.1604, 0.398),
+        ("thigh", 4.0, 0.50, 0.1438, 0.0615),
+        ("shank", 2.0, 0.45, 0.2250, 0.0589),
+    ):
+        assert f"| {name:<5} | {mass:<7} | {length:<8.2f} | {com:.4f}" in text, name
+        body = bodies["torso" if name == "torso" else f"left_{name}"]
+        assert body.mass == mass and body.inertia_yy == pytest.approx(inertia)
+        assert abs(body.com[1]) == pytest.approx(com)
+    m = heron.model
+    for leg in heron.legs:
+        assert m.lowerPositionLimit[m.joints[leg.knee_joint].idx_q] == 0.0
+        assert leg.hip_effort_limit == leg.knee_effort_limit == 150.0
