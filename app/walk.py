@@ -286,7 +286,7 @@ def format_table(summary: dict[str, Any]) -> str:
     if source.get("base") == "derived":
         how = (
             f"derived from the leg length {source['leg_length']:.3f} m "
-            f"({len(source['derived'])} fields scaled from the paper's gait{given})"
+            f"(the paper's gait at this size: {len(source['derived'])} fields derived{given})"
         )
     elif source.get("base") == "paper":
         how = f"the paper's values ({given[2:] or 'as printed'})"

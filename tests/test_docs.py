@@ -65,3 +65,24 @@ def test_the_quoted_absolute_angle_coefficient_is_the_codes(biped) -> None:
         quoted = re.findall(r"a' = (\d+\.\d+) s⁻²", text)
         assert quoted == [f"{a_abs:.3f}"], (page, quoted)
         assert "6.54" not in text
+
+
+def test_the_robots_page_quotes_the_codes_torso_models() -> None:
+    """docs/robots.md: a, a' and the masses of RABBIT, Bolt and HERON are the model's."""
+    from rabbit_pin.robots import load_robot
+
+    text = (REPO / "docs" / "robots.md").read_text(encoding="utf-8")
+    e = np.array([1.0, 1.0, 0.0, 0.0])
+    quoted = {
+        "rabbit": ("| `a` (relative angles) [1/s²] | {a:.2f} |", "| `a'` (absolute hip angles, "
+                   "eq. 19) [1/s²] | {ap:.3f} |"),
+        "bolt": ("| {a:.2f} |\n| `a l / g`", "| {ap:.3f} |\n| `a' l / g`"),
+        "heron": ("`a` = {a:.3f} 1/s²", "`a'` = {ap:.3f} 1/s²"),
+    }
+    for name, patterns in quoted.items():
+        biped = load_robot(name)
+        lin = linearize_torso(BipedDynamics(biped))
+        a_abs = (lin.a + lin.L0 @ e) / (1.0 + lin.L2 @ e)
+        for pattern in patterns:
+            assert pattern.format(a=lin.a, ap=a_abs) in text, (name, pattern)
+    assert "1.254 kg in all" in text and f"{load_robot('bolt').total_mass:.3f}" == "1.254"

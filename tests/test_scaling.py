@@ -129,7 +129,8 @@ def test_info_and_the_summary_say_what_was_derived(capsys, tmp_path) -> None:
     assert main(["walk", "--robot", "bolt", "--steps", "1", "--speed", "0.09", "--json",
                  str(js)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("gait derived from the leg length 0.400 m (12 fields scaled")
+    assert out.startswith("gait derived from the leg length 0.400 m (the paper's gait at this "
+                          "size: 12 fields derived; given: speed)")
     source = json.loads(js.read_text())["gait"]["source"]
     assert source["base"] == "derived" and source["given"] == ["speed"]
     assert "step_time" in source["derived"] and "speed" not in source["derived"]
