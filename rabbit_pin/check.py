@@ -16,7 +16,8 @@ the gait derived from the robot's size (:func:`~rabbit_pin.scaling.derive_gait`)
 whether its final-state problem (52) is feasible
 (:func:`~rabbit_pin.final_state.solve_final_state`), with the binding condition if not.
 
-The robot is *usable* when it loads and the final state of its derived gait exists.
+The robot is *usable* when it loads and the final state of its derived gait exists (or
+of the paper's literal gait, with ``paper=True``).
 """
 
 from __future__ import annotations
@@ -116,6 +117,7 @@ def check_robot(
     locked: Mapping[str, float] | None = None,
     feet: Sequence[str] | None = None,
     package_dirs: Sequence[str | Path] = (),
+    paper: bool = False,
 ) -> RobotCheck:
     """Check that a description is a usable planar biped, and say exactly why not.
 
@@ -128,6 +130,8 @@ def check_robot(
         ``locked`` / ``feet`` add to or replace them.
     locked, feet, package_dirs
         As for :func:`~rabbit_pin.model.load_biped`.
+    paper
+        Check the paper's literal gait instead of the one derived from the robot's size.
 
     Returns
     -------
@@ -167,12 +171,13 @@ def check_robot(
         return RobotCheck(source, inspection, None, str(exc), type(exc).__name__)
     dyn = BipedDynamics(biped)
     lm = linearize_torso(dyn)
-    gait = derive_gait(biped)
+    gait = derive_gait(biped, paper=paper)
     try:
         fs = solve_final_state(dyn, gait.gait, lm)
     except (InfeasibleGaitError, NoSolutionFound) as exc:
         return RobotCheck(
-            source, inspection, biped, f"its derived gait has no final state: {exc}",
+            source, inspection, biped, f"its {'paper' if paper else 'derived'} gait has no "
+            f"final state: {exc}",
             type(exc).__name__, lm, gait,
         )
     return RobotCheck(source, inspection, biped, None, None, lm, gait, fs)

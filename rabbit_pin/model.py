@@ -1092,8 +1092,8 @@ def load_biped(
     elif urdf is None or isinstance(urdf, (str, os.PathLike)):
         if geometry is not None:
             raise ParameterError(
-                "geometry", geometry, "goes with a pinocchio.Model; a URDF's own <visual> "
-                "elements are read"
+                "geometry", type(geometry).__name__, "goes with a pinocchio.Model; a URDF's "
+                "own <visual> elements are read"
             )
         source = _urdf_source(urdf)
     else:

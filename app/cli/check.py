@@ -9,12 +9,21 @@ from ._base import EXIT_ERROR, Subcommand, add_robot_arguments, robot_options
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser, positional=True)
+    parser.add_argument(
+        "--gait",
+        choices=("derived", "paper"),
+        default="derived",
+        help="the gait whose final state is checked: derived from the robot's size "
+        "(default) or the paper's literal values",
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
     from rabbit_pin.check import check_robot, format_check
 
-    report = check_robot(args.urdf, robot=args.robot, **robot_options(args))
+    report = check_robot(
+        args.urdf, robot=args.robot, paper=args.gait == "paper", **robot_options(args)
+    )
     print(format_check(report))
     return 0 if report.usable else EXIT_ERROR
 
