@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .dynamics import BipedDynamics
-from .exceptions import InfeasibleGaitError, NoSolutionFound, RabbitPinError
+from .exceptions import InfeasibleGaitError, NoSolutionFound, ParameterError, RabbitPinError
 from .final_state import FinalState, solve_final_state
 from .info import format_gait, format_info
 from .linear_model import TorsoLinearModel, linearize_torso
@@ -144,8 +144,6 @@ def check_robot(
     ParameterError
         ``urdf`` and ``robot`` both given, or an unknown robot.
     """
-    from .exceptions import ParameterError
-
     if robot is not None:
         if urdf is not None:
             raise ParameterError("robot", robot, "give a URDF or a robot name, not both")

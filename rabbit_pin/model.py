@@ -825,6 +825,19 @@ def _check_conditioning(model: pin.Model) -> None:
         )
 
 
+def urdf_file_sha256(path: str | os.PathLike[str]) -> str | None:
+    """SHA-256 (hex) of a URDF file's bytes, as :attr:`Biped.urdf_sha256` records it.
+
+    ``None`` if the file is missing, unreadable or larger than :data:`MAX_URDF_BYTES`.
+    """
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_URDF_BYTES + 1)
+    except OSError:
+        return None
+    return hashlib.sha256(data).hexdigest() if len(data) <= MAX_URDF_BYTES else None
+
+
 def read_urdf(urdf: str | os.PathLike[str]) -> Any:
     """Read a URDF with the loader's safety checks and parse it with yourdfpy.
 

@@ -22,13 +22,12 @@ Every other URDF shipped with rabbit-pin is a robot too, by its file name withou
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from .exceptions import ParameterError, RabbitPinError
-from .model import MAX_URDF_BYTES, Biped, load_biped
+from .model import Biped, load_biped, urdf_file_sha256
 from .resources import example_robot_data_file, shipped_urdfs, urdf_path
 
 
@@ -150,10 +149,9 @@ def robot_with_sha256(sha256: str) -> RobotSpec | None:
     """The named robot whose URDF file has this SHA-256 (what walk records carry), if any."""
     for spec in robots().values():
         try:
-            with open(spec.urdf(), "rb") as f:
-                data = f.read(MAX_URDF_BYTES + 1)
-        except (OSError, RabbitPinError):  # an uninstalled package, an unreadable file
+            path = spec.urdf()
+        except RabbitPinError:  # an uninstalled package
             continue
-        if hashlib.sha256(data).hexdigest() == sha256:
+        if urdf_file_sha256(path) == sha256:
             return spec
     return None
