@@ -473,7 +473,7 @@ class _Run:
             event = events.events[i]
             if event.terminal:
                 return t_e, i
-            if event.name == "torque-limit":
+            if i == events.index["torque-limit"]:
                 step.saturated = True
             elif g_new[i] < g_old[i]:  # torque-at-limit: into the band at the limit
                 step.enter_limit(t_e)
