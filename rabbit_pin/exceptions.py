@@ -219,5 +219,9 @@ class RobotMismatchError(ResultFileError):
         super().__init__(reason)
 
 
+class ClusterError(RabbitPinError):
+    """A compute cluster for a sweep could not be reached or started (``--dask ADDRESS``)."""
+
+
 class ViewerError(RabbitPinError):
     """The Meshcat viewer could not be started or an export could not be written."""

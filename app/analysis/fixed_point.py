@@ -443,3 +443,19 @@ def analyze_gait(
         evaluations=step_map.evaluations,
         noise=floor,
     )
+
+
+def periodic_state(
+    biped: Biped, gait: GaitParameters, options: SimulationOptions
+) -> tuple[np.ndarray, int, StepOutcome]:
+    """The fixed point alone (no eigenvalues): ``Z*``, its stance leg and ``P(Z*)``.
+
+    Raises
+    ------
+    InfeasibleGaitError
+        No periodic gait is found.
+    """
+    z0, stance = first_guess(biped, gait)
+    step_map = StepMap(biped, gait, options, stance=stance)
+    z, out, _ = find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)
+    return z, stance, out

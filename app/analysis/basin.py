@@ -1,0 +1,148 @@
+"""The basin of attraction: which perturbed starts converge to the periodic gait.
+
+Each job starts the plant at the fixed point ``Z*`` moved by amounts of two named
+components (:data:`~.manifold.COMPONENTS`; by default ``torso`` × ``torso_rate``, the torso
+alone turned, legs still), projected back onto the post-impact manifold, walks
+``steps`` steps under a fresh controller (started mid-walk, at step index 1), and records
+whether it *converges*: no failure, and the last post-impact state within ``tolerance``
+of ``Z*`` (max norm). The starts are a grid (every pair of the two ranges) or ``samples``
+seeded uniform draws inside the ranges.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.validation import require_int, require_number
+
+from .manifold import COMPONENTS, PostImpactChart
+from .ranges import Range
+from .setup import Setup
+from .stepmap import walk_from
+from .sweep import Sweep
+
+#: Default components and ranges [rad, rad/s].
+DEFAULT_X = ("torso", Range(-0.2, 0.2, 9, "x"))
+DEFAULT_Y = ("torso_rate", Range(-1.5, 1.5, 9, "y"))
+#: Steps walked from each start.
+DEFAULT_STEPS = 8
+#: Distance to ``Z*`` below which a start has converged (max norm) [rad, rad/s].
+DEFAULT_TOLERANCE = 1e-6
+RESULT_COLUMNS = ("converged", "steps_walked", "failure", "failure_step", "distance")
+
+
+@dataclass(frozen=True)
+class BasinContext:
+    """What every basin job needs (picklable)."""
+
+    setup: Setup
+    fixed_point: tuple[float, ...]
+    stance: int
+    components: tuple[str, str]
+    steps: int
+    tolerance: float
+
+
+def run_start(context: BasinContext, params: Mapping[str, Any]) -> dict[str, Any]:
+    """Walk from one perturbed start (a job)."""
+    from rabbit_pin.controller import ChemoriController
+
+    setup = context.setup
+    biped = setup.biped()
+    z_star = np.array(context.fixed_point)
+    chart = PostImpactChart(biped, context.stance, z_star)
+    a, b = context.components
+    z = chart.perturb(z_star, {a: float(params[a]), b: float(params[b])})
+    result = walk_from(biped, ChemoriController(biped, setup.gait), z, context.stance,
+                       context.steps, setup.simulation_options())
+    walked = int(result.touchdowns.shape[0])
+    last = result.steps[-1].z_post_impact if walked else None
+    distance = float(np.max(np.abs(last - z_star))) if last is not None else float("nan")
+    failure = result.failure
+    return {
+        "converged": failure is None and walked == context.steps
+        and distance <= context.tolerance,
+        "steps_walked": walked,
+        "failure": failure.kind if failure is not None else "",
+        "failure_step": failure.step if failure is not None else None,
+        "distance": distance,
+        "message": failure.message if failure is not None else "",
+    }
+
+
+def basin_sweep(
+    setup: Setup,
+    fixed_point: np.ndarray,
+    stance: int,
+    x: tuple[str, Range] = DEFAULT_X,
+    y: tuple[str, Range] = DEFAULT_Y,
+    *,
+    samples: int | None = None,
+    seed: int = 0,
+    steps: int = DEFAULT_STEPS,
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> Sweep:
+    """The basin sweep (module docstring).
+
+    Parameters
+    ----------
+    setup
+        Robot, gait, options.
+    fixed_point, stance
+        ``Z*`` and its stance leg (:func:`~.fixed_point.periodic_state`).
+    x, y
+        The two components and their ranges.
+    samples
+        ``None``: the grid of the two ranges; otherwise this many seeded uniform draws.
+    seed
+        Seed of the draws.
+    steps
+        Steps walked from each start.
+    tolerance
+        Convergence distance [rad, rad/s].
+
+    Raises
+    ------
+    ParameterError
+        Unknown or equal component names, bad counts.
+    """
+    (a, ra), (b, rb) = x, y
+    for name in (a, b):
+        if name not in COMPONENTS:
+            raise ParameterError("component", name, f"must be one of {', '.join(COMPONENTS)}")
+    if a == b:
+        raise ParameterError("components", (a, b), "the two components must differ")
+    steps = require_int(steps, "steps", minimum=1, maximum=200)
+    tolerance = require_number(tolerance, "tolerance", positive=True)
+    if samples is None:
+        grid = [(u, v) for v in rb.values() for u in ra.values()]
+    else:
+        samples = require_int(samples, "samples", minimum=1, maximum=100_000)
+        rng = np.random.default_rng(require_int(seed, "seed", minimum=0))
+        grid = list(zip(rng.uniform(ra.start, ra.stop, samples),
+                        rng.uniform(rb.start, rb.stop, samples), strict=True))
+    jobs = [{"sample": i, a: float(u), b: float(v)} for i, (u, v) in enumerate(grid)]
+    context = BasinContext(setup, tuple(float(c) for c in fixed_point), int(stance), (a, b),
+                           steps, tolerance)
+    definition = {
+        "setup": setup.describe(),
+        "fixed_point": list(context.fixed_point),
+        "x": [a, str(ra)],
+        "y": [b, str(rb)],
+        "samples": samples,
+        "seed": seed if samples is not None else None,
+        "steps": steps,
+        "tolerance": tolerance,
+    }
+    return Sweep("basin", definition, ("sample", a, b), RESULT_COLUMNS, run_start, context,
+                 jobs, seconds_per_job=0.13 * steps)
+
+
+def converged_fraction(rows: list[dict[str, str]]) -> float:
+    """Fraction of the rows whose start converged."""
+    return sum(r["converged"] == "true" for r in rows) / len(rows) if rows else float("nan")
