@@ -373,6 +373,7 @@ def analyze_gait(
     options: SimulationOptions | None = None,
     difference_steps: tuple[float, float] = DIFFERENCE_STEPS,
     initial: np.ndarray | None = None,
+    stance: int = 0,
     noise: bool = False,
     executor: Executor | None = None,
 ) -> GaitAnalysis:
@@ -391,6 +392,8 @@ def analyze_gait(
     initial
         First guess of ``Z*`` (10,); by default the last post-impact state of a walk of
         :data:`WARMUP_STEPS` steps from rest.
+    stance
+        The stance leg of ``initial`` (true index).
     noise
         Also measure the map's noise floor (:func:`noise_floor`) at ``Z*``.
     executor
@@ -414,7 +417,7 @@ def analyze_gait(
     if initial is None:
         z0, stance = first_guess(biped, gait)
     else:
-        z0, stance = np.asarray(initial, dtype=float), 0
+        z0 = np.asarray(initial, dtype=float)
     step_map = StepMap(biped, gait, opts, stance=stance)
     chart = PostImpactChart(biped, stance, z0)
     z, out, residuals = find_fixed_point(step_map, chart, z0, h1, executor=executor)

@@ -1,6 +1,6 @@
 """The ``rabbit-pin`` command line: a thin shell over the application API.
 
-One subcommand per module (``info``, ``walk``, ``view``), each a :class:`Subcommand`
+One subcommand per module (``info``, ``walk``, ``view``, ``analyze``), each a :class:`Subcommand`
 ``(add_arguments, run, help)``; :data:`COMMANDS` is the registry. Imports that are slow or
 optional (Meshcat, matplotlib) belong inside ``run``, so that ``rabbit-pin info`` stays fast
 and works without the extras.
@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 
 from rabbit_pin.exceptions import RabbitPinError
 
-from . import info, view, walk
+from . import analyze, info, view, walk
 from ._base import EXIT_ERROR, EXIT_INTERRUPTED, PROG, Parser, Subcommand
 
 #: The registry: subcommand name -> (add_arguments, run, help).
@@ -26,6 +26,7 @@ COMMANDS: dict[str, Subcommand] = {
     "info": info.COMMAND,
     "walk": walk.COMMAND,
     "view": view.COMMAND,
+    "analyze": analyze.COMMAND,
 }
 
 __all__ = [

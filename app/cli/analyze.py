@@ -1,0 +1,281 @@
+"""``rabbit-pin analyze``: the gait analyses, a thin shell over :mod:`rabbit_pin.app.analysis`.
+
+``analyze gait`` (the fixed point and its eigenvalues), ``basin``, ``mismatch``, ``push``
+and ``speeds``. Every input is checked, and the executor opened (a Dask scheduler must
+answer), before any walk is computed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.gait import GaitParameters
+
+from ._base import Subcommand, add_urdf_argument, writable
+
+DEFAULT_WORKERS = 2
+
+
+def _common(p: argparse.ArgumentParser, sweep: bool = True) -> None:
+    add_urdf_argument(p)
+    d = GaitParameters()
+    p.add_argument("--speed", type=float, default=d.speed, help="mean speed [m/s]")
+    p.add_argument("--step-time", type=float, default=d.step_time, help="t_f [s]")
+    p.add_argument("--sample-time", type=float, default=d.sample_time, help="tau [s]")
+    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                   help=f"local worker processes (default {DEFAULT_WORKERS}; 0: this process)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run on a Dask cluster: 'local' (a LocalCluster of --workers workers) "
+                        "or a scheduler address tcp://HOST:PORT")
+    if sweep:
+        p.add_argument("--table", type=Path, metavar="FILE.csv", default=None,
+                       help="result table, one row per job (default analysis-NAME.csv)")
+        p.add_argument("--png", type=Path, metavar="FILE.png", default=None,
+                       help="figure (default: the table's name with .png)")
+        p.add_argument("--resume", action="store_true",
+                       help="keep the finished rows of the table and run only the others")
+
+
+def _add_arguments(p: argparse.ArgumentParser) -> None:
+    from ..analysis import basin, mismatch, push, speeds
+
+    sub = p.add_subparsers(dest="analysis", metavar="ANALYSIS", required=True)
+    g = sub.add_parser("gait", help="fixed point of the step map, Jacobian, eigenvalues")
+    _common(g, sweep=False)
+    g.add_argument("--difference-steps", type=float, nargs=2, default=(1e-6, 1e-5),
+                   metavar=("H1", "H2"), help="two central-difference steps [rad, rad/s]")
+    g.add_argument("--noise", action="store_true", help="also measure the map's noise floor")
+    g.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
+
+    b = sub.add_parser("basin", help="which perturbed starts converge to the gait")
+    _common(b)
+    b.add_argument("--x", default="torso=-0.2:0.2:9", metavar="NAME=START:STOP:COUNT",
+                   help="first component and its range (default torso=-0.2:0.2:9 [rad])")
+    b.add_argument("--y", default="torso_rate=-1.5:1.5:9", metavar="NAME=START:STOP:COUNT",
+                   help="second component (default torso_rate=-1.5:1.5:9 [rad/s])")
+    b.add_argument("--samples", type=int, default=None,
+                   help="seeded uniform draws in the ranges instead of the grid")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--steps", type=int, default=basin.DEFAULT_STEPS)
+
+    m = sub.add_parser("mismatch", help="nominal controller, perturbed plant")
+    _common(m)
+    m.add_argument("--steps", type=int, default=mismatch.DEFAULT_STEPS)
+    m.add_argument("--damping", type=float, default=mismatch.DEFAULT_DAMPING,
+                   help="viscous joint friction of the joint-damping case [N m s/rad]")
+
+    u = sub.add_parser("push", help="largest impulse on the torso survived, by bisection")
+    _common(u)
+    u.add_argument("--phases", default=str(push.DEFAULT_PHASES),
+                   metavar="START:STOP:COUNT", help="phases of the step (default 0.1:0.9:9)")
+    u.add_argument("--max-impulse", type=float, default=push.DEFAULT_MAX_IMPULSE,
+                   help="upper end of the bisection [N s]")
+    u.add_argument("--tolerance", type=float, default=push.DEFAULT_TOLERANCE,
+                   help="resolution of the bisection [N s]")
+    u.add_argument("--steps-after", type=int, default=push.DEFAULT_STEPS_AFTER)
+
+    s = sub.add_parser("speeds", help="map of speed x step time")
+    _common(s)
+    s.add_argument("--speeds", default="0.05:0.4:8", metavar="START:STOP:COUNT")
+    s.add_argument("--step-times", default="0.6:1.6:6", metavar="START:STOP:COUNT")
+    s.add_argument("--steps", type=int, default=speeds.DEFAULT_STEPS)
+    s.add_argument("--eigenvalues", action="store_true",
+                   help="also the spectral radius of every cell that walks (slow)")
+    p.set_defaults(_analysis_run={"gait": _gait, "basin": _basin, "mismatch": _mismatch,
+                                  "push": _push, "speeds": _speeds})
+
+
+# --- shared -------------------------------------------------------------------------------
+def _setup(args: argparse.Namespace) -> Any:
+    from ..analysis.setup import Setup
+
+    gait = GaitParameters(speed=args.speed, step_time=args.step_time,
+                          sample_time=args.sample_time)
+    setup = Setup(str(args.urdf.expanduser().resolve()) if args.urdf else None, gait)
+    setup.biped()  # a bad URDF is reported before any work
+    return setup
+
+
+def _outputs(args: argparse.Namespace) -> tuple[Path, Path]:
+    table = args.table or Path(f"analysis-{args.analysis}.csv")
+    png = args.png or table.with_suffix(".png")
+    writable(table, "table")
+    writable(png, "figure")
+    return table, png
+
+
+def _check_executor(args: argparse.Namespace) -> None:
+    from ..analysis.executors import check_dask_address, check_workers
+
+    check_workers(args.workers)
+    if args.dask is not None:
+        check_dask_address(args.dask)
+
+
+def _sweep(args: argparse.Namespace, make: Any, table: Path) -> Any:
+    """Open the executor, build the sweep (``make()``, may compute the fixed point), run it."""
+    from ..analysis.executors import open_executor
+    from ..analysis.sweep import run_sweep
+
+    with open_executor(args.workers, args.dask) as executor:
+        sweep = make()
+        try:
+            report = run_sweep(sweep, table, executor, resume=args.resume)
+        except KeyboardInterrupt:
+            print(f"{table}: the finished rows are kept; run again with --resume to finish",
+                  file=sys.stderr)
+            raise
+    print(f"{report.ran} jobs run, {report.skipped} taken from the table; wrote {table}")
+    return sweep, report
+
+
+def _fixed_point(setup: Any) -> tuple[Any, int, Any]:
+    from ..analysis.fixed_point import periodic_state
+
+    return periodic_state(setup.biped(), setup.gait, setup.simulation_options())
+
+
+def _print_rows(rows: list[dict[str, str]], columns: tuple[str, ...]) -> None:
+    def cell(text: str) -> str:
+        try:
+            return f"{float(text):.4g}"
+        except ValueError:
+            return text
+
+    table = [list(columns)] + [[cell(r.get(c, "")) for c in columns] for r in rows]
+    widths = [max(len(row[i]) for row in table) for i in range(len(columns))]
+    for row in table:
+        print("  ".join(t.rjust(w) for t, w in zip(row, widths, strict=True)))
+
+
+# --- the analyses -------------------------------------------------------------------------
+def _gait(args: argparse.Namespace) -> int:
+    from ..analysis.executors import open_executor
+    from ..analysis.fixed_point import analyze_gait
+
+    _check_executor(args)
+    if args.json is not None:
+        writable(args.json, "JSON")
+    setup = _setup(args)
+    biped = setup.biped()
+    with open_executor(args.workers, args.dask) as executor:
+        a = analyze_gait(biped, setup.gait, difference_steps=tuple(args.difference_steps),
+                         noise=args.noise, executor=executor)
+    print(f"fixed point Z* = {' '.join(f'{x:.9g}' for x in a.fixed_point)}")
+    print(f"residual |P(Z*) - Z*| = {a.residual:.3e}   step time {a.step_time:.6f} s   "
+          f"mean speed {a.mean_speed:.6f} m/s")
+    print(f"post-impact manifold: dimension {a.manifold_dimension} (rank of the impact map "
+          f"on the guard; chart solves Z[{a.chart_dependent}])")
+    h1, h2 = a.difference_steps
+    print(f"eigenvalues of DP (h = {h1:g} | h = {h2:g}):")
+    for e1, e2 in zip(*a.eigenvalues, strict=True):
+        print(f"  {e1.real:+.6e} {e1.imag:+.6e}j   |λ| = {abs(e1):.6e}   |  "
+              f"{e2.real:+.6e} {e2.imag:+.6e}j")
+    print(f"largest eigenvalue change between the steps: {a.eigenvalue_change:.2e}")
+    if a.noise is not None:
+        print(f"noise floor of the step map: {a.noise.floor:.2e}")
+    verdict = "stable" if a.stable else "UNSTABLE"
+    print(f"spectral radius {a.spectral_radius:.6e}: {verdict}")
+    if args.json is not None:
+        try:
+            args.json.write_text(json.dumps(a.to_dict(), indent=2) + "\n")
+        except OSError as exc:
+            raise ResultFileError(f"cannot write {str(args.json)!r}: {exc}") from None
+    return 0
+
+
+def _basin(args: argparse.Namespace) -> int:
+    from ..analysis.basin import basin_sweep, converged_fraction
+    from ..analysis.manifold import component_direction
+    from ..analysis.plots import basin_png
+    from ..analysis.ranges import parse_named_range
+
+    _check_executor(args)
+    x, y = parse_named_range(args.x, "--x"), parse_named_range(args.y, "--y")
+    for name, _ in (x, y):
+        component_direction(name)  # an unknown name is reported before any work
+    setup = _setup(args)
+    table, png = _outputs(args)
+
+    def make() -> Any:
+        z, stance, _ = _fixed_point(setup)
+        return basin_sweep(setup, z, stance, x, y, samples=args.samples, seed=args.seed,
+                           steps=args.steps)
+
+    _, report = _sweep(args, make, table)
+    fraction = converged_fraction(report.rows)
+    kinds: dict[str, int] = {}
+    for r in report.rows:
+        if r["converged"] != "true":
+            kinds[r["failure"] or r["status"]] = kinds.get(r["failure"] or r["status"], 0) + 1
+    print(f"converged: {fraction:.3f} of {len(report.rows)} starts; not: "
+          + (", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) or "none"))
+    print(f"wrote {basin_png(report.rows, x[0], y[0], png)}")
+    return 0
+
+
+def _mismatch(args: argparse.Namespace) -> int:
+    from ..analysis.mismatch import default_cases, mismatch_sweep
+
+    _check_executor(args)
+    setup = _setup(args)
+    table, _ = _outputs(args)
+    cases = default_cases(args.damping)
+    _, report = _sweep(args, lambda: mismatch_sweep(setup, cases, args.steps), table)
+    _print_rows(report.rows, ("case", "status", "walks", "steps_walked", "failure",
+                              "failure_step", "mean_speed", "max_abs_torque"))
+    return 0
+
+
+def _push(args: argparse.Namespace) -> int:
+    from ..analysis.plots import push_png
+    from ..analysis.push import push_sweep
+    from ..analysis.ranges import parse_range
+
+    _check_executor(args)
+    phases = parse_range(args.phases, "--phases")
+    setup = _setup(args)
+    table, png = _outputs(args)
+
+    def make() -> Any:
+        z, stance, out = _fixed_point(setup)
+        return push_sweep(setup, z, stance, out.duration, phases, max_impulse=args.max_impulse,
+                          tolerance=args.tolerance, steps_after=args.steps_after)
+
+    _, report = _sweep(args, make, table)
+    _print_rows(report.rows, ("phase", "direction", "phase_used", "largest_survived",
+                              "smallest_failed", "failure"))
+    print(f"wrote {push_png(report.rows, png)}")
+    return 0
+
+
+def _speeds(args: argparse.Namespace) -> int:
+    from ..analysis.plots import speeds_png
+    from ..analysis.ranges import parse_range
+    from ..analysis.speeds import speeds_sweep
+
+    _check_executor(args)
+    speeds = parse_range(args.speeds, "--speeds")
+    times = parse_range(args.step_times, "--step-times")
+    setup = _setup(args)
+    table, png = _outputs(args)
+    sweep = speeds_sweep(setup, speeds, times, steps=args.steps, eigenvalues=args.eigenvalues)
+    _, report = _sweep(args, lambda: sweep, table)
+    _print_rows(report.rows, ("speed", "step_time", "walks", "failure", "mean_speed",
+                              "max_abs_torque", "max_friction_ratio", "cost_of_transport",
+                              "spectral_radius"))
+    print(f"wrote {speeds_png(report.rows, png)}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    return int(args._analysis_run[args.analysis](args))
+
+
+COMMAND = Subcommand(_add_arguments, _run, "gait analyses: fixed point, basin, mismatch, "
+                     "pushes, speed maps")
