@@ -55,8 +55,13 @@ class Range:
         object.__setattr__(self, "count", count)
 
     def values(self) -> np.ndarray:
-        """The values, ``linspace(start, stop, count)``."""
-        return np.linspace(self.start, self.stop, self.count)
+        """The values, ``linspace(start, stop, count)`` rounded to 12 significant digits.
+
+        The rounding makes ``0.1`` of ``-0.2:0.2:5`` the float ``0.1`` (not
+        ``0.10000000000000003``), so that the tables' keys read as written.
+        """
+        return np.array([float(f"{x:.12g}") for x in np.linspace(self.start, self.stop,
+                                                                 self.count)])
 
     def __str__(self) -> str:
         return f"{self.start!r}:{self.stop!r}:{self.count}"

@@ -39,8 +39,8 @@ def format_value(value: Any) -> str:
         return ""
     if isinstance(value, bool):
         return "true" if value else "false"
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else repr(value)
+    if isinstance(value, float):  # NumPy's float64 too
+        return "nan" if math.isnan(value) else repr(float(value))
     if hasattr(value, "item") and not isinstance(value, str):  # NumPy scalars
         return format_value(value.item())
     return str(value)

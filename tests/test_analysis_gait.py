@@ -1,0 +1,76 @@
+"""The periodic gait of the default RABBIT controller: fixed point, eigenvalues, the map."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rabbit_pin.app import simulation_options, walk
+from rabbit_pin.app.analysis import (
+    MidWalkController,
+    PostImpactChart,
+    StepMap,
+    analyze_gait,
+    find_fixed_point,
+)
+from rabbit_pin.controller import ChemoriController
+from rabbit_pin.gait import GaitParameters
+from rabbit_pin.sim import pinned_initial_state, simulate
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def gait_walk(biped):
+    return walk(biped, GaitParameters(), steps=6)
+
+
+@pytest.fixture(scope="module")
+def analysis(biped, gait_walk):
+    last = gait_walk.result.steps[-1]
+    return analyze_gait(biped, initial=last.z_post_impact, stance=1 - last.stance_leg)
+
+
+def test_a_step_from_mid_walk_reproduces_the_walk_only_at_step_index_one(biped, gait_walk):
+    gait = GaitParameters()
+    step = gait_walk.result.steps[3]
+    errors = {}
+    for first in (0, 1):
+        ctrl = MidWalkController(ChemoriController(biped, gait), first_step=first)
+        q0, v0 = pinned_initial_state(biped, step.z_post_impact_start, step.stance_leg)
+        r = simulate(biped, ctrl, q0, v0, step.stance_leg, 3.0, simulation_options(gait),
+                     max_steps=1)
+        errors[first] = np.max(np.abs(r.steps[0].z_post_impact - step.z_post_impact))
+    assert errors[1] <= 1e-9
+    assert errors[0] > 1e-5  # step 0 is a start from rest (its first input against zero)
+
+
+def test_the_fixed_point_reproduces_itself(analysis):
+    assert analysis.residual <= 1e-9
+    assert analysis.manifold_dimension == 9
+    assert analysis.step_time == pytest.approx(1.2, abs=2e-3)
+    assert analysis.mean_speed == pytest.approx(0.132, abs=1e-3)
+
+
+def test_eigenvalues_do_not_depend_on_the_difference_step(analysis):
+    h1, h2 = analysis.difference_steps
+    assert h2 == 10 * h1
+    assert analysis.eigenvalue_change <= 1e-3
+    assert analysis.spectral_radius < 1.0
+    assert analysis.eigenvalues[0].shape == (9,)
+    doc = analysis.to_dict()
+    for key in ("fixed_point", "residual", "eigenvalues", "spectral_radius", "step_time",
+                "mean_speed"):
+        assert key in doc
+    assert doc["spectral_radius"] == max(np.hypot(e["real"], e["imag"])
+                                         for e in doc["eigenvalues"])
+
+
+def test_newton_converges_from_a_step_of_the_transient(biped, gait_walk, analysis):
+    gait = GaitParameters()
+    early = gait_walk.result.steps[1]
+    z0, stance = early.z_post_impact, 1 - early.stance_leg
+    step_map = StepMap(biped, gait, simulation_options(gait), stance=stance)
+    z, out, residuals = find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)
+    assert residuals[0] > 1e-6 and residuals[-1] <= 1e-11
+    assert np.max(np.abs(z - analysis.fixed_point)) <= 1e-9

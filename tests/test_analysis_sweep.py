@@ -1,0 +1,143 @@
+"""Sweeps: bit-identical results on a local pool and on Dask, Ctrl-C and --resume, bad input."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from bounded import run_cli
+
+from rabbit_pin.app.analysis import (
+    Case,
+    InlineExecutor,
+    Setup,
+    mismatch_sweep,
+    open_executor,
+    read_table,
+    run_sweep,
+)
+from rabbit_pin.exceptions import ClusterError
+
+#: A small real sweep: three plants, two steps each (about 1 s of work).
+CASES = (Case("nominal", 0.0), Case("torso-mass", 0.2), Case("inertia", -0.2))
+
+
+def _sweep():
+    return mismatch_sweep(Setup(), CASES, steps=2)
+
+
+def _sorted_text(path: Path) -> list[str]:
+    header, *rows = path.read_text().splitlines()
+    return [header, *sorted(rows)]
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_local_pool_table_bit_for_bit(tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    with open_executor(workers=1) as ex:
+        local = run_sweep(_sweep(), tmp_path / "local.csv", ex, progress=False)
+    with open_executor(workers=1, dask="local") as ex:
+        dask = run_sweep(_sweep(), tmp_path / "dask.csv", ex, progress=False)
+    inline = run_sweep(_sweep(), tmp_path / "inline.csv", InlineExecutor(), progress=False)
+    assert local.ran == dask.ran == 3
+    assert local.rows == dask.rows == inline.rows
+    assert _sorted_text(tmp_path / "local.csv") == _sorted_text(tmp_path / "dask.csv")
+    assert all(r["walks"] == "true" for r in local.rows)
+
+
+def test_resume_skips_the_finished_jobs(tmp_path: Path) -> None:
+    table = tmp_path / "t.csv"
+    sweep = _sweep()
+    first = run_sweep(sweep, table, InlineExecutor(), progress=False)
+    again = run_sweep(sweep, table, InlineExecutor(), resume=True, progress=False)
+    assert (first.ran, again.ran, again.skipped) == (3, 0, 3)
+    assert again.rows == first.rows
+
+
+def _child_with_sigint(args: list[str], cwd: Path) -> subprocess.Popen[bytes]:
+    def default_sigint() -> None:  # a shell without job control may start us ignoring it
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "rabbit_pin.app.cli", *args], cwd=cwd,
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        preexec_fn=default_sigint,
+    )
+
+
+@pytest.mark.slow
+def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> None:
+    table = tmp_path / "m.csv"
+    args = ["analyze", "mismatch", "--steps", "2", "--workers", "1", "--table", str(table)]
+    child = _child_with_sigint(args, tmp_path)
+    deadline = time.monotonic() + 90
+    try:
+        while time.monotonic() < deadline:  # wait for two finished rows
+            if table.exists() and len(table.read_text().splitlines()) >= 3:
+                break
+            assert child.poll() is None, child.communicate()
+            time.sleep(0.05)
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+    assert child.returncode == 130, err.decode()[-2000:]
+    assert b"--resume" in err and b"Traceback" not in err
+    partial = read_table(table)
+    assert 2 <= len(partial) < 13
+    before = table.read_text()
+    done = subprocess.run(
+        [sys.executable, "-m", "rabbit_pin.app.cli", *args, "--resume"], cwd=tmp_path,
+        capture_output=True, timeout=90, stdin=subprocess.DEVNULL,
+    )
+    assert done.returncode == 0, done.stderr.decode()[-2000:]
+    out = done.stdout.decode()
+    assert f"{13 - len(partial)} jobs run, {len(partial)} taken from the table" in out
+    after = table.read_text()
+    assert after.startswith(before)  # the finished rows are kept as they were
+    rows = read_table(table)
+    assert len(rows) == 13 and len({r["case"] for r in rows}) == 13
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["speeds", "--speeds", "0.1:0.2:0"], "empty"),
+        (["speeds", "--step-times", "1.6:0.6:6"], "inverted"),
+        (["push", "--phases", "0.9:0.1:9"], "inverted"),
+        (["basin", "--x", "torso=0.2:-0.2:5"], "inverted"),
+        (["basin", "--x", "elbow=-1:1:3"], "component"),
+        (["speeds", "--step-times", "0.61:0.61:1"], "integer"),
+        (["mismatch", "--dask", "tcp://127.0.0.1:99999"], "scheduler address"),
+        (["mismatch", "--dask", "not an address"], "scheduler address"),
+        (["mismatch", "--workers", "-1"], "workers"),
+        (["gait", "--difference-steps", "0", "1e-5"], "difference_steps"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: list[str], pattern: str) -> None:
+    run_cli("analyze", *args, "--table" if args[0] != "gait" else "--json",
+            str(tmp_path / "t.out"), cwd=tmp_path, timeout=10).assert_one_error_line(pattern)
+
+
+def test_an_unreachable_scheduler_is_an_error_within_ten_seconds(tmp_path: Path) -> None:
+    pytest.importorskip("dask.distributed")
+    import socket
+
+    with socket.socket() as s:  # a port that nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    r = run_cli("analyze", "mismatch", "--dask", f"tcp://127.0.0.1:{port}", "--table",
+                str(tmp_path / "t.csv"), cwd=tmp_path, timeout=15)
+    assert r.seconds < 10 and not r.timed_out
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and "no Dask scheduler" in lines[0], r.stderr[-2000:]
+    with pytest.raises(ClusterError), open_executor(dask=f"127.0.0.1:{port}"):
+        pass
+    assert os.path.exists(tmp_path)
