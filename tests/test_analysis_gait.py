@@ -54,7 +54,7 @@ def test_the_fixed_point_reproduces_itself(analysis):
 
 def test_eigenvalues_do_not_depend_on_the_difference_step(analysis):
     h1, h2 = analysis.difference_steps
-    assert h2 == 10 * h1
+    assert h2 == pytest.approx(10 * h1)
     assert analysis.eigenvalue_change <= 1e-3
     assert analysis.spectral_radius < 1.0
     assert analysis.eigenvalues[0].shape == (9,)

@@ -1,5 +1,6 @@
-"""Gait analysis: the periodic gait and its eigenvalues, the basin, model mismatch, pushes
-and speed maps, as sweeps on a local process pool or a Dask cluster.
+"""Gait analysis: the periodic gait, basin, mismatch, pushes and speed maps, as sweeps.
+
+The sweeps run on a local process pool or a Dask cluster.
 
 The Python API (the command line ``rabbit-pin analyze`` is a thin shell over it)::
 

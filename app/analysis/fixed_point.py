@@ -330,7 +330,9 @@ def find_fixed_point(
         out = step_map(z)
         if out.z is None:
             kind = out.failure.kind if out.failure is not None else "no touchdown"
-            raise InfeasibleGaitError("a periodic gait", f"a step from a Newton iterate fails ({kind})")
+            raise InfeasibleGaitError(
+                "a periodic gait", f"a step from a Newton iterate fails ({kind})"
+            )
         F = chart.coordinates(out.z) - chart.coordinates(z)
         residuals.append(_sup(out.z - z))
         if residuals[-1] <= tolerance:
@@ -344,7 +346,9 @@ def find_fixed_point(
     )
 
 
-def first_guess(biped: Biped, gait: GaitParameters, steps: int = WARMUP_STEPS) -> tuple[np.ndarray, int]:
+def first_guess(
+    biped: Biped, gait: GaitParameters, steps: int = WARMUP_STEPS
+) -> tuple[np.ndarray, int]:
     """The last post-impact state of a walk from rest, and its stance leg.
 
     Raises
@@ -412,7 +416,9 @@ def analyze_gait(
     gait = require_gait(gait) if gait is not None else GaitParameters()
     if len(difference_steps) != 2:
         raise ParameterError("difference_steps", difference_steps, "must be two steps")
-    h1, h2 = (require_number(h, "difference_steps", "[rad]", positive=True) for h in difference_steps)
+    h1, h2 = (
+        require_number(h, "difference_steps", "[rad]", positive=True) for h in difference_steps
+    )
     opts = options if options is not None else simulation_options(gait)
     if initial is None:
         z0, stance = first_guess(biped, gait)

@@ -75,8 +75,11 @@ KINDS = ("torso-mass", "torso-com-x", "torso-com-z", "inertia", "leg-length",
 
 
 def default_cases(damping: float = DEFAULT_DAMPING) -> tuple[Case, ...]:
-    """The cases of the issue: ±20 % torso mass, ±2 cm torso COM, ±20 % inertias, ±2 %
-    legs, the nominal plant, the rotor inertia and the joint friction."""
+    """The default cases: the nominal plant and every kind of the module docstring.
+
+    ±20 % torso mass, ±2 cm torso COM, ±20 % inertias, ±2 % legs, the rotor inertia and
+    the joint friction ``damping`` [N·m·s/rad].
+    """
     cases = [Case("nominal", 0.0)]
     for kind, amount in (("torso-mass", 0.2), ("torso-com-x", 0.02), ("torso-com-z", 0.02),
                          ("inertia", 0.2), ("leg-length", 0.02)):
@@ -106,23 +109,23 @@ def perturbed_plant(nominal: Biped, case: Case) -> Biped:
     if kind in ("nominal", "joint-damping"):
         pass
     elif kind == "torso-mass":
-        I = model.inertias[torso]
-        model.inertias[torso] = pin.Inertia(I.mass * (1 + x), I.lever, I.inertia)
+        body = model.inertias[torso]
+        model.inertias[torso] = pin.Inertia(body.mass * (1 + x), body.lever, body.inertia)
     elif kind in ("torso-com-x", "torso-com-z"):
-        I = model.inertias[torso]
-        lever = I.lever.copy()
+        body = model.inertias[torso]
+        lever = body.lever.copy()
         lever[0 if kind.endswith("x") else 2] += x
-        model.inertias[torso] = pin.Inertia(I.mass, lever, I.inertia)
+        model.inertias[torso] = pin.Inertia(body.mass, lever, body.inertia)
     elif kind == "inertia":
         for j in range(1, model.njoints):
-            I = model.inertias[j]
-            model.inertias[j] = pin.Inertia(I.mass, I.lever, I.inertia * (1 + x))
+            body = model.inertias[j]
+            model.inertias[j] = pin.Inertia(body.mass, body.lever, body.inertia * (1 + x))
     elif kind == "leg-length":
         new_legs = []
         for leg in legs:
             for joint in (leg.hip_joint, leg.knee_joint):
-                I = model.inertias[joint]
-                model.inertias[joint] = pin.Inertia(I.mass, I.lever * (1 + x), I.inertia)
+                body = model.inertias[joint]
+                model.inertias[joint] = pin.Inertia(body.mass, body.lever * (1 + x), body.inertia)
             knee = model.jointPlacements[leg.knee_joint]
             model.jointPlacements[leg.knee_joint] = pin.SE3(knee.rotation,
                                                             knee.translation * (1 + x))

@@ -1,11 +1,11 @@
-"""Speed and step-time maps: which gaits of the controller walk, and at what cost.
+r"""Speed and step-time maps: which gaits of the controller walk, and at what cost.
 
 One job per cell of a grid of mean speed × step time. Each cell walks ``steps`` steps from
 rest (:func:`rabbit_pin.app.walk`) with the setup's gait at that speed and step time, and
 records whether it walked them all or the failure kind, the peak torque and peak friction
 ratio over the walk, the mechanical cost of transport over the last steps,
 
-.. math:: \\mathrm{CoT} = \\frac{\\int \\sum_i |u_i\\,\\dot q_i|\\,dt}{m\\,g\\,d},
+.. math:: \mathrm{CoT} = \frac{\int \sum_i |u_i\,\dot q_i|\,dt}{m\,g\,d},
 
 (``d`` the distance walked in those steps), and, with ``eigenvalues=True`` (expensive:
 some 60 step maps a cell), the spectral radius of the step map at the cell's fixed point.

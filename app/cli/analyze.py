@@ -266,7 +266,7 @@ def _speeds(args: argparse.Namespace) -> int:
     table, png = _outputs(args)
     sweep = speeds_sweep(setup, speeds, times, steps=args.steps, eigenvalues=args.eigenvalues)
     _, report = _sweep(args, lambda: sweep, table)
-    _print_rows(report.rows, ("speed", "step_time", "walks", "failure", "mean_speed",
+    _print_rows(report.rows, ("speed", "step_time", "status", "walks", "failure", "mean_speed",
                               "max_abs_torque", "max_friction_ratio", "cost_of_transport",
                               "spectral_radius"))
     print(f"wrote {speeds_png(report.rows, png)}")
