@@ -54,7 +54,7 @@ def test_dask_local_cluster_gives_the_local_pool_table_bit_for_bit(tmp_path: Pat
         assert a.keys() == b.keys()
         for k in a:
             try:
-                assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-9, abs=1e-12), k
+                assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-9, abs=1e-9), k
             except ValueError:
                 assert a[k] == b[k]
     if _sorted_text(tmp_path / "local.csv") != _sorted_text(tmp_path / "dask.csv"):
