@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.controller import ChemoriController
-from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.effort import Reach, gait_reach
+from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
 from rabbit_pin.scaling import DerivedGait, derive_gait
@@ -167,6 +168,35 @@ def walk(
     return Walk(result=result, controller=controller, summary=summary, requested_steps=steps)
 
 
+def check_reach(biped: Biped, gait: GaitParameters) -> Reach:
+    """The least peak torque and friction ratio of the gait's steps; refuse one beyond reach.
+
+    Parameters
+    ----------
+    biped, gait
+        The robot and the gait.
+
+    Returns
+    -------
+    Reach
+        The least peaks of the first step from rest and of the cycle's step
+        (:func:`rabbit_pin.effort.gait_reach`).
+
+    Raises
+    ------
+    InfeasibleGaitError
+        When no input sequence of the controller keeps a step within the effort limits
+        and ``μ0`` (or meets its other rows): the message gives the number that binds.
+    """
+    biped = require_biped(biped)
+    gait = require_gait(gait)
+    reach = gait_reach(ChemoriController(biped, gait))
+    why = reach.binding(gait)
+    if why:
+        raise InfeasibleGaitError("the gait is beyond the robot", why)
+    return reach
+
+
 def _num(x: Any) -> float | None:
     if x is None:
         return None
@@ -262,6 +292,7 @@ def summarize(
             "qp_solves": stats.solves,
             "qp_iterations": stats.iterations,
             "qp_time": stats.solve_time,
+            "replans": stats.replans,
             "softened": stats.softened,
             "fallbacks": stats.fallbacks,
             "torque_saturations": stats.saturations,
@@ -272,6 +303,21 @@ def summarize(
         "simulated_time": float(result.time[-1]) if result.time.size else 0.0,
         "wall_time": wall_time,
     }
+
+
+def _reach_lines(reach: dict[str, Any] | None) -> list[str]:
+    """The least peaks of :func:`check_reach`, if the summary has them."""
+    if not reach:
+        return []
+
+    def one(e: dict[str, Any]) -> str:
+        t, r = e["torque_fraction"], e["friction_ratio"]
+        torque = "-" if t is None else f"{100 * t:.1f}%"
+        friction = "-" if r is None else f"{r:.3f}"
+        return f"torque {torque} of the limit, |λt|/λn {friction}"
+
+    return [f"within reach: least peaks found over the controller's inputs, first step "
+            f"{one(reach['first_step'])}; a cycle step {one(reach['cycle_step'])}"]
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -296,6 +342,7 @@ def format_table(summary: dict[str, Any]) -> str:
         f"gait {how}: speed {gait['speed']:.4f} m/s, step time {gait['step_time']:.4f} s, "
         f"sample time {gait['sample_time']:.4f} s, v_p {gait['impact_velocity']:.4f} m/s, "
         f"torso rate {math.degrees(gait['initial_torso_rate']):.2f} deg/s",
+        *_reach_lines(summary.get("reach")),
         f"{'step':>4} {'duration':>9} {'cycle err':>10} {'max|u|':>8} {'min λn':>8} "
         f"{'max|λt|/λn':>10} {'min clear':>10}",
         f"{'':>4} {'[s]':>9} {'[-]':>10} {'[N m]':>8} {'[N]':>8} {'[-]':>10} {'[m]':>10}",
@@ -311,6 +358,7 @@ def format_table(summary: dict[str, Any]) -> str:
     unusual = [
         f"{ctl[key]} {label}"
         for key, label in (
+            ("replans", "re-plans by SLP"),
             ("softened", "softened QPs"),
             ("fallbacks", "QP fallbacks"),
             ("torque_saturations", "samples with clipped torques"),

@@ -16,9 +16,10 @@ controller's (the linear model (20) corrected by the model's torso residual,
 move blocking included). Each minimisation is a sequential linear program with a trust
 region (:mod:`rabbit_pin.slp`): the rows are linearised exactly at the current inputs
 (Pinocchio derivatives, :mod:`rabbit_pin.pinned`), an LP gives the step, and the step is
-kept when the exact merit falls. Both start from the controller's own plan and end at a
-first-order stationary point of the true peak: what the controller's inputs can do at
-best near that plan, a local answer and not a global bound over every input.
+kept when the exact merit falls. Both start from the controller's own answer at sample 0
+(which meets the rows) and end at a first-order stationary point of the true peak: what
+the controller's inputs can do at best near its own plan, a local answer and not a global
+bound over every input.
 
 ``σ* > 1`` or ``ρ* > μ0`` means the gait is beyond the robot for the controller's inputs.
 When no input meets the other rows at all, the row that stays violated is named
@@ -32,8 +33,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .conventions import labeling
+from .conventions import labeling, state_from_z
 from .rows import N_ROWS, ROW_NAMES, ROW_UNITS
+from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
 
 if TYPE_CHECKING:
@@ -88,10 +90,10 @@ class PeakEffort:
             The gait whose bounds apply (``μ0``, ``α`` and the torque margin).
         """
         usable = 1.0 - gait.torque_margin
-        torque = (f"the least peak torque any input achieves is "
+        torque = (f"the least peak torque found over the controller's inputs is "
                   f"{100 * self.torque_fraction:.1f}% of the effort limit "
                   f"(at t = {self.torque_time:.3f} s)")
-        friction = (f"the least peak friction ratio any input achieves is "
+        friction = (f"the least peak friction ratio found over the controller's inputs is "
                     f"{self.friction_ratio:.3f} (at t = {self.friction_time:.3f} s)")
         parts = []
         if np.isfinite(self.torque_fraction) and self.torque_fraction > 1.0:
@@ -101,7 +103,7 @@ class PeakEffort:
         if parts:
             return "; ".join(parts)
         if self.torque_unmet and self.friction_unmet:
-            return f"no input meets {self.torque_unmet}"
+            return f"no input found meets {self.torque_unmet}"
         if self.torque_unmet:  # friction within reach, but not within the controller's bound
             return f"{friction} > alpha*mu0 = {gait.alpha * gait.mu0:g}"
         if self.friction_unmet:
@@ -145,8 +147,15 @@ def least_peak_effort(
     lab = labeling(ctl.biped, stance)
     z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
     plan = ctl._plan
-    assert plan is not None and plan.V is not None
-    x0 = ctl.cost.segments[ctl._cost_index(0, plan)].gather(plan.V)
+    assert plan is not None
+    index, before = ctl._cost_index(0, plan), plan.v_before
+    # start from the controller's own answer at sample 0: it meets the rows (the search
+    # only lowers the merit, so it stays feasible), where the row-free plan may be far
+    # outside them and the search could stall on a local minimum of the violation
+    ctl.update(0, 0.0, q, v, stance)
+    plan.v_before = before  # sample 0 again, as it was
+    assert plan.V is not None
+    x0 = ctl.cost.segments[index].gather(plan.V)
     rows_at = ctl.row_linearisation(0, z, plan)
     alpha_mu = ctl.gait.alpha * ctl.gait.mu0
     scale = np.append(ctl.rows[stance].scale, ctl.biped.gravity)
@@ -205,4 +214,61 @@ def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str
                                          f"({side} by {violation[i] * scale[k]:.3g} {unit})")
 
 
-__all__ = ["PeakEffort", "least_peak_effort"]
+
+
+@dataclass(frozen=True)
+class Reach:
+    """The least peaks of a gait's two kinds of step: the first from rest, and the cycle's.
+
+    Attributes
+    ----------
+    first_step
+        From the standing start (:func:`rabbit_pin.scenario.standing_start`) to ``Zf``.
+    cycle_step
+        From the post-impact state of ``Zf`` (relabeled) to ``Zf``: every step of the cycle.
+    """
+
+    first_step: PeakEffort
+    cycle_step: PeakEffort
+
+    def binding(self, gait: GaitParameters) -> str:
+        """Why the gait is beyond the robot, with the numbers, or ``""`` when it is not."""
+        parts = []
+        for name, effort in (("the first step from rest", self.first_step),
+                             ("a step of the cycle", self.cycle_step)):
+            why = effort.binding(gait)
+            if why:
+                parts.append(f"{name}: {why}")
+        return "; ".join(parts)
+
+    def as_dict(self) -> dict[str, dict[str, float | str | None]]:
+        """JSON-ready numbers (``inf`` as ``None``)."""
+
+        def num(x: float) -> float | None:
+            return float(x) if np.isfinite(x) else None
+
+        return {
+            name: {
+                "torque_fraction": num(e.torque_fraction), "torque_time": num(e.torque_time),
+                "friction_ratio": num(e.friction_ratio), "friction_time": num(e.friction_time),
+                "torque_unmet": e.torque_unmet, "friction_unmet": e.friction_unmet,
+            }
+            for name, e in (("first_step", self.first_step), ("cycle_step", self.cycle_step))
+        }
+
+
+def gait_reach(controller: ChemoriController) -> Reach:
+    """:class:`Reach` of the controller's gait on its robot (about 2 s for RABBIT).
+
+    The controller's plan is replaced; start a step before walking with it.
+    """
+    ctl = controller
+    _, q0, v0, stance = standing_start(ctl.dyn, ctl.gait)
+    first = least_peak_effort(ctl, q0, v0, stance, step=0)
+    # the cycle's step starts at the post-impact state of Zf, the new stance leg 1 − stance
+    qc, vc = state_from_z(ctl.biped, ctl.dyn.data, ctl.final_state.z_post, 1 - stance, 0.0)
+    cycle = least_peak_effort(ctl, qc, vc, 1 - stance, step=1)
+    return Reach(first_step=first, cycle_step=cycle)
+
+
+__all__ = ["PeakEffort", "Reach", "gait_reach", "least_peak_effort"]

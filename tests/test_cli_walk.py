@@ -74,3 +74,32 @@ def test_view_rejects_a_file_that_is_not_a_walk(tmp_path, capsys):
     bad.write_bytes(b"not a zip")
     assert main(["view", str(bad), "--html", str(tmp_path / "x.html")]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_gait_beyond_the_robot_is_refused_before_walking(tmp_path, capsys):
+    """RABBIT with 5 N·m motors: the first step needs more whatever the input (the least
+    peak found is ~7.6 N·m), so the walk is refused with that number, exit 2, one line."""
+    from rabbit_pin.resources import urdf_path
+
+    weak = tmp_path / "weak.urdf"
+    weak.write_text(urdf_path().read_text().replace('effort="150"', 'effort="5"'))
+    rc = main(["walk", "--urdf", str(weak), "--steps", "1", "--json", str(tmp_path / "w.json")])
+    captured = capsys.readouterr()
+    assert rc == 2
+    assert captured.out == ""  # nothing walked, nothing printed
+    err = captured.err.strip()
+    assert err.count("\n") == 0 and "beyond the robot" in err
+    assert "% of the effort limit" in err
+    assert not (tmp_path / "w.json").exists()
+
+
+def test_the_reach_check_is_reported_and_can_be_skipped(tmp_path, capsys):
+    js = tmp_path / "w.json"
+    assert main(["walk", "--steps", "1", "--json", str(js)]) == 0
+    assert "within reach: least peaks" in capsys.readouterr().out
+    reach = json.loads(js.read_text())["reach"]
+    assert 0.0 < reach["first_step"]["torque_fraction"] < 1.0
+    assert 0.0 < reach["cycle_step"]["friction_ratio"] < 0.6
+    assert main(["walk", "--steps", "1", "--no-reach-check", "--json", str(js)]) == 0
+    assert "within reach" not in capsys.readouterr().out
+    assert "reach" not in json.loads(js.read_text())

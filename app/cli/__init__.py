@@ -1,9 +1,9 @@
 """The ``rabbit-pin`` command line: a thin shell over the application API.
 
 One subcommand per module (``info``, ``check``, ``walk``, ``view``, ``analyze``), each a
-:class:`Subcommand` ``(add_arguments, run, help)``; :data:`COMMANDS` is the registry. Imports that are slow or
-optional (Meshcat, matplotlib) belong inside ``run``, so that ``rabbit-pin info`` stays fast
-and works without the extras.
+:class:`Subcommand` ``(add_arguments, run, help)``; :data:`COMMANDS` is the registry.
+Imports that are slow or optional (Meshcat, matplotlib) belong inside ``run``, so that
+``rabbit-pin info`` stays fast and works without the extras.
 
 Every :class:`~rabbit_pin.exceptions.RabbitPinError` raised by a ``run`` becomes one line
 ``rabbit-pin: error: <message>`` on stderr and exit status 2, never a traceback. Argument

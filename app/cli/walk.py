@@ -50,12 +50,18 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", type=Path, metavar="FILE", help="write the JSON summary")
     p.add_argument("--plots", type=Path, metavar="DIR", help="write figures 3-7 as PNG")
     p.add_argument("--save", type=Path, metavar="FILE.npz", help="save the walk record")
+    p.add_argument(
+        "--no-reach-check",
+        action="store_true",
+        help="skip the check, before walking, that the gait is within the robot's torque "
+        "and friction limits for some input (about 2 s)",
+    )
     add_view_options(p)
 
 
 def _run(args: argparse.Namespace) -> int:
     from ..figures import write_figures
-    from ..walk import check_walk, format_table, simulation_options, walk
+    from ..walk import check_reach, check_walk, format_table, simulation_options, walk
 
     # everything that can be checked is checked before the walk: robot, bounds, outputs,
     # meshes
@@ -85,7 +91,10 @@ def _run(args: argparse.Namespace) -> int:
             msg = f"cannot create the plots folder {str(args.plots)!r}: {exc}"
             raise ResultFileError(msg) from None
     check_drawable(biped, args)
+    reach = None if args.no_reach_check else check_reach(biped, gait)
     w = walk(biped, source, steps=steps)
+    if reach is not None:
+        w.summary["reach"] = reach.as_dict()
     print(format_table(w.summary))
     try:
         if args.json is not None:
