@@ -24,8 +24,9 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   known drift, one value per hold.
 * **Only the rows that can bind enter PIQP.** A row is kept when the plan comes within
   :data:`SCREEN_MARGIN` of it; every other row is checked at the solution and added if
-  broken (then the QP is solved again). PIQP's answer is polished on its active set
-  (:func:`rabbit_pin.qp.polish`) to machine precision.
+  broken (then the QP is solved again). PIQP solves the QP's dual, whose unknowns are the
+  few rows' multipliers (:func:`rabbit_pin.qp.solve_through_dual`), and the answer is
+  polished on its active set to machine precision.
 * **The QP follows the shrinking horizon**: ``4(N−k)`` unknowns at sample ``k``; PIQP keeps
   one solver per size (:class:`~rabbit_pin.qp.QPWorkspace`), set up once and updated.
 * **Smooth starts and ends**: the change of input between samples is penalised, the
@@ -61,7 +62,7 @@ from .horizon import HorizonCost, Prediction
 from .linear_model import TorsoLinearModel, linearize_torso
 from .model import Biped
 from .pinned import QDD1, TORQUES, PinnedChain
-from .qp import QPWorkspace, QuadraticProgram, polish
+from .qp import QPWorkspace, QuadraticProgram, solve_through_dual
 from .reference import StepReference
 from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
 from .slp import Linearised, minimise_peak
@@ -146,6 +147,7 @@ class ControllerStats:
     row_rounds: int = 0
     passes: int = 0
     polished: int = 0
+    unconstrained: int = 0  # QPs with no row to hold: the Cholesky solve alone
     replans: int = 0
     softened: int = 0
     fallbacks: int = 0
@@ -230,18 +232,19 @@ class _Rows:
         Rows outside a set's mask hold meaningless values (ignored by the masks).
         """
         V = x.reshape(-1, _NU)[self.of_hold]  # the input of every hold
+        h, lt = self.hold, self.later
         zh = self.hold_z0 + self.hold_gamma @ V[0]
-        h = self.hold
-        vh = h.a + np.einsum("prk,pk->pr", h.Gz, zh) + h.Gv @ V[0]
+        vh = h.a + (h.Gz @ zh[:, :, None])[:, :, 0] + h.Gv @ V[0]
         n = V.shape[0]
         zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
-        lt = self.later
-        base = lt.a + np.einsum("prk,pk->pr", lt.Gz, zl)
-        # start of hold j uses V[j]; end of hold j − 1 uses V[j − 1] (j = 1 … n)
-        v_start = np.vstack([V[1:], np.zeros((1, _NU))])
-        v_end = np.vstack([np.zeros((1, _NU)), V[:-1]])
-        vs = base + np.einsum("prk,pk->pr", lt.Gv, v_start)
-        ve = base + np.einsum("prk,pk->pr", lt.Gv, v_end)
+        base = lt.a + (lt.Gz @ zl[:, :, None])[:, :, 0]
+        # start of hold j uses V[j]; end of hold j − 1 uses V[j − 1] (j = 1 … n); the
+        # last instant starts no hold, the first ends none (the applied hold's points)
+        vs = base.copy()
+        ve = base
+        if n > 1:
+            vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])[:, :, 0]
+            ve[1:] += (lt.Gv[1:] @ V[:-1, :, None])[:, :, 0]
         return vh, vs, ve
 
     def masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -563,10 +566,11 @@ class ChemoriController:
             rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
             trust = None if radius is None else (v_lin - radius, v_lin + radius)
-            x = self._solve_rows(k, index, c, rows, x_guess, plan, trust, soften)
-            if x is None:
+            solved = self._solve_rows(k, index, c, rows, x_guess, plan, trust, soften)
+            if solved is None:
                 return None if best is None else best[1]
-            miss = self._hold_miss(rows, x, plan)
+            x, values = solved
+            miss = self._hold_miss(rows, x, values[0], plan)
             if best is None or miss < best[0]:
                 best = (miss, x)
             if miss <= NONLINEAR_TOLERANCE:
@@ -758,11 +762,12 @@ class ChemoriController:
         plan: _StepPlan,
         trust: tuple[np.ndarray, np.ndarray] | None = None,
         soften: bool = True,
-    ) -> np.ndarray | None:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
         """Solve with the rows that can bind, adding any the solution breaks.
 
         ``trust``: bounds ``(lo, hi)`` on ``v_k`` (a trust region), or ``None``;
-        ``soften``: whether an infeasible QP is softened (else ``None``).
+        ``soften``: whether an infeasible QP is softened (else ``None``). Returns the
+        solution and the row values there (:meth:`_Rows.values`), or ``None``.
         """
         m = rows.S_v3.shape[2]
         masks = rows.masks()
@@ -801,21 +806,29 @@ class ChemoriController:
             self.stats.row_rounds += 1
             chosen = tuple(ch | b for ch, b in zip(chosen, broken, strict=True))
         self.stats.rows += int(sum(ch.sum() for ch in chosen))
-        return x
+        assert x is not None
+        return x, values
 
     def _solve_problem(
         self, k: int, problem: QuadraticProgram, index: int, soften: bool = True
     ) -> np.ndarray | None:
-        """Solve and polish; if PIQP fails, the softened problem (recorded) or ``None``."""
-        sol = self.workspace.solve(problem)
+        """Solve (PIQP on the dual, then polished); else the softened problem, or ``None``.
+
+        Softening is recorded; with ``soften=False`` an infeasible QP gives ``None``.
+        """
+        assert problem.G is not None and problem.h_l is not None and problem.h_u is not None
+        sol, exact = solve_through_dual(
+            self.workspace, lambda rhs: self.cost.solve(index, rhs), problem.c, problem.G,
+            problem.h_l, problem.h_u,
+        )
         self.stats.solves += 1
+        self.stats.unconstrained += int(problem.G.shape[0] == 0)
         self.stats.iterations += sol.iterations
         self.stats.solve_time += sol.solve_time
         if sol.found:
-            x = polish(problem, sol, lambda rhs: self.cost.solve(index, rhs))
-            if x is not None:
+            if exact is not None:
                 self.stats.polished += 1
-                return x
+                return exact
             return np.asarray(sol.x, dtype=float)
         if not soften:
             return None
@@ -856,13 +869,13 @@ class ChemoriController:
             x_u=x_u,
         )
 
-    def _hold_miss(self, rows: _Rows, x: np.ndarray, plan: _StepPlan) -> float:
+    def _hold_miss(self, rows: _Rows, x: np.ndarray, vh: np.ndarray, plan: _StepPlan) -> float:
         """How far the applied hold's rows miss their bounds on the nonlinear model at ``v_k``.
 
-        Only the dynamics rows within :data:`CHECK_MARGIN` of a bound are evaluated (the
-        others have room to spare). Scaled units; 0 when every row holds.
+        ``vh``: the linearised values of the hold's rows at ``x``. Only the dynamics rows
+        within :data:`CHECK_MARGIN` of a bound are evaluated (the others have room to
+        spare). Scaled units; 0 when every row holds.
         """
-        vh = rows.values(x)[0]
         h = rows.hold
         near = rows.hold_mask & _DYNAMIC & (np.minimum(vh - h.lo, h.hi - vh) < CHECK_MARGIN)
         points = np.flatnonzero(near.any(axis=1))

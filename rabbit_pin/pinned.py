@@ -180,6 +180,12 @@ class PinnedChain:
         self._T0 = self._T[:, 0].copy()
         assert np.array_equal(self._T0, np.eye(NZ1)[0])  # linearize_points relies on it
         self._T1 = self._T[:, 1:].copy()
+        self._TT = np.kron(np.eye(2), self._T)  # (θ, θ̇) = TT Z
+        # y from the rows (τ (5), λn, λt) of linearize_points: u = T1ᵀ τ; q̈1 set apart
+        W = np.zeros((N_OUTPUTS, 7))
+        W[LAM_N, 5] = W[LAM_T, 6] = 1.0
+        W[TORQUES, :5] = self._T1.T
+        self._W = W
         self._a = np.zeros(NZ1)
         self._y = np.zeros(N_OUTPUTS)
 
@@ -275,14 +281,11 @@ class PinnedChain:
         theta = z[:, :NZ1] @ T.T
         theta_dot = z[:, NZ1:] @ T.T
         acc = v @ T1.T  # θ̈ without the torso's share; T[:, 0] = e_0 adds q̈1 to acc[:, 0]
-        dq = np.empty((P, NZ1, NZ1))
-        dv = np.empty((P, NZ1, NZ1))
-        M = np.empty((P, NZ1, NZ1))
-        tau = np.empty((P, NZ1))
-        hq = np.empty((P, 3, NZ1))
-        hv = np.empty((P, 3, NZ1))
-        ha = np.empty((P, 3, NZ1))
-        hdot = np.empty((P, 3))
+        # per point, the 5 rows of τ and the 2 of (λn, λt) = ḣ's world (z, x): their
+        # derivatives in θ, θ̇ (K, Kd) and θ̈ (A: M and ∂ḣ/∂θ̈), and their values
+        K = np.empty((P, 7, 2 * NZ1))
+        A = np.empty((P, 7, NZ1))
+        f = np.empty((P, 7))
         qdd1 = np.empty(P)
         foot = np.empty((P, 3))
         foot_jz = np.empty((P, NZ1))
@@ -290,43 +293,33 @@ class PinnedChain:
         rnea, crba = pin.rnea, pin.crba
         rnea_d, cent_d = pin.computeRNEADerivatives, pin.computeCentroidalDynamicsDerivatives
         jac, place = pin.computeFrameJacobian, pin.updateFramePlacement
-        for i in range(P):
-            th, thd, a = theta[i], theta_dot[i], acc[i]
+        for i, (th, thd, a) in enumerate(zip(theta, theta_dot, acc, strict=True)):
             q1 = -rnea(model, data, th, thd, a)[0] / crba(model, data, th)[0, 0]
             qdd1[i] = q1
             a[0] += q1
-            dq[i], dv[i], M[i] = rnea_d(model, data, th, thd, a)
-            tau[i] = data.tau
-            cd = cent_d(model, data, th, thd, a)
-            hq[i], hv[i], ha[i] = cd[1][:3], cd[2][:3], cd[3][:3]
-            hdot[i] = data.dhg.linear
+            Ki, Ai = K[i], A[i]
+            Ki[:5, :5], Ki[:5, 5:], Ai[:5] = rnea_d(model, data, th, thd, a)
+            f[i, :5] = data.tau
+            _, hq, hv, ha = cent_d(model, data, th, thd, a)
+            Ki[5:, :5], Ki[5:, 5:], Ai[5:] = hq[2::-2], hv[2::-2], ha[2::-2]  # rows z, x
+            f[i, 5:] = data.dhg.linear[2::-2]
             foot_jz[i] = jac(model, data, th, fid, _LWA)[2]
             foot[i] = place(model, data, fid).translation
-        # T[:, 0] = e_0: the torso row of Tᵀτ is τ_0 and ∂θ̈/∂q̈1 = e_0; M is full (RNEA
-        # derivatives fill both triangles)
-        den = M[:, 0, 0]
-        dtau_dz = np.concatenate([dq @ T, dv @ T], axis=2)  # (P, 5, 10)
-        MT1 = M @ T1  # (P, 5, 4)
-        y_z = np.empty((P, N_OUTPUTS, 2 * NZ1))
-        y_v = np.empty((P, N_OUTPUTS, 4))
-        qz = -dtau_dz[:, 0] / den[:, None]  # ∂q̈1/∂Z (P, 10)
-        qv = -MT1[:, 0] / den[:, None]  # ∂q̈1/∂v (P, 4)
+        # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
+        # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
+        Kz = K @ self._TT  # (P, 7, 10)
+        Kv = A @ T1  # (P, 7, 4)
+        A0 = A[:, :, 0]  # (P, 7): ∂/∂q̈1
+        den = A0[:, 0]
+        qz = -Kz[:, 0] / den[:, None]
+        qv = -Kv[:, 0] / den[:, None]
+        W = self._W
+        y_z = W @ (Kz + A0[:, :, None] * qz[:, None, :])
+        y_v = W @ (Kv + A0[:, :, None] * qv[:, None, :])
         y_z[:, QDD1], y_v[:, QDD1] = qz, qv
-        M0 = M[:, :, 0]  # (P, 5) = M T0
-        T1t = T1.T
-        y_z[:, TORQUES] = T1t @ (dtau_dz + M0[:, :, None] * qz[:, None, :])
-        y_v[:, TORQUES] = T1t @ (MT1 + M0[:, :, None] * qv[:, None, :])
-        rows = [2, 0]  # (λn, λt) = world (z, x)
-        hq, hv, ha = hq[:, rows], hv[:, rows], ha[:, rows]
-        ha0 = ha[:, :, 0]  # (P, 2) = ∂ḣ/∂θ̈ T0
-        dl_dz = np.concatenate([hq @ T, hv @ T], axis=2)
-        y_z[:, LAM_N : LAM_T + 1] = dl_dz + ha0[:, :, None] * qz[:, None, :]
-        y_v[:, LAM_N : LAM_T + 1] = ha @ T1 + ha0[:, :, None] * qv[:, None, :]
-        y = np.empty((P, N_OUTPUTS))
+        y = f @ W.T
         y[:, QDD1] = qdd1
-        y[:, LAM_N] = hdot[:, 2] + self.mass * self.gravity
-        y[:, LAM_T] = hdot[:, 0]
-        y[:, TORQUES] = tau @ T1
+        y[:, LAM_N] += self.mass * self.gravity
         return y, y_z, y_v, foot[:, 0:3:2], foot_jz @ T
 
     # --- kinematics ----------------------------------------------------------------------

@@ -224,6 +224,7 @@ class QuadraticProgram:
         G: np.ndarray | None = None,
         h_l: np.ndarray | None = None,
         h_u: np.ndarray | None = None,
+        x_l: np.ndarray | None = None,
     ) -> QuadraticProgram:
         """Build without the checks of the constructor, for the controller's hot loop.
 
@@ -232,7 +233,7 @@ class QuadraticProgram:
         """
         problem = object.__new__(cls)
         for name, value in (("P", P), ("c", c), ("A", None), ("b", None), ("G", G),
-                            ("h_l", h_l), ("h_u", h_u), ("x_l", None), ("x_u", None)):
+                            ("h_l", h_l), ("h_u", h_u), ("x_l", x_l), ("x_u", None)):
             object.__setattr__(problem, name, value)
         return problem
 
@@ -604,52 +605,174 @@ def polish(
     if problem.A is not None or problem.x_l is not None or problem.x_u is not None:
         return None
     if solve_P is None:
-        try:
-            factor = scipy.linalg.cho_factor(problem.P, lower=True)
-        except np.linalg.LinAlgError:
+        solve_P = _cholesky_solver(problem.P)
+        if solve_P is None:
             return None
-
-        def solve_P(rhs: np.ndarray) -> np.ndarray:
-            return scipy.linalg.cho_solve(factor, rhs, check_finite=False)
-
     x_u = -solve_P(problem.c)
     G, h_l, h_u = problem.G, problem.h_l, problem.h_u
     if G is None or h_l is None or h_u is None or not len(G):
         return x_u
     assert solution.z_lower is not None and solution.z_upper is not None
+    Y = solve_P(G.T)
+    Q = G @ Y
     g = G @ solution.x
     upper = np.isfinite(h_u) & (solution.z_upper > h_u - g)
     lower = np.isfinite(h_l) & (solution.z_lower > g - h_l) & ~upper
+    found = _active_set(0.5 * (Q + Q.T), G @ x_u, h_l, h_u, upper, lower, tol, max_rounds)
+    if found is None:
+        return None
+    active, mu = found
+    x = x_u - Y[:, active] @ mu
+    return x if np.all(np.isfinite(x)) else None
+
+
+def _cholesky_solver(P: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None:
+    """``rhs ↦ P⁻¹ rhs`` by Cholesky, or ``None`` if ``P`` is not positive definite."""
+    try:
+        factor = scipy.linalg.cho_factor(P, lower=True)
+    except np.linalg.LinAlgError:
+        return None
+
+    def solve_P(rhs: np.ndarray) -> np.ndarray:
+        return scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+
+    return solve_P
+
+
+def _active_set(
+    Q: np.ndarray,
+    g0: np.ndarray,
+    h_l: np.ndarray,
+    h_u: np.ndarray,
+    upper: np.ndarray,
+    lower: np.ndarray,
+    tol: float,
+    max_rounds: int,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The exact active set and multipliers, in the space of the rows.
+
+    With ``x = x_u − P⁻¹Gᵀy`` the row values are ``g = g0 − Q y`` (``g0 = G x_u``,
+    ``Q = G P⁻¹ Gᵀ``). Starting from the rows ``upper``/``lower`` taken as active, solve
+    ``Q_aa μ = g0_a − h_a``, add the rows the answer breaks and drop the rows whose
+    multiplier has the wrong sign (an upper-active row needs ``μ ≥ 0``, a lower-active one
+    ``μ ≤ 0``), until neither happens. Returns (active row indices, ``μ``) or ``None``.
+    """
     scale = 1.0 + np.maximum(np.abs(np.where(np.isfinite(h_l), h_l, 0.0)),
                              np.abs(np.where(np.isfinite(h_u), h_u, 0.0)))
     for _ in range(max_rounds):
         active = np.flatnonzero(upper | lower)
         if active.size:
-            Ga = G[active]
-            Y = solve_P(Ga.T)
             bound = np.where(upper[active], h_u[active], h_l[active])
             try:
-                mu = np.linalg.solve(Ga @ Y, Ga @ x_u - bound)
+                mu = np.linalg.solve(Q[np.ix_(active, active)], g0[active] - bound)
             except np.linalg.LinAlgError:
                 return None
-            x = x_u - Y @ mu
+            g = g0 - Q[:, active] @ mu
         else:
             mu = np.zeros(0)
-            x = x_u
-        g = G @ x
-        # P x + c + G_aᵀ μ = 0: an upper-active row needs μ ≥ 0, a lower-active one μ ≤ 0
+            g = g0
         mu_scale = 1.0 + float(np.max(np.abs(mu), initial=0.0))
-        wrong = np.zeros(G.shape[0], dtype=bool)
+        wrong = np.zeros(g0.size, dtype=bool)
         if active.size:
             bad = np.where(upper[active], mu < -tol * mu_scale, mu > tol * mu_scale)
             wrong[active[bad]] = True
         over = ~upper & (g > h_u + tol * scale)
         under = ~lower & (g < h_l - tol * scale)
         if not (wrong.any() or over.any() or under.any()):
-            return x if np.all(np.isfinite(x)) else None
+            return active, mu
         upper = (upper & ~wrong) | over
         lower = (lower & ~wrong) | under
     return None
+
+
+def solve_through_dual(
+    workspace: QPWorkspace,
+    solve_P: Callable[[np.ndarray], np.ndarray],
+    c: np.ndarray,
+    G: np.ndarray,
+    h_l: np.ndarray,
+    h_u: np.ndarray,
+    tol: float = 1e-9,
+    max_rounds: int = 8,
+) -> tuple[QPSolution, np.ndarray | None]:
+    r"""Solve ``min ½xᵀPx + cᵀx s.t. h_l ≤ Gx ≤ h_u`` (``P ≻ 0``) through its dual, by PIQP.
+
+    With ``x = x_u − P^{-1}G^Ty`` (``x_u = −P^{-1}c``, ``y = y_u − y_l`` the multipliers
+    of the upper and lower bounds) the Lagrange dual is the QP in the multipliers
+
+    .. math:: \min_{y_u, y_l \ge 0}\; \tfrac12 y^T Q y - y^T G x_u
+              + h_u^T y_u - h_l^T y_l, \qquad Q = G P^{-1} G^T,
+
+    with one variable per finite bound: as many as the rows, where the primal has the
+    horizon's ``4(N−k)`` unknowns. PIQP solves it (a dual unbounded below is a primal
+    infeasible), ``x`` follows, and the exact active-set search of :func:`polish`, done
+    in the rows' space with ``Q``, makes it the minimiser to rounding. Strong duality holds
+    (a strictly convex QP with linear rows), so this is the QP's solution, not an
+    approximation of it.
+
+    Parameters
+    ----------
+    workspace
+        Where PIQP's solvers are kept (one per size).
+    solve_P
+        ``rhs ↦ P⁻¹ rhs`` (a factorisation of ``P``).
+    c, G, h_l, h_u
+        The problem; rows with both bounds infinite are not allowed.
+    tol, max_rounds
+        As in :func:`polish`.
+
+    Returns
+    -------
+    solution : QPSolution
+        PIQP's report, with ``x`` and the multipliers mapped to the primal problem.
+    exact : numpy.ndarray or None
+        The polished minimiser, or ``None`` when the active-set search did not settle
+        (then ``solution.x``, PIQP's answer, is the best there is) or PIQP failed.
+    """
+    x_u = -solve_P(c)
+    m = G.shape[0]
+    if m == 0:
+        done = QPSolution(x=x_u, found=True, status="PIQP_SOLVED", iterations=0,
+                          primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
+                          solve_time=0.0, z_lower=np.zeros(0), z_upper=np.zeros(0))
+        return done, x_u
+    Y = solve_P(G.T)
+    Q = G @ Y
+    Q = 0.5 * (Q + Q.T)
+    g0 = G @ x_u
+    up = np.flatnonzero(np.isfinite(h_u))
+    down = np.flatnonzero(np.isfinite(h_l))
+    rows = np.concatenate([up, down])
+    sign = np.concatenate([np.ones(up.size), -np.ones(down.size)])
+    H = Q[np.ix_(rows, rows)] * np.outer(sign, sign)
+    q = -sign * g0[rows] + np.concatenate([h_u[up], -h_l[down]])
+    dual = workspace.solve(QuadraticProgram.unchecked(H, q, x_l=np.zeros(rows.size)))
+    y = np.zeros(m)
+    np.add.at(y, rows, sign * dual.x)
+    x = x_u - Y @ y
+    z_u = np.zeros(m)
+    z_l = np.zeros(m)
+    z_u[up] = dual.x[: up.size]
+    z_l[down] = dual.x[up.size :]
+    status = dual.status
+    if status == "PIQP_DUAL_INFEASIBLE":  # the dual is unbounded: no x meets the rows
+        status = "PIQP_PRIMAL_INFEASIBLE"
+    solution = QPSolution(
+        x=x, found=dual.found, status=status, iterations=dual.iterations,
+        primal_residual=dual.dual_residual, dual_residual=dual.primal_residual,
+        objective=float("nan"), solve_time=dual.solve_time, z_lower=z_l, z_upper=z_u,
+    )
+    if not dual.found:
+        return solution, None
+    g = g0 - Q @ y
+    upper = np.isfinite(h_u) & (z_u > h_u - g)
+    lower = np.isfinite(h_l) & (z_l > g - h_l) & ~upper
+    found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds)
+    if found is None:
+        return solution, None
+    active, mu = found
+    exact = x_u - Y[:, active] @ mu
+    return solution, exact if np.all(np.isfinite(exact)) else None
 
 
 def solve_qp(

@@ -26,15 +26,15 @@ def started(biped):
 
 
 def _capture(ctl):
-    """Record the QPs the controller hands to PIQP."""
+    """Record the QPs (54) the controller solves (PIQP sees their duals)."""
     seen: list[QuadraticProgram] = []
-    solve = ctl.workspace.solve
+    solve = ctl._solve_problem
 
-    def spy(problem):
+    def spy(k, problem, index, soften=True):
         seen.append(problem)
-        return solve(problem)
+        return solve(k, problem, index, soften)
 
-    ctl.workspace.solve = spy
+    ctl._solve_problem = spy
     return seen
 
 

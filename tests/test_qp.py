@@ -245,3 +245,77 @@ def test_polish_without_rows_is_the_unconstrained_minimiser():
     qp = QuadraticProgram(P=A @ A.T + np.eye(6), c=rng.standard_normal(6))
     x = polish(qp, QPWorkspace().solve(qp))
     np.testing.assert_allclose(x, np.linalg.solve(qp.P, -qp.c), atol=1e-12)
+
+
+# --- the QP through its dual ---------------------------------------------------------------
+
+
+def _kkt_residuals(qp, x):
+    """Feasibility, stationarity and sign errors of ``x`` on ``qp`` (two-sided rows)."""
+    g = qp.G @ x
+    upper = np.isclose(g, qp.h_u, atol=1e-9)
+    lower = np.isclose(g, qp.h_l, atol=1e-9)
+    active = upper | lower
+    mu, *_ = np.linalg.lstsq(qp.G[active].T, -(qp.P @ x + qp.c), rcond=None)
+    stationarity = np.abs(qp.P @ x + qp.c + qp.G[active].T @ mu).max()
+    feasibility = max(float(np.max(g - qp.h_u)), float(np.max(qp.h_l - g)), 0.0)
+    sign = max(float(np.max(-mu[upper[active]], initial=0.0)),
+               float(np.max(mu[lower[active]], initial=0.0)))
+    return feasibility, stationarity, sign, int(active.sum())
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_solving_through_the_dual_gives_the_primal_minimiser(seed):
+    """Strong duality: PIQP on the multipliers' QP, then the active-set step, is the QP's
+    minimiser to rounding (KKT), and the same point as PIQP on the primal, polished."""
+    import scipy.linalg
+
+    from rabbit_pin.qp import polish, solve_through_dual
+
+    rng = np.random.default_rng(seed)
+    qp = _random_qp(rng)
+    factor = scipy.linalg.cho_factor(qp.P)
+    sol, x = solve_through_dual(QPWorkspace(eps_abs=1e-7, eps_rel=1e-7),
+                                lambda r: scipy.linalg.cho_solve(factor, r), qp.c, qp.G,
+                                qp.h_l, qp.h_u)
+    assert sol.found and x is not None
+    feasibility, stationarity, sign, n_active = _kkt_residuals(qp, x)
+    assert n_active > 0, "a useful test has active rows"
+    scale = 1.0 + np.abs(qp.c).max()
+    assert feasibility <= 1e-10 and stationarity <= 1e-9 * scale and sign <= 1e-9
+    primal = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7).solve(qp)
+    np.testing.assert_allclose(x, polish(qp, primal), atol=1e-9)
+    # the multipliers PIQP found for the dual are those of the primal rows
+    y = sol.z_upper - sol.z_lower
+    np.testing.assert_allclose(qp.P @ sol.x + qp.c + qp.G.T @ y, 0.0, atol=1e-9 * scale)
+
+
+def test_an_infeasible_qp_is_reported_through_its_unbounded_dual():
+    import scipy.linalg
+
+    from rabbit_pin.qp import solve_through_dual
+
+    P = np.eye(3)
+    G = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    factor = scipy.linalg.cho_factor(P)
+    sol, x = solve_through_dual(QPWorkspace(), lambda r: scipy.linalg.cho_solve(factor, r),
+                                np.zeros(3), G, np.array([1.0, -np.inf]),
+                                np.array([np.inf, 0.0]))  # x0 >= 1 and x0 <= 0
+    assert not sol.found and x is None
+    assert sol.status == "PIQP_PRIMAL_INFEASIBLE"
+
+
+def test_without_rows_the_dual_route_is_the_cholesky_solve():
+    import scipy.linalg
+
+    from rabbit_pin.qp import solve_through_dual
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((5, 5))
+    P, c = A @ A.T + np.eye(5), rng.standard_normal(5)
+    factor = scipy.linalg.cho_factor(P)
+    ws = QPWorkspace()
+    sol, x = solve_through_dual(ws, lambda r: scipy.linalg.cho_solve(factor, r), c,
+                                np.zeros((0, 5)), np.zeros(0), np.zeros(0))
+    assert sol.found and ws.setup_count == 0
+    np.testing.assert_allclose(x, np.linalg.solve(P, -c), atol=1e-12)

@@ -47,11 +47,13 @@ def test_default_walk_converges_to_a_cycle(default_walk, biped):
 
 
 def test_qp_is_set_up_once_per_size_and_updated(default_walk):
-    """The QP (54) follows the shrinking horizon: a PIQP solver per size, set up once and
-    updated at every later step (10 steps: most solves are updates)."""
+    """PIQP solves the dual of each QP (54) that has rows (one unknown per finite bound),
+    with a solver per size set up once and updated at every later solve of that size;
+    a QP without rows is the Cholesky solve alone."""
     ws, stats = default_walk.controller.workspace, default_walk.controller.stats
-    assert ws.setup_count + ws.update_count == stats.solves
+    assert ws.setup_count + ws.update_count == stats.solves - stats.unconstrained
     assert ws.setup_count < 0.4 * stats.solves, (ws.setup_count, stats.solves)
+    assert stats.polished == stats.solves  # every answer made exact on its active set
 
 
 def test_default_walk_is_periodic_under_relabeling(default_walk):
