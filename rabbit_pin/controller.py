@@ -348,6 +348,12 @@ class ChemoriController:
         self.prediction = Prediction.build(self.linear_model, g)
         self.transitions = self.prediction.transitions
         self.fractions = self.prediction.fractions
+        # the trapezoidal rule on the hold's points (fractions of the hold, 0 … 1)
+        w = np.zeros(self.fractions.size)
+        dw = 0.5 * np.diff(self.fractions)
+        w[:-1] += dw
+        w[1:] += dw
+        self._hold_mean = w
         self.cost = HorizonCost.build(self.prediction, g)
         weight = biped.total_mass * biped.gravity
         self.limits = {s: xc_limits(biped, s) for s in (0, 1)}
@@ -429,8 +435,7 @@ class ChemoriController:
         if step == 0:
             plan.v_before = np.zeros(_NU)  # the walk starts from a robot held still
         index = 0 if plan.v_before is not None else N
-        S_z, _, s_d = self.transitions.stacked(0)
-        free = S_z @ z + s_d
+        free = self.transitions.free(0, z).reshape(-1)
         x = self.cost.solve(index, -self._linear_cost(0, index, free, plan))
         z_pred = (free + self.cost.sensitivity[index] @ x).reshape(N, _NX)
         V = self.cost.segments[index].expand(x)
@@ -518,8 +523,6 @@ class ChemoriController:
         """The QP (54) at sample ``k``; ``soften=False``: ``None`` if the hard QP is infeasible."""
         N, n = self.N, self.N - k
         g, pr = self.gait, self.prediction
-        S_z, _, s_d = self.transitions.stacked(k)
-        S_r = pr.residual.stacked(k).S_v  # (10 n, n)
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
         if plan.V is not None and plan.V.shape[0] == n + 1:
@@ -530,9 +533,9 @@ class ChemoriController:
             V = plan.v_ref[k:]
         x_guess = seg.gather(V)
         V = seg.expand(x_guess)
-        base = S_z @ z + s_d
-        z_pred = (base + S_r @ plan.residual[k:] + self.cost.sensitivity[index] @ x_guess)
-        z_pred = z_pred.reshape(n, _NX)
+        base = self.transitions.free(k, z).reshape(-1)
+        z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
+                  + self.cost.sensitivity[index] @ x_guess).reshape(n, _NX)
         # the later instants to refresh: the next one and one in turn (all near the end)
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
@@ -600,10 +603,9 @@ class ChemoriController:
         n = N - k
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
-        S_z, _, s_d = self.transitions.stacked(k)
-        base = S_z @ z + s_d
-        S_r = pr.residual.stacked(k).S_v
-        z_pred = base + S_r @ plan.residual[k:] + self.cost.sensitivity[index] @ x
+        base = self.transitions.free(k, z).reshape(-1)
+        z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
+                  + self.cost.sensitivity[index] @ x)
         V = seg.expand(x)
         self._refresh(plan, np.arange(k + 1, N + 1), z_pred.reshape(n, _NX),
                       np.vstack([V[1:], V[-1:]]))
@@ -687,7 +689,6 @@ class ChemoriController:
         g, N, n = self.gait, self.N, self.N - k
         pr = self.prediction
         C = self.fractions.size
-        S_r = pr.residual.stacked(k).S_v
         hold_z0 = pr.hold_phi @ z + pr.hold_drift
         hold_gamma = pr.hold_gamma
         if g.correct_prediction:
@@ -698,7 +699,7 @@ class ChemoriController:
             r = self._torso_residual(hold_pts.z, hold_pts.v, hold_pts.y[:, QDD1])
             slope = hold_pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
             plan.hold_residual = r
-            plan.residual[k] = float(np.trapezoid(r, self.fractions))
+            plan.residual[k] = float(self._hold_mean @ r)  # trapezoidal mean over the hold
             R = pr.hold_profile  # (C, 10, C)
             hold_gamma = hold_gamma + R @ slope
             hold_z0 = hold_z0 + R @ (r - slope @ v_lin)
@@ -707,7 +708,7 @@ class ChemoriController:
         else:
             plan.hold_residual = np.zeros(C)
             carry = np.zeros((n, _NX))
-        free3 = (base + S_r @ plan.residual[k:]).reshape(n, _NX) + carry
+        free3 = (base.reshape(n, _NX) + pr.residual.forced(k, plan.residual[k:])) + carry
         inst = plan.instants
         sl = slice(k + 1, N + 1)
         later = RowBlock(a=inst.a[sl], Gz=inst.Gz[sl], Gv=inst.Gv[sl], lo=inst.lo[sl],

@@ -303,6 +303,23 @@ class Transitions:
         _, h = self._check_k(k, N)
         return self.Phi[h], self.Psi[h, :, : self.input_dim * h], self.gamma[h]
 
+    def free(self, k: int, z: np.ndarray, N: int | None = None) -> np.ndarray:
+        """The states ``Z_{k+1} … Z_N`` with zero inputs: ``Φ_i Z_k + γ_i``, (N − k, nx).
+
+        ``S_z Z_k + s_d`` of :meth:`stacked`, without copies.
+        """
+        _, h = self._check_k(k, N)
+        return self.Phi[1 : h + 1] @ z + self.gamma[1 : h + 1]
+
+    def forced(self, k: int, v: np.ndarray, N: int | None = None) -> np.ndarray:
+        """The inputs' share of ``Z_{k+1} … Z_N``: ``Ψ_i ṽ``, (N − k, nx).
+
+        ``S_v ṽ`` of :meth:`stacked` without forming ``S_v``; ``ṽ = (v_k, …, v_{N−1})``
+        flattened, of length ``m (N − k)``.
+        """
+        _, h = self._check_k(k, N)
+        return self.Psi[1 : h + 1, :, : self.input_dim * h] @ v
+
     def stacked(self, k: int, N: int | None = None) -> StackedPrediction:
         """Stacked prediction of ``Z_{k+1} .. Z_N`` for a step at sample ``k``.
 

@@ -160,32 +160,32 @@ class ConstraintRows:
         self.lo, self.hi = lo, hi
         self.limits = limits
         self.weight = float(weight)
+        # the rows after the dynamics ones at every point: clearance (filled per point)
+        # and the joint ranges Xc = Z[1:5], exactly
+        self._fixed_Gz = np.zeros((N_ROWS - CLEARANCE, 2 * NZ1))
+        self._fixed_Gz[RANGES.start - CLEARANCE :, 1:NZ1] = np.eye(4) / RANGE_SCALE
         #: What one unit of each row is, in :data:`ROW_UNITS`.
         self.scale = np.concatenate([scale, [CLEARANCE_SCALE], np.full(4, RANGE_SCALE)])
 
     def block(self, pts: PointData) -> RowBlock:
         """The rows at every point of ``pts``, linearised there."""
         P = pts.z.shape[0]
-        Gz = np.zeros((P, N_ROWS, 2 * NZ1))
+        Gz = np.empty((P, N_ROWS, 2 * NZ1))
         Gv = np.zeros((P, N_ROWS, 4))
-        a = np.zeros((P, N_ROWS))
+        a = np.empty((P, N_ROWS))
         # dynamics rows: C (y + y_z (Z − z̄) + y_v (v − v̄))
-        Gz[:, OUTPUT_ROWS] = np.einsum("ry,pyk->prk", self.C, pts.y_z)
-        Gv[:, OUTPUT_ROWS] = np.einsum("ry,pyk->prk", self.C, pts.y_v)
-        y0 = (
-            pts.y
-            - np.einsum("pyk,pk->py", pts.y_z, pts.z)
-            - np.einsum("pyk,pk->py", pts.y_v, pts.v)
-        )
+        Gz[:, OUTPUT_ROWS] = self.C @ pts.y_z
+        Gv[:, OUTPUT_ROWS] = self.C @ pts.y_v
+        y0 = pts.y - (pts.y_z @ pts.z[:, :, None])[:, :, 0] - (pts.y_v @ pts.v[:, :, None])[:, :, 0]
         a[:, OUTPUT_ROWS] = y0 @ self.C.T
-        # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c
+        # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c; joint ranges: exact, Xc = Z[1:5]
+        Gz[:, CLEARANCE:] = self._fixed_Gz
         Gz[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE
         a[:, CLEARANCE] = (
             pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.z[:, :NZ1])
         ) / CLEARANCE_SCALE
-        lo = np.broadcast_to(self.lo, (P, N_ROWS)).copy()
+        a[:, RANGES] = 0.0
+        lo = np.tile(self.lo, (P, 1))
         lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
-        # joint ranges: exact, Xc = Z[1:5]
-        Gz[:, RANGES, 1:NZ1] = np.eye(4) / RANGE_SCALE
-        hi = np.broadcast_to(self.hi, (P, N_ROWS)).copy()
+        hi = np.tile(self.hi, (P, 1))
         return RowBlock(a=a, Gz=Gz, Gv=Gv, lo=lo, hi=hi)

@@ -238,3 +238,19 @@ def test_transitions_is_frozen() -> None:
     assert tr.horizon == 2 and tr.state_dim == 10 and tr.input_dim == 4
     with pytest.raises(AttributeError):
         tr.Phi = tr.Phi  # type: ignore[misc]
+
+
+def test_free_and_forced_responses_are_the_stacked_prediction():
+    """``free`` + ``forced`` equal ``S_z Z + s_d + S_v ṽ`` of ``stacked``, at every k."""
+    rng = np.random.default_rng(4)
+    nx, m, n = 4, 2, 6
+    A = np.eye(nx) + 0.1 * rng.standard_normal((nx, nx))
+    B = rng.standard_normal((nx, m))
+    d = rng.standard_normal(nx)
+    tr = transition_matrices(A, B, n, d)
+    for k in range(n):
+        z = rng.standard_normal(nx)
+        v = rng.standard_normal(m * (n - k))
+        S_z, S_v, s_d = tr.stacked(k)
+        np.testing.assert_allclose(tr.free(k, z).reshape(-1), S_z @ z + s_d, atol=1e-13)
+        np.testing.assert_allclose(tr.forced(k, v).reshape(-1), S_v @ v, atol=1e-13)
