@@ -550,7 +550,7 @@ class ChemoriController:
         pts, foot_x = self._points(
             self.chains[plan.stance],
             np.vstack([z_hold, z_pred[fresh - k - 1]]),
-            np.vstack([np.tile(v_lin, (C, 1)), V[np.minimum(fresh - k, n - 1)]]),
+            np.vstack([np.broadcast_to(v_lin, (C, _NU)), V[np.minimum(fresh - k, n - 1)]]),
             np.concatenate([t_hold, fresh * g.sample_time]),
         )
         block = self.rows[plan.stance].block(pts)
@@ -564,7 +564,7 @@ class ChemoriController:
             if attempt:  # re-linearise the applied hold at the input found
                 z_hold = pr.hold_states(z, v_lin, plan.residual[k])
                 hold_pts, _ = self._points(self.chains[plan.stance], z_hold,
-                                           np.tile(v_lin, (C, 1)), t_hold)
+                                           _repeat(v_lin, C), t_hold)
                 hold_block = self.rows[plan.stance].block(hold_pts)
             rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
@@ -612,7 +612,7 @@ class ChemoriController:
         C = self.fractions.size
         v0 = V[0]
         z_hold = pr.hold_states(z, v0, plan.residual[k])
-        hold_pts, _ = self._points(self.chains[plan.stance], z_hold, np.tile(v0, (C, 1)),
+        hold_pts, _ = self._points(self.chains[plan.stance], z_hold, _repeat(v0, C),
                                    (k + self.fractions) * g.sample_time)
         hold_block = self.rows[plan.stance].block(hold_pts)
         return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan)
@@ -903,6 +903,13 @@ class ChemoriController:
     def row_names() -> tuple[str, ...]:
         """Names of the rows at every point (:data:`rabbit_pin.rows.ROW_NAMES`)."""
         return ROW_NAMES
+
+
+def _repeat(v: np.ndarray, count: int) -> np.ndarray:
+    """``count`` rows equal to ``v`` (a new array)."""
+    out = np.empty((count, v.size))
+    out[:] = v
+    return out
 
 
 def _take(pts: PointData, sl: slice) -> PointData:

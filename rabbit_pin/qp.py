@@ -25,10 +25,13 @@ from typing import Any
 import numpy as np
 import piqp
 import scipy.linalg
+from scipy.linalg import lapack
 
 from .exceptions import NoSolutionFound, ParameterError, ProblemError
 
 _SYMMETRY_RTOL = 1e-10
+#: LAPACK's general solve, without numpy.linalg's per-call overhead (small systems).
+_GESV = lapack.dgesv
 
 #: What each PIQP status means for the caller.
 _STATUS_DETAIL: dict[str, str] = {
@@ -224,7 +227,6 @@ class QuadraticProgram:
         G: np.ndarray | None = None,
         h_l: np.ndarray | None = None,
         h_u: np.ndarray | None = None,
-        x_l: np.ndarray | None = None,
     ) -> QuadraticProgram:
         """Build without the checks of the constructor, for the controller's hot loop.
 
@@ -233,7 +235,7 @@ class QuadraticProgram:
         """
         problem = object.__new__(cls)
         for name, value in (("P", P), ("c", c), ("A", None), ("b", None), ("G", G),
-                            ("h_l", h_l), ("h_u", h_u), ("x_l", x_l), ("x_u", None)):
+                            ("h_l", h_l), ("h_u", h_u), ("x_l", None), ("x_u", None)):
             object.__setattr__(problem, name, value)
         return problem
 
@@ -561,6 +563,42 @@ class QPWorkspace:
         )
 
 
+    def solve_nonnegative(self, P: np.ndarray, c: np.ndarray) -> QPSolution:
+        """``min ½xᵀPx + cᵀx`` subject to ``x ≥ 0``: the hot path of a dual QP.
+
+        Reuses the solver of its size, updating only ``P`` and ``c`` (the bounds are the
+        same for every problem of the size). ``P`` symmetric positive semidefinite
+        (upper triangle read), not checked.
+        """
+        n = int(c.size)
+        signature = (-1, n, 0)  # distinct from every (n, equalities, rows) of solve()
+        start = time.perf_counter()
+        solver = self._solvers.pop(signature, None)
+        if solver is None:
+            solver = self._new_solver()
+            empty = np.zeros((0, n))
+            solver.setup(P, c, empty, np.zeros(0), empty, np.zeros(0), np.zeros(0),
+                         np.zeros(n), np.full(n, np.inf))
+            self.setup_count += 1
+            while len(self._solvers) >= self._max_solvers:
+                self._solvers.pop(next(iter(self._solvers)))
+        else:
+            solver.update(P=P, c=c)
+            self.update_count += 1
+        self._solvers[signature] = solver
+        status = solver.solve()
+        elapsed = time.perf_counter() - start
+        result = solver.result
+        info = result.info
+        x = np.array(result.x, dtype=float)
+        return QPSolution(
+            x=x, found=bool(status == piqp.PIQP_SOLVED), status=_status_name(status),
+            iterations=int(info.iter), primal_residual=float(info.primal_res),
+            dual_residual=float(info.dual_res),
+            objective=float(0.5 * x @ P @ x + c @ x), solve_time=elapsed,
+        )
+
+
 def polish(
     problem: QuadraticProgram,
     solution: QPSolution,
@@ -659,26 +697,27 @@ def _active_set(
     """
     scale = 1.0 + np.maximum(np.abs(np.where(np.isfinite(h_l), h_l, 0.0)),
                              np.abs(np.where(np.isfinite(h_u), h_u, 0.0)))
+    gesv = _GESV
     for _ in range(max_rounds):
         active = np.flatnonzero(upper | lower)
         if active.size:
             bound = np.where(upper[active], h_u[active], h_l[active])
-            try:
-                mu = np.linalg.solve(Q[np.ix_(active, active)], g0[active] - bound)
-            except np.linalg.LinAlgError:
+            Qa = Q[:, active]
+            _, _, mu, info = gesv(Qa[active], g0[active] - bound)
+            if info != 0:  # singular: dependent rows active together
                 return None
-            g = g0 - Q[:, active] @ mu
+            g = g0 - Qa @ mu
+            mu_scale = 1.0 + float(np.abs(mu).max())
+            bad = np.where(upper[active], mu < -tol * mu_scale, mu > tol * mu_scale)
+            wrong = np.zeros(g0.size, dtype=bool)
+            wrong[active[bad]] = True
         else:
             mu = np.zeros(0)
             g = g0
-        mu_scale = 1.0 + float(np.max(np.abs(mu), initial=0.0))
-        wrong = np.zeros(g0.size, dtype=bool)
-        if active.size:
-            bad = np.where(upper[active], mu < -tol * mu_scale, mu > tol * mu_scale)
-            wrong[active[bad]] = True
+            wrong = np.zeros(g0.size, dtype=bool)
         over = ~upper & (g > h_u + tol * scale)
         under = ~lower & (g < h_l - tol * scale)
-        if not (wrong.any() or over.any() or under.any()):
+        if not (wrong | over | under).any():
             return active, mu
         upper = (upper & ~wrong) | over
         lower = (lower & ~wrong) | under
@@ -746,7 +785,7 @@ def solve_through_dual(
     sign = np.concatenate([np.ones(up.size), -np.ones(down.size)])
     H = Q[np.ix_(rows, rows)] * np.outer(sign, sign)
     q = -sign * g0[rows] + np.concatenate([h_u[up], -h_l[down]])
-    dual = workspace.solve(QuadraticProgram.unchecked(H, q, x_l=np.zeros(rows.size)))
+    dual = workspace.solve_nonnegative(H, q)
     y = np.zeros(m)
     np.add.at(y, rows, sign * dual.x)
     x = x_u - Y @ y

@@ -185,7 +185,9 @@ class ConstraintRows:
             pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.z[:, :NZ1])
         ) / CLEARANCE_SCALE
         a[:, RANGES] = 0.0
-        lo = np.tile(self.lo, (P, 1))
+        lo = np.empty((P, N_ROWS))
+        lo[:] = self.lo
         lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
-        hi = np.tile(self.hi, (P, 1))
+        hi = np.empty((P, N_ROWS))
+        hi[:] = self.hi
         return RowBlock(a=a, Gz=Gz, Gv=Gv, lo=lo, hi=hi)
