@@ -8,6 +8,11 @@ it as ``from bounded import run_cli`` (pytest puts ``tests/`` on the path).
 
 :func:`record_entries` and :func:`write_record` read and write the entries of a record
 file as they are, so that tests can damage them in any way (other dtypes, pickles).
+
+A child starts with SIGINT at its default disposition (:func:`sigint_as_in_a_terminal`),
+as a command typed at a terminal does: a test process started with SIGINT ignored (a
+background job of a non-interactive shell) passes that on to its children through
+``exec``, and a child that ignores SIGINT never sees the Ctrl-C a test sends it.
 """
 
 from __future__ import annotations
@@ -77,11 +82,19 @@ class Child:
     started: float
 
 
+def sigint_as_in_a_terminal() -> None:
+    """In a child, before ``exec``: SIGINT at its default, so that Python turns it into
+    ``KeyboardInterrupt`` whatever disposition the test process inherited."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_cli(*args: str, cwd: Path, env: dict[str, str] | None = None) -> Child:
-    """Start ``python -m rabbit_pin.app.cli ARGS`` under :data:`CHILD_ADDRESS_SPACE`."""
+    """Start ``python -m rabbit_pin.app.cli ARGS`` under :data:`CHILD_ADDRESS_SPACE`,
+    SIGINT at its default (:func:`sigint_as_in_a_terminal`)."""
 
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (CHILD_ADDRESS_SPACE, CHILD_ADDRESS_SPACE))
+        sigint_as_in_a_terminal()
 
     out, err = tempfile.TemporaryFile(), tempfile.TemporaryFile()
     proc = subprocess.Popen(

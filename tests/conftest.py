@@ -19,13 +19,23 @@ Records
 -------
 ``saved_walk`` is a one-step walk record of RABBIT saved once per session, for tests that
 damage it. Bounded child processes of the command line are in ``tests/bounded.py``.
+
+Signals and time
+----------------
+Every test has a time limit (``timeout`` in ``pyproject.toml``, pytest-timeout; tests
+with servers or signals set a shorter one). A test that interrupts this process asks
+for ``sigint_handler``: Python's own SIGINT handler for the duration of the test, so
+that ``_thread.interrupt_main()`` raises ``KeyboardInterrupt`` even when the suite was
+started with SIGINT ignored (``(trap '' INT; pytest)``, or a background job of a
+non-interactive shell), where it would otherwise do nothing.
 """
 
 from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable
+import signal
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,6 +84,19 @@ def any_biped(request: pytest.FixtureRequest) -> Biped:
 @pytest.fixture(scope="session")
 def any_dyn(any_biped: Biped) -> BipedDynamics:
     return BipedDynamics(any_biped)
+
+
+# --- signals ------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def sigint_handler() -> Iterator[None]:
+    """Python's default SIGINT handler (``KeyboardInterrupt``) while the test runs."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 # --- state builders -----------------------------------------------------------------------

@@ -473,6 +473,7 @@ def test_a_record_too_fine_for_its_bound_is_refused_before_the_walk(biped) -> No
         walk(biped, gait, steps=100, options=simulation_options(gait, output_step=1e-4))
 
 
+@pytest.mark.timeout(120)
 def test_sigint_to_walk_view_exits_130(tmp_path: Path) -> None:
     """Ctrl-C while the live viewer plays: the server is stopped and the status is 130."""
     child = start_cli("walk", "--steps", "1", "--view", cwd=tmp_path,

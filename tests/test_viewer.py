@@ -368,6 +368,7 @@ def _start(port: int | None = None) -> viewer.MeshcatServer:
     return server
 
 
+@pytest.mark.timeout(60)
 def test_server_binds_loopback_and_stops() -> None:
     before = _children()
     server = _start()
@@ -391,6 +392,7 @@ def test_server_binds_loopback_and_stops() -> None:
     assert _children() - before == set()
 
 
+@pytest.mark.timeout(60)
 def test_port_in_use() -> None:
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -403,6 +405,7 @@ def test_port_in_use() -> None:
         assert _children() - before == set()
 
 
+@pytest.mark.timeout(60)
 def test_default_port_taken_moves_to_next() -> None:
     with socket.socket() as busy:
         # As tornado does: a port in TIME_WAIT after an earlier test is still bindable.
@@ -419,6 +422,8 @@ def test_default_port_taken_moves_to_next() -> None:
             server.stop()
 
 
+@pytest.mark.timeout(60)
+@pytest.mark.usefixtures("sigint_handler")  # interrupt_main() is a no-op if SIGINT is ignored
 def test_animate_until_interrupt_leaves_no_process(biped: Biped, walk: Walk) -> None:
     import _thread
 
@@ -461,12 +466,15 @@ def _gone(pid: int) -> bool:
         return True
 
 
+@pytest.mark.timeout(90)
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGKILL"])
 def test_server_never_outlives_its_parent(signal_name: str) -> None:
     """Ctrl-C stops the server in order; a killed parent is noticed by the server."""
     import signal
 
     code = (
+        # SIGINT as a terminal gives it, even if this process was started with it ignored
+        "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from rabbit_pin.model import load_biped\n"
         "from rabbit_pin.viewer.demo import scripted_walk\n"
         "from rabbit_pin import viewer\n"
