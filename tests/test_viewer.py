@@ -175,6 +175,188 @@ def test_bad_inputs_raise(walk: Walk) -> None:
         viewer.animation_frames(object())  # type: ignore[arg-type]
 
 
+# --- playback timing and touchdown markers ---------------------------------------------
+#
+# The rule (docs/viewer.md): frame k is displayed k / fps after the start and shows the walk
+# at t0 + k · rate / fps; a touchdown marker is shown from its touchdown time on, so marker
+# i is visible in frame k exactly when t0 + k · rate / fps >= t_i. The first frames below
+# are worked out by hand from that rule, never through the viewer's own functions.
+
+#: (step period [s], rate) -> first frame showing each of the four touchdown markers,
+#: None when the touchdown is after the last frame. fps = 30; touchdowns at 1, 2, 3, 4
+#: step periods; K = floor(4 · period · 30 / rate) + 1 frames.
+MARKER_CASES = {
+    # 0.5 · 30 / 1 = 15 exactly: touchdowns fall on frames 15, 30, 45, 60 (K = 61)
+    "on-frames": (0.5, 1.0, [15, 30, 45, 60]),
+    # 0.49 · 30 / 0.7 = 21 exactly, but 21 · (0.7 / 30) rounds to 0.48999999999999994 s
+    # in floating point: frames 21, 42, 63, 84 (K = 85)
+    "on-frames-rounded-below": (0.49, 0.7, [21, 42, 63, 84]),
+    # 0.5 · 30 / 0.7 = 21.43: the first frame after each touchdown, 22, 43, 65; the
+    # last touchdown (85.7) is after the last frame (K = 86)
+    "between-frames": (0.5, 0.7, [22, 43, 65, None]),
+}
+
+
+def visible_from(first: int | None, n_frames: int) -> list[bool]:
+    """Visibility of a marker in frames 0 .. n_frames − 1 when it appears at ``first``."""
+    return [first is not None and k >= first for k in range(n_frames)]
+
+
+class FakeClock:
+    """Time that moves only when the player sleeps; Ctrl-C once it would pass ``stop`` [s]."""
+
+    def __init__(self, stop: float) -> None:
+        self.t = 0.0
+        self.stop = stop
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep(self, seconds: float) -> None:
+        assert seconds > 0.0
+        if self.t + seconds > self.stop:
+            self.t = self.stop
+            raise KeyboardInterrupt
+        self.t += seconds
+
+
+@dataclass
+class Played:
+    """What ``viewer.animate`` did under a fake clock, without a server."""
+
+    shown: list[tuple[float, float]]  # (clock [s], walk time shown [s]) per scene.show
+    commands: list[tuple[float, dict]]  # (clock [s], meshcat command) per command sent
+    stopped: bool
+
+
+def play_offline(
+    biped: Biped, walk: Walk, rate: float, loop: bool, stop: float,
+    monkeypatch: pytest.MonkeyPatch,
+) -> Played:
+    """Run ``viewer.animate`` on a fake clock, with a recording visualizer as its server."""
+    from rabbit_pin.viewer import player
+    from rabbit_pin.viewer.html import RecordingWindow
+    from rabbit_pin.viewer.scene import WalkScene
+
+    clock = FakeClock(stop)
+    played = Played(shown=[], commands=[], stopped=False)
+
+    class Window(RecordingWindow):
+        def send(self, command) -> None:
+            played.commands.append((clock.now(), command.lower()))
+            super().send(command)
+
+    class Server:
+        web_url = "http://127.0.0.1:7000/static/"
+
+        def __init__(self, port: int | None = None) -> None:
+            pass
+
+        def start(self) -> Server:
+            return self
+
+        def visualizer(self):
+            return meshcat.Visualizer(window=Window())
+
+        def stop(self) -> None:
+            played.stopped = True
+
+    class Scene(WalkScene):
+        def show(self, vis, q: np.ndarray, time: float) -> None:
+            played.shown.append((clock.now(), time))
+            super().show(vis, q, time)
+
+    monkeypatch.setattr(player, "MeshcatServer", Server)
+    monkeypatch.setattr(player, "WalkScene", Scene)
+    viewer.animate(biped, walk, rate=rate, loop=loop, fps=FPS, print_fn=lambda _: None,
+                   clock=clock)
+    return played
+
+
+@pytest.mark.parametrize("rate", [2.0, 0.7])
+def test_live_player_shows_frame_k_at_k_over_fps(biped: Biped, walk: Walk, rate: float,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """One pass (loop=False): frame k, showing t0 + k·rate/fps, is displayed at k/fps."""
+    n = {2.0: 31, 0.7: 86}[rate]  # floor(2 s · 30 / rate) + 1
+    played = play_offline(biped, walk, rate, loop=False, stop=100.0, monkeypatch=monkeypatch)
+    assert played.shown[0] == (0.0, 0.0)  # the first frame, drawn before the URL is printed
+    clock, shown = np.array(played.shown[1:]).T
+    assert clock.size == n
+    k = np.arange(n)
+    np.testing.assert_allclose(clock, k / FPS, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(shown, k * rate / FPS, rtol=0, atol=1e-12)
+    assert played.stopped  # Ctrl-C at 100 s: the last frame stayed on screen until then
+
+
+def test_live_player_loops_with_the_period_of_the_exported_clip(
+    biped: Biped, walk: Walk, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """loop=True: pass p starts at p·(K − 1)/fps, the length of the exported clip, and
+    shows frame k at that start + k/fps. Ctrl-C at 2.51 s, in the third pass."""
+    n, rate = 31, 2.0
+    played = play_offline(biped, walk, rate, loop=True, stop=2.51, monkeypatch=monkeypatch)
+    clock, shown = np.array(played.shown[1:]).T
+    k = np.concatenate([np.arange(n), np.arange(n), np.arange(16)])  # 2 + 15/30 < 2.51
+    start = np.repeat([0.0, 1.0, 2.0], [n, n, 16])  # (K − 1) / fps = 30 / 30 = 1 s
+    assert clock.size == k.size
+    np.testing.assert_allclose(clock, start + k / FPS, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(shown, k * rate / FPS, rtol=0, atol=1e-12)
+    assert played.stopped
+
+
+def marker_walk(biped: Biped, period: float) -> Walk:
+    """Four steps of ``period``: touchdowns at 1, 2, 3, 4 periods."""
+    record = scripted_motion(biped, duration=4 * period, step_period=period)
+    np.testing.assert_allclose(record.touchdowns[:, 0], period * np.arange(1, 5), atol=1e-15)
+    return record
+
+
+@pytest.mark.parametrize("case", MARKER_CASES)
+def test_markers_switch_on_at_the_touchdown_frame(biped: Biped, case: str) -> None:
+    """In the scene's own rule and in the exported animation, marker i is hidden up to
+    the frame before its touchdown and shown from the touchdown frame on."""
+    from rabbit_pin.viewer.scene import WalkScene
+
+    period, rate, first = MARKER_CASES[case]
+    record = marker_walk(biped, period)
+    frames = viewer.animation_frames(record, rate=rate, fps=FPS)
+    n = len(frames)
+    scene = WalkScene(biped, viewer.check_trajectory(record, biped.nq))
+    for i, k0 in enumerate(first):
+        path = f"rabbit/touchdowns/{i}"
+        got = [dict(scene.marker_visibility(float(t)))[path] for t in frames.times]
+        assert got == visible_from(k0, n), f"marker {i}: first frame {got.index(True)}"
+    # the exported clip: a boolean track holds each key's value until the next key
+    (anim,) = [c for c in decoded_commands(walk_html(biped, record, rate=rate))
+               if c["type"] == "set_animation"]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    for i, k0 in enumerate(first):
+        (track,) = clips[f"/meshcat/rabbit/touchdowns/{i}"]["tracks"]
+        keys = [(key["time"], key["value"]) for key in track["keys"]]
+        assert keys[0][0] == 0 and keys[-1][0] == n - 1
+        held = [next(v for t, v in reversed(keys) if t <= k) for k in range(n)]
+        assert held == visible_from(k0, n), f"marker {i}: keys {keys}"
+
+
+@pytest.mark.parametrize("case", MARKER_CASES)
+def test_live_player_shows_markers_at_their_touchdown_frame(
+    biped: Biped, case: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The live player hides every marker with the first frame and shows marker i when
+    it displays the touchdown frame k_i, at k_i / fps; nothing else changes it."""
+    period, rate, first = MARKER_CASES[case]
+    played = play_offline(biped, marker_walk(biped, period), rate, loop=False, stop=100.0,
+                          monkeypatch=monkeypatch)
+    for i, k0 in enumerate(first):
+        changes = [(t, c["value"]) for t, c in played.commands
+                   if c["type"] == "set_property" and c["property"] == "visible"
+                   and c["path"] == f"/meshcat/rabbit/touchdowns/{i}"]
+        expected = [(0.0, False)] + ([] if k0 is None else [(k0 / FPS, True)])
+        assert [v for _, v in changes] == [v for _, v in expected], changes
+        np.testing.assert_allclose([t for t, _ in changes], [t for t, _ in expected],
+                                   rtol=0, atol=1e-12, err_msg=f"marker {i}")
+
+
 # --- HTML export -----------------------------------------------------------------------
 
 _COMMAND = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 import webbrowser
 from collections.abc import Callable
+from typing import Protocol
 
 from rabbit_pin.exceptions import ViewerError
 from rabbit_pin.model import Biped
@@ -14,6 +15,30 @@ from .frames import DEFAULT_FPS, compute_frames
 from .scene import WalkScene
 from .server import MeshcatServer
 from .trajectory import WalkTrajectory, check_trajectory
+
+
+class Clock(Protocol):
+    """A time source for playback: a monotonic reading and a way to wait."""
+
+    def now(self) -> float:
+        """Seconds on a monotonic scale [s]."""
+        ...
+
+    def sleep(self, seconds: float) -> None:
+        """Wait ``seconds`` [s]."""
+        ...
+
+
+class WallClock:
+    """The process's own clock: :func:`time.perf_counter` and :func:`time.sleep`."""
+
+    def now(self) -> float:
+        """:func:`time.perf_counter` [s]."""
+        return time.perf_counter()
+
+    def sleep(self, seconds: float) -> None:
+        """:func:`time.sleep`."""
+        time.sleep(seconds)
 
 
 def animate(
@@ -26,15 +51,17 @@ def animate(
     fps: float = DEFAULT_FPS,
     follow: bool = True,
     print_fn: Callable[[str], None] = print,
+    clock: Clock | None = None,
 ) -> None:
     """Play a walk in a local Meshcat server until ``KeyboardInterrupt`` (Ctrl-C).
 
     The server listens on 127.0.0.1 only; its URL is printed. Frames are shown at
-    ``fps`` per second of wall-clock time, frame ``k`` showing walk time
-    ``t0 + k · rate / fps`` (see :mod:`rabbit_pin.viewer.frames`), so the walk plays at real time ×
-    ``rate``. With ``loop=False`` the walk plays once and the last frame stays displayed.
-    Whatever happens, the server subprocess is terminated before this function returns
-    or raises.
+    ``fps`` per second of wall-clock time: each pass starts at ``clock.now()``, and frame
+    ``k``, which shows walk time ``t0 + k · rate / fps`` (see
+    :mod:`rabbit_pin.viewer.frames`), is shown when the clock reads ``start + k / fps``;
+    the walk plays at real time × ``rate``. With ``loop=False`` the walk plays once and
+    the last frame stays displayed. Whatever happens, the server subprocess is terminated
+    before this function returns or raises.
 
     Parameters
     ----------
@@ -56,6 +83,8 @@ def animate(
         Keep the robot centred in the view.
     print_fn
         Where the URL and the stop hint are written.
+    clock
+        Time source of the playback; :class:`WallClock` by default (tests give a fake).
 
     Raises
     ------
@@ -82,16 +111,17 @@ def animate(
         print_fn(f"Meshcat viewer: {server.web_url}  (Ctrl-C to stop)")
         if open_browser:
             webbrowser.open(server.web_url, new=2)
+        clock = WallClock() if clock is None else clock
         while True:
-            start = time.perf_counter()
+            start = clock.now()
             for k in range(len(frames)):
-                delay = start + k * frames.period - time.perf_counter()
+                delay = start + k * frames.period - clock.now()
                 if delay > 0.0:
-                    time.sleep(delay)
+                    clock.sleep(delay)
                 scene.show(vis, frames.q[k], float(frames.times[k]))
             if not loop:
                 while True:
-                    time.sleep(3600.0)
+                    clock.sleep(3600.0)
     except KeyboardInterrupt:
         pass
     except zmq.error.ZMQError as exc:
