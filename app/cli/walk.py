@@ -24,19 +24,32 @@ from .view import check_drawable, show
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
     add_urdf_argument(p)
-    d = GaitParameters()
+    d = GaitParameters()  # the paper's section V; --help shows its values
     p.add_argument("--steps", type=int, default=10, help="steps to walk (default 10)")
-    p.add_argument("--speed", type=float, default=d.speed, help="mean speed [m/s]")
-    p.add_argument("--step-time", type=float, default=d.step_time, help="t_f [s]")
-    p.add_argument("--sample-time", type=float, default=d.sample_time, help="tau [s]")
     p.add_argument(
-        "--impact-velocity", type=float, default=d.impact_velocity, help="v_p < 0 [m/s]"
+        "--speed", type=float, default=d.speed, help=f"mean speed [m/s] (default {d.speed:g})"
     )
     p.add_argument(
+        "--step-time", type=float, default=d.step_time, help=f"t_f [s] (default {d.step_time:g})"
+    )
+    p.add_argument(
+        "--sample-time",
+        type=float,
+        default=d.sample_time,
+        help=f"tau [s] (default {d.sample_time:g}: {d.samples_per_step} samples per step)",
+    )
+    p.add_argument(
+        "--impact-velocity",
+        type=float,
+        default=d.impact_velocity,
+        help=f"v_p < 0 [m/s] (default {d.impact_velocity:g})",
+    )
+    p.add_argument(  # None: the gait's own value, exactly (degrees and back lose a bit)
         "--torso-rate",
         type=float,
-        default=math.degrees(d.initial_torso_rate),
-        help="initial torso rate q1dot(0) [deg/s]",
+        default=None,
+        help="initial torso rate q1dot(0) [deg/s] "
+        f"(default {math.degrees(d.initial_torso_rate):g})",
     )
     p.add_argument(
         "--post-impact-speed",
@@ -61,7 +74,11 @@ def _run(args: argparse.Namespace) -> int:
         step_time=args.step_time,
         sample_time=args.sample_time,
         impact_velocity=args.impact_velocity,
-        initial_torso_rate=math.radians(args.torso_rate),
+        initial_torso_rate=(
+            GaitParameters.initial_torso_rate  # the field's default
+            if args.torso_rate is None
+            else math.radians(args.torso_rate)
+        ),
         post_impact_speed=args.post_impact_speed,
     )
     steps, duration = check_walk(gait, args.steps, simulation_options(gait))
