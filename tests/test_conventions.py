@@ -45,6 +45,44 @@ def test_relabel_matrices_are_involutions(any_biped: Biped) -> None:
     np.testing.assert_array_equal(P[:3, :3], np.eye(3), err_msg="base and pitch are not legs")
 
 
+def test_relabel_matrix_is_the_documented_swap() -> None:
+    """docs/conventions.md: Z = (q1, hip_st, hip_sw, knee_st, knee_sw) and its rates;
+    relabeling swaps the stance and swing entries and keeps q1 and q̇1."""
+    swapped = {0: 0, 1: 2, 2: 1, 3: 4, 4: 3}  # written out, entry by entry
+    expected = np.zeros((10, 10))
+    for new, old in swapped.items():
+        expected[new, old] = expected[5 + new, 5 + old] = 1.0
+    np.testing.assert_array_equal(Z_RELABEL, expected)
+
+
+@pytest.mark.parametrize("stance", [0, 1])
+def test_z_from_state_is_the_documented_layout(any_biped: Biped, state_tools, stance) -> None:
+    """docs/conventions.md: q = (x_b, z_b, θ, hip₀, knee₀, hip₁, knee₁), v = q̇, and
+    Z = (θ, hip_st, hip_sw, knee_st, knee_sw, rates), angles about +y (a joint about −y
+    has its sign flipped, Leg.hip_sign / knee_sign, checked in test_model.py)."""
+    legs = any_biped.legs
+    hip_q, knee_q = (3, 5), (4, 6)  # the layout of q, written out
+    assert [(leg.hip_q, leg.knee_q) for leg in legs] == list(zip(hip_q, knee_q, strict=True))
+    st, sw = stance, 1 - stance
+    rng = np.random.default_rng(80 + stance)
+    for i in range(N_STATES):
+        q, v = state_tools["random_state"](any_biped, rng)
+
+        def angles(x: np.ndarray) -> list[float]:
+            return [
+                x[2],
+                legs[st].hip_sign * x[hip_q[st]],
+                legs[sw].hip_sign * x[hip_q[sw]],
+                legs[st].knee_sign * x[knee_q[st]],
+                legs[sw].knee_sign * x[knee_q[sw]],
+            ]
+
+        np.testing.assert_array_equal(
+            z_from_state(any_biped, q, v, stance), angles(q) + angles(v),
+            err_msg=f"{any_biped.name} stance {stance} state {i}",
+        )
+
+
 def test_relabeling_consistency(any_biped: Biped, state_tools) -> None:
     """z_from_state(q, v, stance=1) == Z_RELABEL @ z_from_state(q, v, stance=0)."""
     rng = np.random.default_rng(7)

@@ -133,6 +133,31 @@ def test_contact_drift_matches_finite_differences(
         )
 
 
+@pytest.mark.parametrize("point", ["hip", "com"])
+def test_hip_and_com_jacobians_match_finite_differences(
+    any_dyn: BipedDynamics, state_tools, point: str
+) -> None:
+    """hip_jacobian and com_jacobian are ∂(x, z)/∂q of the hip joint's origin and of the
+    centre of mass: central differences of Pinocchio's placements (rows x, z)."""
+    model, data = any_dyn.model, any_dyn.biped.create_data()
+    hip = any_dyn.biped.legs[0].hip_joint
+
+    def position(q: np.ndarray) -> np.ndarray:
+        if point == "com":
+            return pin.centerOfMass(model, data, q)[[0, 2]].copy()
+        pin.forwardKinematics(model, data, q)
+        return data.oMi[hip].translation[[0, 2]].copy()
+
+    jacobian = any_dyn.hip_jacobian if point == "hip" else any_dyn.com_jacobian
+    for i, q, _, _ in _states(any_dyn, state_tools, seed=25, n=20):
+        fd = np.column_stack([
+            (position(q + FD_EPS * e) - position(q - FD_EPS * e)) / (2 * FD_EPS)
+            for e in np.eye(any_dyn.biped.nq)
+        ])
+        np.testing.assert_allclose(jacobian(q), fd, rtol=0, atol=1e-8,
+                                   err_msg=f"{any_dyn.biped.name} {point} state {i}")
+
+
 # --- eq. (2): swing phase -----------------------------------------------------------------------
 
 

@@ -6,11 +6,17 @@ import dataclasses
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from rabbit_pin.conventions import NZ1, Z_RELABEL, pinned_configuration, z_from_state
 from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError, RabbitPinError
-from rabbit_pin.final_state import final_pose, pendulum_post_impact_speed, solve_final_state
+from rabbit_pin.final_state import (
+    final_pose,
+    impact_constraints,
+    pendulum_post_impact_speed,
+    solve_final_state,
+)
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.impact import apply_impact
 
@@ -51,6 +57,69 @@ def test_z2f_satisfies_equalities_and_inequalities(dyn, gait):
     assert abs((dyn.hip_jacobian(q) @ res.v_plus)[1]) < 1e-8
     np.testing.assert_allclose(fs.z_post, Z_RELABEL @ z_from_state(dyn.biped, q, res.v_plus, 0),
                                atol=1e-12)
+
+
+def impact_rows_by_pinocchio(dyn, q: np.ndarray, v_minus: np.ndarray, mu0: float) -> dict:
+    """What each row of (50) measures, from Pinocchio alone (docs/conventions.md).
+
+    Stance leg 0, swing leg 1 touching down. The impact is ``pin.impulseDynamics`` with the
+    swing foot's rows ``(z, x)`` of its ``LOCAL_WORLD_ALIGNED`` Jacobian (``r = 0``); the
+    velocities are Pinocchio's frame, joint and centre-of-mass velocities.
+    """
+    model, data = dyn.model, dyn.biped.create_data()
+    old_foot, new_foot = (leg.foot_frame for leg in dyn.biped.legs)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    J2 = pin.computeFrameJacobian(model, data, q, new_foot, lwa)[[2, 0]]  # (normal, tangential)
+    v_plus = pin.impulseDynamics(model, data, q, v_minus, J2, 0.0).copy()
+    lam_n, lam_t = data.impulse_c.copy()
+
+    def frame_velocity(v: np.ndarray, frame: int) -> np.ndarray:
+        pin.forwardKinematics(model, data, q, v)
+        return pin.getFrameVelocity(model, data, frame, lwa).linear.copy()
+
+    pin.forwardKinematics(model, data, q, v_plus)
+    hip = pin.getVelocity(model, data, dyn.biped.legs[0].hip_joint, lwa).linear.copy()
+    pin.centerOfMass(model, data, q, v_plus)
+    swing_before = frame_velocity(v_minus, new_foot)
+    return {
+        "eq": np.array([
+            v_plus[2],  # torso pitch rate after (q = (x_b, z_b, θ, ...), v = q̇)
+            data.vcom[0][0],  # centre-of-mass ẋ after
+            hip[2],  # hip ż after
+            swing_before[2],  # swing foot ż before
+            swing_before[0],  # swing foot ẋ before
+        ]),
+        "ineq": np.array([
+            frame_velocity(v_plus, old_foot)[2],  # old stance foot ż after: lift-off (46)
+            lam_n,  # (47): λn ≥ 0, μ0 λn + λt ≥ 0, μ0 λn − λt ≥ 0
+            mu0 * lam_n + lam_t,
+            mu0 * lam_n - lam_t,
+        ]),
+    }
+
+
+@pytest.mark.parametrize("gait", GAITS, ids=lambda g: f"{g.speed}-{g.step_time}")
+def test_impact_rows_measure_what_they_name(dyn, gait):
+    """Each row of A_eq and A_ineq, applied to any Z2, is the quantity it names, measured
+    by Pinocchio on the impact of v⁻ = K'(Z1f) Z2: in particular the lift-off row is the
+    *vertical* velocity of the old stance foot after the impact (not its horizontal one,
+    nor a component of the impulse)."""
+    z1f = final_pose(dyn, gait)
+    A_eq, b_eq, A_ineq = impact_constraints(dyn, z1f, gait, post_impact_speed=0.25)
+    np.testing.assert_array_equal(b_eq, [0.0, 0.25, 0.0, gait.impact_velocity, 0.0])
+    q, K_prime = pinned_configuration(dyn.biped, dyn.data, z1f, 0, 0.0)
+    rng = np.random.default_rng(13)
+    for i, z2 in enumerate(rng.normal(0.0, 1.0, (8, NZ1))):
+        measured = impact_rows_by_pinocchio(dyn, q, K_prime @ z2, gait.mu0)
+        np.testing.assert_allclose(A_eq @ z2, measured["eq"], rtol=0, atol=1e-9,
+                                   err_msg=f"A_eq, Z2 number {i}")
+        np.testing.assert_allclose(A_ineq @ z2, measured["ineq"], rtol=0, atol=1e-9,
+                                   err_msg=f"A_ineq, Z2 number {i}")
+    # and the solved final state meets (42)-(47) as Pinocchio measures them
+    fs = solve_final_state(dyn, gait)
+    at_z2f = impact_rows_by_pinocchio(dyn, q, K_prime @ fs.z[NZ1:], gait.mu0)
+    np.testing.assert_allclose(at_z2f["eq"], fs.b_eq, atol=1e-8)
+    assert np.all(at_z2f["ineq"] >= -1e-10)
 
 
 def test_pendulum_target_close_to_symmetric_formula(dyn):
