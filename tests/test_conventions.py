@@ -17,7 +17,9 @@ from rabbit_pin.conventions import (
     leg_swap_matrix,
     paper_coordinates,
     pinned_configuration,
+    pinned_state,
     state_from_z,
+    xc_limits,
     z_from_state,
 )
 from rabbit_pin.dynamics import BipedDynamics
@@ -140,6 +142,60 @@ def test_pinned_configuration_round_trip(any_dyn: BipedDynamics, state_tools, st
         np.testing.assert_allclose(
             any_dyn.foot_velocity(q, v, stance), 0.0, atol=1e-13, err_msg=f"{tag}: foot velocity"
         )
+
+
+@pytest.mark.parametrize("stance", [0, 1])
+def test_pinned_state_keeps_the_stance_foot_still(any_dyn: BipedDynamics, state_tools, stance):
+    """pinned_state (the simulator's K and K'): the foot at (foot_x, 0) and still, measured by
+    Pinocchio, the state's Z is the one given, and q, v agree with pinned_configuration."""
+    biped, data = any_dyn.biped, any_dyn.biped.create_data()
+    lab = labeling(biped, stance)
+    for i, z, rng in _zs(90 + stance, state_tools):
+        foot_x = rng.uniform(-2.0, 2.0)
+        q, v, _ = pinned_state(biped, data, z, lab, foot_x)
+        tag = f"{biped.name} stance {stance} state {i}"
+        np.testing.assert_allclose(any_dyn.foot_position(q, stance), [foot_x, 0.0], atol=1e-14,
+                                   err_msg=tag)
+        np.testing.assert_allclose(any_dyn.foot_velocity(q, v, stance), 0.0, atol=1e-13,
+                                   err_msg=tag)
+        np.testing.assert_allclose(z_from_state(biped, q, v, stance), z, atol=1e-14, err_msg=tag)
+        q_ref, K_prime = pinned_configuration(biped, data, z[:NZ1], stance, foot_x)
+        np.testing.assert_allclose(q, q_ref, atol=1e-15, err_msg=tag)
+        np.testing.assert_allclose(v, K_prime @ z[NZ1:], atol=1e-13, err_msg=tag)
+
+
+def test_xc_limits_are_the_urdf_stops_about_plus_y(any_biped: Biped, tmp_path) -> None:
+    """Effort limits and joint stops in Xc order (hip_st, hip_sw, knee_st, knee_sw), as
+    angles about +y: RABBIT's hips ±1.2 rad and knees [0, 1.5] rad (rabbit.urdf); a joint
+    about −y has its range mirrored, [lo, hi] -> [−hi, −lo]."""
+    from rabbit_pin.model import load_biped
+
+    if any_biped.name == "rabbit":
+        cases = [(any_biped, (-1.2, -1.2, 0.0, 0.0), (1.2, 1.2, 1.5, 1.5))] * 2
+    else:  # Westervelt: ±3.14 everywhere; give the knee about −y (kneeB) the stops [0, 1.5]
+        text = any_biped.urdf.read_text(encoding="utf-8")
+        knee_b = text.index('<joint name="kneeB"')
+        old = '<limit lower="-3.14" upper="3.14"'
+        at = text.index(old, knee_b)
+        path = tmp_path / "westervelt_kneeB.urdf"
+        path.write_text(text[:at] + '<limit lower="0.0" upper="1.5"' + text[at + len(old):],
+                        encoding="utf-8")
+        biped = load_biped(path)
+        b = next(i for i, leg in enumerate(biped.legs) if biped.model.names[leg.knee_joint]
+                 == "kneeB")
+        assert biped.legs[b].knee_sign == -1.0
+        full = (-3.14, 3.14)
+        cases = []
+        for stance in (0, 1):
+            knee = 2 if stance == b else 3  # kneeB is the stance knee, or the swing knee
+            lower, upper = [full[0]] * 4, [full[1]] * 4
+            lower[knee], upper[knee] = -1.5, 0.0
+            cases.append((biped, tuple(lower), tuple(upper)))
+    for stance, (biped, lower, upper) in enumerate(cases):
+        limits = xc_limits(biped, stance)
+        np.testing.assert_array_equal(limits.effort, [150.0] * 4)
+        np.testing.assert_allclose(limits.lower, lower, rtol=0, atol=1e-15, err_msg=f"{stance}")
+        np.testing.assert_allclose(limits.upper, upper, rtol=0, atol=1e-15, err_msg=f"{stance}")
 
 
 @pytest.mark.parametrize("stance", [0, 1])

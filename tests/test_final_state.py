@@ -134,6 +134,27 @@ def test_pendulum_target_close_to_symmetric_formula(dyn):
     assert 0.26 < v < 0.35
 
 
+def test_pendulum_target_reaches_the_final_centre_of_mass(dyn):
+    """(43), the module's rule: the pendulum x'' = w^2 x, w = sqrt(g/h), started at the
+    centre of mass x0 of the step's first pose with the speed it returns, is at the centre of
+    mass x1 of the final pose after t_f: x0 cosh(w t_f) + (v/w) sinh(w t_f) = x1. Positions
+    relative to the stance foot, h the mean height, all from Pinocchio."""
+    gait = GaitParameters()
+    z1f = final_pose(dyn, gait)
+    first = z1f[[0, 2, 1, 4, 3]]  # the final pose relabeled: stance and swing entries swapped
+    data = dyn.biped.create_data()
+    com = []
+    for z1 in (first, z1f):
+        q, _ = pinned_configuration(dyn.biped, data, z1, 0, 0.0)  # stance foot at x = 0
+        com.append(pin.centerOfMass(dyn.model, data, q)[[0, 2]].copy())
+    (x0, h0), (x1, h1) = com
+    assert x0 < 0.0 < x1
+    w = math.sqrt(9.81 / (0.5 * (h0 + h1)))
+    T = gait.step_time
+    v = pendulum_post_impact_speed(dyn, z1f, T)
+    assert x0 * math.cosh(w * T) + v / w * math.sinh(w * T) == pytest.approx(x1, abs=1e-12)
+
+
 def test_override_of_post_impact_speed(dyn):
     fs = solve_final_state(dyn, GaitParameters(post_impact_speed=0.3))
     assert fs.post_impact_speed == 0.3

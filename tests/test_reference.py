@@ -10,6 +10,7 @@ from scipy.integrate import quad_vec, solve_ivp
 from rabbit_pin.exceptions import ParameterError, ProblemError
 from rabbit_pin.reference import (
     CubicReference,
+    StepReference,
     basis_matrix,
     boundary_inverse,
     boundary_matrix,
@@ -180,3 +181,48 @@ def test_bad_shapes_raise() -> None:
         stack_boundary(x0, xd0, xf, np.full(4, np.inf))
     with pytest.raises(ProblemError):
         torso_response(10.0, np.ones(5), np.ones(4), 0.0, 1.0)
+
+
+def random_states(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two controller states Z = (q1, Xc, q1dot, Xcdot), for the ends of a step."""
+    rng = np.random.default_rng(seed)
+    return 0.3 * rng.standard_normal(10), 0.3 * rng.standard_normal(10)
+
+
+def test_step_reference_is_the_cubic_plus_the_swing_knee_bump() -> None:
+    """Xc_ref(t) = cubic(t) + b sin²(πt/t_f) on the swing knee (Xc index 3); rate and
+    acceleration are its time derivatives; the ends still meet (22)."""
+    z0, zf = random_states(8)
+    tf, b = 1.2, 0.25
+    ref = StepReference.between(z0, zf, tf, b)
+    cubic = CubicReference.from_boundary(z0[1:5], z0[6:10], zf[1:5], zf[6:10], 0.0, tf)
+    t = np.linspace(0.0, tf, 13)
+    bump = np.zeros((t.size, 4))
+    bump[:, 3] = b * np.sin(np.pi * t / tf) ** 2
+    np.testing.assert_allclose(ref.position(t), cubic.position(t) + bump, rtol=0, atol=1e-14)
+    h = 1e-5
+    fd_vel = (ref.position(t + h) - ref.position(t - h)) / (2 * h)
+    fd_acc = (ref.velocity(t + h) - ref.velocity(t - h)) / (2 * h)
+    np.testing.assert_allclose(ref.velocity(t), fd_vel, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(ref.acceleration(t), fd_acc, rtol=0, atol=1e-7)
+    for got, want in [(ref.position(0.0), z0[1:5]), (ref.velocity(0.0), z0[6:10]),
+                      (ref.position(tf), zf[1:5]), (ref.velocity(tf), zf[6:10])]:
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_torso_end_state_with_the_bump_matches_integration(seed: int) -> None:
+    """Θ(t_f) of (20), q1'' = a q1 − L0·Xc + L2·Xc'' + c0, driven by the bumped reference:
+    integrated with DOP853 and compared with StepReference.torso_end_state."""
+    a, L0, L2 = random_model(seed)
+    c0 = 0.3
+    z0, zf = random_states(seed)
+    ref = StepReference.between(z0, zf, 1.2, 0.25)
+    theta0 = z0[[0, 5]]
+
+    def rhs(t: float, th: np.ndarray) -> np.ndarray:
+        return np.array([th[1], a * th[0] - L0 @ ref.position(t) + L2 @ ref.acceleration(t) + c0])
+
+    sol = solve_ivp(rhs, (0.0, 1.2), theta0, method="DOP853", rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(ref.torso_end_state(a, L0, L2, c0, theta0), sol.y[:, -1],
+                               rtol=0, atol=1e-9)

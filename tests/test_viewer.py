@@ -421,6 +421,34 @@ def test_exported_animation_has_one_key_per_frame(biped: Biped, walk: Walk) -> N
         assert track["keys"][-1]["time"] == len(frames) - 1  # spans the whole clip
 
 
+#: Leg colours of rabbit.urdf's materials "left_blue" (leg 0) and "right_red" (leg 1).
+URDF_LEG_RGB = {0: (0.15, 0.35, 0.85), 1: (0.85, 0.2, 0.15)}
+
+
+def test_markers_stand_at_their_touchdowns_in_their_legs_colour(biped: Biped, walk: Walk):
+    """Marker i: a sphere at the touchdown's (x, z), at the lateral offset of that leg's
+    foot, coloured as the leg in the URDF (within one step of 255)."""
+    data = biped.model.createData()
+    pin.framesForwardKinematics(biped.model, data, pin.neutral(biped.model))
+    lateral = [data.oMf[leg.foot_frame].translation[1] for leg in biped.legs]
+    assert lateral[0] == -lateral[1] != 0.0
+    commands = decoded_commands(walk_html(biped, walk))
+    assert sorted(walk.touchdowns[:, 1]) == [0, 0, 1, 1]  # both legs are checked
+    for i, (_, leg, x, z) in enumerate(walk.touchdowns):
+        path = f"/meshcat/rabbit/touchdowns/{i}"
+        (obj,) = [c for c in commands if c["type"] == "set_object" and c["path"] == path]
+        (geometry,) = obj["object"]["geometries"]
+        assert geometry["type"] == "SphereGeometry" and geometry["radius"] == 0.03
+        color = obj["object"]["materials"][0]["color"]
+        rgb = np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255])
+        np.testing.assert_allclose(rgb, 255 * np.array(URDF_LEG_RGB[int(leg)]), atol=1.0,
+                                   err_msg=f"marker {i} (leg {leg:.0f})")
+        (placed,) = [c for c in commands if c["type"] == "set_transform" and c["path"] == path]
+        matrix = np.array(placed["matrix"]).reshape(4, 4).T  # meshcat sends column-major
+        np.testing.assert_allclose(matrix[:3, 3], [x, lateral[int(leg)], z], atol=1e-15)
+        np.testing.assert_array_equal(matrix[:3, :3], np.eye(3))
+
+
 def test_export_once_plays_once(biped: Biped, walk: Walk) -> None:
     html = walk_html(biped, walk, loop=False)
     (cmd,) = [c for c in decoded_commands(html) if c["type"] == "set_animation"]

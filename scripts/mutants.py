@@ -1,0 +1,497 @@
+"""Mutation check: plant plausible bugs one at a time and see whether the tests catch them.
+
+Run from the repository with the test environment (``pip install -e ".[test]"``)::
+
+    python scripts/mutants.py              # every mutation of MUTATIONS and LEAD_MUTATIONS
+    python scripts/mutants.py --list       # the list, nothing run
+    python scripts/mutants.py --only viewer-frame-late --show   # one, with pytest's output
+
+The working tree is never touched. The repository's files (those git tracks, and the
+untracked ones it does not ignore, as they are now) are copied to a scratch folder laid out
+as the package installs (``pyproject.toml``'s ``package-dir``: ``sim/`` becomes
+``rabbit_pin/sim/`` and so on), and the tests run there with that folder first on
+``PYTHONPATH``. The unmutated copy must pass every test file of the list first. Then each
+mutation, a ``(file, exact original text, replacement)`` triple whose original must occur
+exactly once, is applied alone, its test files run (``pytest -x``, with a time limit) and
+the file restored. A mutation is *caught* when its tests fail (or time out), a *survivor*
+when they pass. The score is caught/total; the exit status is 0 when it reaches
+``--min-score`` (0.95) and 1 otherwise, 2 when a mutation no longer applies.
+
+Each mutation names the test files that exercise what it breaks; keep the list honest:
+bugs someone could write (sign flips, off-by-one indices, dropped terms, swapped orders,
+wrong defaults), never a change that no test of behaviour could see.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutation:
+    """One planted bug.
+
+    Attributes
+    ----------
+    name
+        Short unique id.
+    path
+        File, as a repository path (``viewer/player.py``).
+    original
+        Exact text to replace; it must occur exactly once in the file.
+    replacement
+        What it becomes.
+    tests
+        Test files (repository paths) that must catch it.
+    what
+        The bug, in words.
+    """
+
+    name: str
+    path: str
+    original: str
+    replacement: str
+    tests: tuple[str, ...]
+    what: str
+
+
+CONVENTIONS = ("tests/test_conventions.py",)
+IMPACT = ("tests/test_impact.py",)
+FINAL = ("tests/test_final_state.py",)
+DYNAMICS = ("tests/test_dynamics.py",)
+DISCRETE = ("tests/test_discretization.py",)
+REFERENCE = ("tests/test_reference.py",)
+DEFAULTS = ("tests/test_defaults.py",)
+MODEL = ("tests/test_model.py",)
+VIEWER = ("tests/test_viewer.py",)
+HARDENING = ("tests/test_hardening.py",)
+CLI = ("tests/test_cli_status.py", "tests/test_cli_walk.py")
+
+
+def _m(name: str, path: str, original: str, replacement: str, tests: tuple[str, ...],
+       what: str) -> Mutation:
+    return Mutation(name, path, original, replacement, tests, what)
+
+
+MUTATIONS: tuple[Mutation, ...] = (
+    # --- rabbit_pin/conventions.py ----------------------------------------------------------
+    _m("relabel-keeps-knees", "rabbit_pin/conventions.py",
+       "np.eye(10)[[0, 2, 1, 4, 3, 5, 7, 6, 9, 8]]", "np.eye(10)[[0, 2, 1, 3, 4, 5, 7, 6, 8, 9]]",
+       CONVENTIONS, "relabeling swaps the hips but not the knees"),
+    _m("pinned-height-sign", "rabbit_pin/conventions.py",
+       "    q[1] = -foot[2]\n", "    q[1] = foot[2]\n",
+       CONVENTIONS, "K(Z1) puts the base at +foot height: the stance foot below the ground"),
+    _m("pinned-base-rate-sign", "rabbit_pin/conventions.py",
+       "v[list(BASE_XZ)] = -(J[[0, 2]] @ v)", "v[list(BASE_XZ)] = J[[0, 2]] @ v",
+       CONVENTIONS, "the simulator's K'(Z1) Z2 moves the stance foot"),
+    _m("leg-swap-hip-sign-dropped", "rabbit_pin/conventions.py",
+       "sign[[a.hip_q, b.hip_q]] = a.hip_sign * b.hip_sign",
+       "sign[[a.hip_q, b.hip_q]] = 1.0",
+       CONVENTIONS, "the leg swap ignores hips about -y"),
+    _m("selection-off-by-one", "rabbit_pin/conventions.py",
+       "return self.embedding(nv)[:, 1:]", "return self.embedding(nv)[:, :4]",
+       CONVENTIONS + DYNAMICS, "tau = S u with S starting at the torso column"),
+    _m("joint-range-not-mirrored", "rabbit_pin/conventions.py",
+       "lower = np.where(sign > 0, lo, -hi)", "lower = np.where(sign > 0, lo, -lo)",
+       CONVENTIONS, "a -y joint's lower stop is its upper stop negated wrongly"),
+    _m("paper-knees-swapped", "rabbit_pin/conventions.py",
+       "qp = np.array([np.pi - z1[1], z1[3], np.pi - z1[2], z1[4],",
+       "qp = np.array([np.pi - z1[1], z1[4], np.pi - z1[2], z1[3],",
+       CONVENTIONS, "q41 and q42 swapped in the paper's coordinates"),
+    # --- rabbit_pin/impact.py ----------------------------------------------------------------
+    _m("impulse-sign", "rabbit_pin/impact.py",
+       "Q2 = -np.linalg.solve(W, J2)", "Q2 = np.linalg.solve(W, J2)",
+       IMPACT, "Q2 without the minus of (3): the impulse pulls"),
+    _m("lift-off-horizontal", "rabbit_pin/impact.py",
+       "lifts_off=bool(old[0] >= -tol)", "lifts_off=bool(old[1] >= -tol)",
+       IMPACT, "lift-off tested on the old stance foot's horizontal velocity"),
+    _m("cone-row-sign", "rabbit_pin/impact.py",
+       "[[1.0, 0.0], [mu0, 1.0], [mu0, -1.0]]", "[[1.0, 0.0], [mu0, 1.0], [mu0, 1.0]]",
+       IMPACT, "one side of the friction cone (33) lost"),
+    _m("q3-wrong-foot", "rabbit_pin/impact.py",
+       "Q3=J1 @ Q1", "Q3=J2 @ Q1",
+       IMPACT + FINAL, "Q3 measures the new stance foot instead of the old one"),
+    _m("impact-not-relabeled", "rabbit_pin/impact.py",
+       "    return Z_RELABEL @ z_old_labels, res", "    return z_old_labels, res",
+       IMPACT, "Delta (4) forgets the relabeling"),
+    # --- rabbit_pin/final_state.py -------------------------------------------------------------
+    _m("lift-off-row-horizontal", "rabbit_pin/final_state.py",
+       "A_ineq = np.vstack([Q.Q3[0] @ K_prime", "A_ineq = np.vstack([Q.Q3[1] @ K_prime",
+       FINAL, "the lift-off row (46) is the old foot's horizontal velocity"),
+    _m("lift-off-row-impulse", "rabbit_pin/final_state.py",
+       "A_ineq = np.vstack([Q.Q3[0] @ K_prime", "A_ineq = np.vstack([Q.Q2[1] @ K_prime",
+       FINAL, "the lift-off row (46) is the horizontal impulse"),
+    _m("b-eq-swapped", "rabbit_pin/final_state.py",
+       "b_eq = np.array([0.0, post_impact_speed, 0.0, gait.impact_velocity, 0.0])",
+       "b_eq = np.array([0.0, post_impact_speed, 0.0, 0.0, gait.impact_velocity])",
+       FINAL, "v_p asked of the swing foot's horizontal speed"),
+    _m("speed-on-hip-not-com", "rabbit_pin/final_state.py",
+       "post[2], J_com[0] @ post, J_hip[1] @ post", "post[2], J_hip[0] @ post, J_hip[1] @ post",
+       FINAL, "(43) imposed on the hip instead of the centre of mass"),
+    _m("pendulum-sign", "rabbit_pin/final_state.py",
+       "omega * (x1 - x0 * math.cosh(wt))", "omega * (x1 + x0 * math.cosh(wt))",
+       FINAL, "the pendulum's start term with the wrong sign"),
+    _m("feet-gap-rows-swapped", "rabbit_pin/final_state.py",
+       "Jz = J[[1, 0], :] @ K_prime", "Jz = J[[0, 1], :] @ K_prime",
+       FINAL, "Newton's Jacobian for the final pose in (z, x) instead of (x, z)"),
+    # --- rabbit_pin/dynamics.py -----------------------------------------------------------------
+    _m("contact-rows-swapped", "rabbit_pin/dynamics.py",
+       "CONTACT_ROWS = (2, 0)", "CONTACT_ROWS = (0, 2)",
+       DYNAMICS, "contact rows (x, z) instead of (normal, tangential)"),
+    _m("mass-matrix-diagonal-twice", "rabbit_pin/dynamics.py",
+       "return np.triu(M) + np.triu(M, 1).T", "return np.triu(M) + np.triu(M).T",
+       DYNAMICS, "symmetrising CRBA's upper triangle adds the diagonal twice"),
+    _m("hip-jacobian-row", "rabbit_pin/dynamics.py",
+       "J = pin.getJointJacobian(self.model, self.data, hip, _LWA)\n        return J[[0, 2], :]",
+       "J = pin.getJointJacobian(self.model, self.data, hip, _LWA)\n        return J[[0, 1], :]",
+       DYNAMICS + FINAL, "the hip Jacobian's second row is y, not z"),
+    _m("foot-velocity-rows", "rabbit_pin/dynamics.py",
+       "fid, _LWA).linear[[0, 2]].copy()", "fid, _LWA).linear[[2, 0]].copy()",
+       DYNAMICS, "foot velocity (z, x) where (x, z) is documented"),
+    _m("inverse-dynamics-force-sign", "rabbit_pin/dynamics.py",
+       "A[:nv, nv : nv + 2] = -J.T", "A[:nv, nv : nv + 2] = J.T",
+       DYNAMICS, "the input-output linearisation's contact force with the wrong sign"),
+    _m("angular-momentum-lever", "rabbit_pin/dynamics.py",
+       "r = c - np.array([point[0], 0.0, point[1]])", "r = np.array([point[0], 0.0, point[1]]) - c",
+       DYNAMICS, "the lever arm of the angular momentum reversed"),
+    # --- rabbit_pin/discretization.py --------------------------------------------------------
+    _m("torso-L0-sign", "rabbit_pin/discretization.py",
+       "A[5, 1:5] = -L0", "A[5, 1:5] = L0",
+       DISCRETE, "(37) with +L0 Xc"),
+    _m("L2-dropped", "rabbit_pin/discretization.py",
+       "B[5, :] = L2", "B[5, :] = 0.0",
+       DISCRETE, "the L2 v term of (37) dropped"),
+    _m("drift-not-propagated", "rabbit_pin/discretization.py",
+       "gamma[i + 1] = Ad @ gamma[i] + ddv", "gamma[i + 1] = gamma[i] + ddv",
+       DISCRETE, "gamma_i sums the drift without propagating it"),
+    _m("stacked-off-by-one", "rabbit_pin/discretization.py",
+       "S_z = self.Phi[1 : h + 1]", "S_z = self.Phi[0:h]",
+       DISCRETE, "the stacked prediction starts at Z_k instead of Z_k+1"),
+    # --- rabbit_pin/reference.py ---------------------------------------------------------------
+    _m("hermite-rates-swapped", "rabbit_pin/reference.py",
+       "[-6.0 / T**2, -4.0 / T, 6.0 / T**2, -2.0 / T],",
+       "[-6.0 / T**2, -2.0 / T, 6.0 / T**2, -4.0 / T],",
+       REFERENCE, "the cubic's end rates swapped in Psi"),
+    _m("basis-factorial", "rabbit_pin/reference.py",
+       "factorial = (1.0, 1.0, 2.0, 6.0)", "factorial = (1.0, 1.0, 2.0, 3.0)",
+       REFERENCE, "s^3/3 instead of s^3/6 in phi"),
+    _m("torso-L2-index", "rabbit_pin/reference.py",
+       "row = row + np.kron(L2, eye4[m + 2])", "row = row + np.kron(L2, eye4[m + 1])",
+       REFERENCE, "(23) takes the velocity coefficient for the acceleration"),
+    _m("bump-rate-factor", "rabbit_pin/reference.py",
+       "return b * w * np.sin(2.0 * w * t)", "return 2.0 * b * w * np.sin(2.0 * w * t)",
+       REFERENCE, "the swing-knee bump's rate twice too large"),
+    _m("bump-torso-sign", "rabbit_pin/reference.py",
+       "f = c0 - L0[SWING_KNEE] * self._bump(s, 0)",
+       "f = c0 + L0[SWING_KNEE] * self._bump(s, 0)",
+       REFERENCE, "the bump enters the torso response with the wrong sign"),
+    # --- rabbit_pin/gait.py -----------------------------------------------------------------------
+    _m("default-step-time", "rabbit_pin/gait.py",
+       "step_time: float = 1.2  # [s]", "step_time: float = 1.25  # [s]",
+       DEFAULTS, "t_f = 1.25 s instead of the paper's 1.2 s"),
+    _m("default-sample-time", "rabbit_pin/gait.py",
+       "sample_time: float = 0.05  # [s]", "sample_time: float = 0.04  # [s]",
+       DEFAULTS, "tau = 0.04 s instead of 0.05 s"),
+    _m("default-impact-velocity", "rabbit_pin/gait.py",
+       "impact_velocity: float = -0.07  # [m/s]", "impact_velocity: float = -0.7  # [m/s]",
+       DEFAULTS, "v_p ten times too fast"),
+    _m("default-torso-rate-degrees", "rabbit_pin/gait.py",
+       "initial_torso_rate: float = math.radians(6.0)", "initial_torso_rate: float = 6.0",
+       DEFAULTS, "6 deg/s taken as 6 rad/s"),
+    _m("samples-truncated", "rabbit_pin/gait.py",
+       "return int(round(self.step_time / self.sample_time))",
+       "return int(self.step_time / self.sample_time)",
+       DEFAULTS, "N = int(1.2 / 0.05) = 23"),
+    _m("step-length", "rabbit_pin/gait.py",
+       "return self.speed * self.step_time", "return self.speed * self.sample_time",
+       DEFAULTS, "the step length from the sample time"),
+    _m("impact-velocity-zero-accepted", "rabbit_pin/gait.py",
+       "if self.impact_velocity >= 0.0:", "if self.impact_velocity > 0.0:",
+       FINAL, "v_p = 0 accepted (the foot does not descend)"),
+    # --- rabbit_pin/model.py ----------------------------------------------------------------------
+    _m("gravity", "rabbit_pin/model.py",
+       "GRAVITY = 9.81", "GRAVITY = 9.80665",
+       MODEL, "standard gravity 9.80665 instead of the project's 9.81"),
+    _m("femur-to-foot", "rabbit_pin/model.py",
+       "femur_length=float(abs(p_hip[2] - p_knee[2]))",
+       "femur_length=float(abs(p_hip[2] - p_foot[2]))",
+       MODEL, "the femur measured from the hip to the foot"),
+    _m("axis-sign-dropped", "rabbit_pin/model.py",
+       "return float(np.sign(ang[1]))", "return 1.0",
+       MODEL, "every joint taken as about +y"),
+    _m("total-mass-without-torso", "rabbit_pin/model.py",
+       "total_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))",
+       "total_mass = float(sum(model.inertias[j].mass for j in range(2, model.njoints)))",
+       MODEL, "the total mass skips the torso"),
+    # --- rabbit_pin/validation.py ----------------------------------------------------------------
+    _m("bool-is-a-number", "rabbit_pin/validation.py",
+       "if _is_bool(value) or not isinstance(value, numbers.Real):",
+       "if not isinstance(value, numbers.Real):",
+       HARDENING, "True accepted as the number 1"),
+    _m("positive-accepts-zero", "rabbit_pin/validation.py",
+       "if positive and not number > 0.0:", "if positive and not number >= 0.0:",
+       VIEWER, "rate = 0 accepted as positive"),
+    _m("minimum-exclusive", "rabbit_pin/validation.py",
+       "if minimum is not None and number < minimum:",
+       "if minimum is not None and number <= minimum:",
+       HARDENING, "an integer equal to its minimum refused (steps = 1)"),
+    # --- viewer/ ----------------------------------------------------------------------------------
+    _m("viewer-frame-late", "viewer/player.py",
+       "delay = start + k * frames.period - clock.now()",
+       "delay = start + (k + 1) * frames.period - clock.now()",
+       VIEWER, "the live player shows frame k at (k+1)/fps"),
+    _m("export-frame-late", "viewer/scene.py",
+       "with anim.at_frame(vis, k) as frame:", "with anim.at_frame(vis, k + 1) as frame:",
+       VIEWER, "the exported animation shows frame k at (k+1)/fps"),
+    _m("marker-one-frame-late", "viewer/scene.py",
+       "bool(row[0] <= time + 1e-12)", "bool(row[0] < time)",
+       VIEWER, "a touchdown marker appears one frame after a touchdown that falls on a frame"),
+    _m("marker-late-by-rounding", "viewer/scene.py",
+       "bool(row[0] <= time + 1e-12)", "bool(row[0] <= time)",
+       VIEWER, "no rounding slack: a marker one frame late when k*rate/fps rounds below"),
+    _m("marker-early", "viewer/scene.py",
+       "bool(row[0] <= time + 1e-12)", "bool(row[0] <= time + 1e-2)",
+       VIEWER, "a touchdown marker shown up to 10 ms before its touchdown"),
+    _m("marker-other-leg-colour", "viewer/scene.py",
+       "mg.MeshLambertMaterial(color=_rgb_int(self.leg_colors[leg_i]))",
+       "mg.MeshLambertMaterial(color=_rgb_int(self.leg_colors[1 - leg_i]))",
+       VIEWER, "touchdown markers in the other leg's colour"),
+    _m("marker-x-z-swapped", "viewer/scene.py",
+       "T[:3, 3] = (fx, feet0[leg_i, 1], fz)", "T[:3, 3] = (fz, feet0[leg_i, 1], fx)",
+       VIEWER, "touchdown markers placed at (z, x)"),
+    _m("follow-sign", "viewer/scene.py",
+       "T[0, 3] = -float(self.data.oMi[self.hip_joint].translation[0])",
+       "T[0, 3] = float(self.data.oMi[self.hip_joint].translation[0])",
+       VIEWER, "the camera follow shifts the world the wrong way"),
+    _m("impact-frame-pre-sample", "viewer/frames.py",
+       '    j = np.searchsorted(time, at, side="right") - 1\n',
+       '    j = np.searchsorted(time, at, side="left") - 1\n',
+       VIEWER, "a frame on an impact time shows the pre-impact sample"),
+    _m("frame-count-off-by-one", "viewer/frames.py",
+       "return int(np.floor(x * (1.0 + _FLOOR_RTOL) + _FLOOR_RTOL)) + 1",
+       "return int(np.floor(x * (1.0 + _FLOOR_RTOL) + _FLOOR_RTOL))",
+       VIEWER, "the last frame dropped"),
+    _m("export-no-autoplay", "viewer/html.py",
+       "vis.set_animation(anim, play=True,", "vis.set_animation(anim, play=False,",
+       VIEWER, "the exported page does not play on load"),
+    # --- app/ -------------------------------------------------------------------------------------
+    _m("cli-torso-rate-unconverted", "app/cli/walk.py",
+       "else math.radians(args.torso_rate)", "else args.torso_rate",
+       DEFAULTS, "--torso-rate in deg/s passed on as rad/s"),
+    _m("cli-ctrl-c-status", "app/cli/_base.py",
+       "EXIT_INTERRUPTED = 130", "EXIT_INTERRUPTED = 1",
+       CLI, "Ctrl-C reported as a failed walk"),
+    _m("cli-exponent-not-a-number", "app/cli/_base.py",
+       r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf", r"(?:\d+\.?\d*|\.\d+)|inf",
+       HARDENING, "--torso-rate -1e3 read as an option"),
+    _m("touchdown-distance", "app/walk.py",
+       '"min_step_length": 0.5 * gait.step_length', '"min_step_length": 1.5 * gait.step_length',
+       CLI, "a touchdown must be 1.5 steps ahead: every real touchdown is a scuff"),
+)
+
+#: Mutations of controller.py, rows.py, horizon.py, pinned.py, qp.py and the simulator
+#: (sim/). The lead engineer adds them here; they run with the list above.
+LEAD_MUTATIONS: tuple[Mutation, ...] = ()
+
+
+# --- the scratch copy ----------------------------------------------------------------------
+
+
+def package_dirs(repo: Path) -> dict[str, str]:
+    """``pyproject.toml``'s ``[tool.setuptools.package-dir]``: package -> repository folder.
+
+    Its ``"name" = "folder"`` lines are read directly (``tomllib`` is Python 3.11+).
+    """
+    text = (repo / "pyproject.toml").read_text(encoding="utf-8")
+    section = re.search(r"^\[tool\.setuptools\.package-dir\]\n(.*?)(?=^\[|\Z)", text,
+                        flags=re.M | re.S)
+    if section is None:
+        return {}
+    return dict(re.findall(r'^"([^"]+)"\s*=\s*"([^"]+)"', section.group(1), flags=re.M))
+
+
+def installed_path(path: str, mapping: dict[str, str]) -> str:
+    """A repository path in the installed layout: ``sim/x.py`` -> ``rabbit_pin/sim/x.py``."""
+    best = max((folder for folder in mapping.values() if path.startswith(folder + "/")),
+               key=len, default=None)
+    if best is None:
+        return path
+    package = next(k for k, v in mapping.items() if v == best)
+    return package.replace(".", "/") + path[len(best):]
+
+
+def repository_files(repo: Path) -> list[str]:
+    """Files git tracks, and untracked ones it does not ignore, that exist now."""
+    out = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"],
+        cwd=repo, capture_output=True, check=True,
+    ).stdout.decode()
+    return sorted({p for p in out.split("\0") if p and (repo / p).is_file()})
+
+
+def make_scratch(repo: Path, dest: Path) -> dict[str, str]:
+    """Copy the repository into ``dest`` in the installed layout; return the package map."""
+    mapping = package_dirs(repo)
+    for path in repository_files(repo):
+        target = dest / installed_path(path, mapping)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(repo / path, target)
+    return mapping
+
+
+class MutationError(Exception):
+    """A mutation that no longer applies to the code."""
+
+
+def check_applies(mutations: tuple[Mutation, ...], repo: Path) -> None:
+    """Every original occurs exactly once in its file; raise with all that do not."""
+    problems = []
+    names = [m.name for m in mutations]
+    for name in {n for n in names if names.count(n) > 1}:
+        problems.append(f"{name}: the name is used twice")
+    for m in mutations:
+        path = repo / m.path
+        if not path.is_file():
+            problems.append(f"{m.name}: no file {m.path}")
+            continue
+        count = path.read_text(encoding="utf-8").count(m.original)
+        if count != 1:
+            problems.append(f"{m.name}: {m.path} has {count} occurrences of {m.original!r}")
+        if m.original == m.replacement:
+            problems.append(f"{m.name}: the replacement is the original")
+        for test in m.tests:
+            if not (repo / test).is_file():
+                problems.append(f"{m.name}: no test file {test}")
+    if problems:
+        raise MutationError("mutations that no longer apply (update the list in "
+                            "scripts/mutants.py):\n  " + "\n  ".join(problems))
+
+
+# --- running -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What the tests said about one run."""
+
+    passed: bool
+    timed_out: bool
+    seconds: float
+    failures: list[str]
+    output: str
+
+
+def run_tests(
+    scratch: Path, tests: tuple[str, ...], timeout: float, first_failure: bool
+) -> Outcome:
+    """Run pytest on ``tests`` in the scratch copy, its own package first on the path."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(scratch), env.get("PYTHONPATH")) if p)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"  # a mutant and its restored file may share an mtime
+    env.setdefault("MPLBACKEND", "Agg")
+    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o",
+           "console_output_style=classic", *(["-x"] if first_failure else []), *tests]
+    start = time.monotonic()
+    proc = subprocess.Popen(cmd, cwd=scratch, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        output, _ = proc.communicate(timeout=timeout)
+        timed_out = False
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        output, _ = proc.communicate()
+        timed_out = True
+    failures = [line.split(" - ")[0].split(" ", 1)[1] for line in output.splitlines()
+                if line.startswith(("FAILED ", "ERROR "))]
+    return Outcome(passed=proc.returncode == 0 and not timed_out, timed_out=timed_out,
+                   seconds=time.monotonic() - start, failures=failures, output=output)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the mutation check; return the exit status."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="run these mutations only")
+    parser.add_argument("--list", action="store_true", help="print the mutations and stop")
+    parser.add_argument("--show", action="store_true", help="print pytest's output of each run")
+    parser.add_argument("--timeout", type=float, default=600.0,
+                        help="time limit of one pytest run [s] (default 600)")
+    parser.add_argument("--min-score", type=float, default=0.95,
+                        help="exit status 0 from this fraction caught (default 0.95)")
+    args = parser.parse_args(argv)
+
+    mutations = MUTATIONS + LEAD_MUTATIONS
+    try:
+        check_applies(mutations, REPO)
+    except MutationError as exc:
+        print(f"mutants: {exc}", file=sys.stderr)
+        return 2
+    if args.only:
+        unknown = sorted(set(args.only) - {m.name for m in mutations})
+        if unknown:
+            print(f"mutants: no mutation named {', '.join(unknown)}", file=sys.stderr)
+            return 2
+        mutations = tuple(m for m in mutations if m.name in args.only)
+    if args.list:
+        for m in mutations:
+            print(f"{m.name:32s} {m.path:28s} {m.what}")
+        print(f"{len(mutations)} mutations")
+        return 0
+
+    with tempfile.TemporaryDirectory(prefix="rabbit-pin-mutants-") as tmp:
+        scratch = Path(tmp)
+        mapping = make_scratch(REPO, scratch)
+        files = tuple(sorted({t for m in mutations for t in m.tests}))
+        print(f"scratch copy {scratch}; the unmutated code against {len(files)} test files ...",
+              flush=True)
+        baseline = run_tests(scratch, files, args.timeout, first_failure=False)
+        if not baseline.passed:
+            print(baseline.output[-4000:])
+            print("mutants: the tests fail without any mutation; fix that first",
+                  file=sys.stderr)
+            return 2
+        print(f"  pass ({baseline.seconds:.0f} s)\n", flush=True)
+
+        caught, survivors = 0, []
+        for i, m in enumerate(mutations, 1):
+            target = scratch / installed_path(m.path, mapping)
+            text = target.read_text(encoding="utf-8")
+            target.write_text(text.replace(m.original, m.replacement, 1), encoding="utf-8")
+            try:
+                outcome = run_tests(scratch, m.tests, args.timeout, first_failure=True)
+            finally:
+                target.write_text(text, encoding="utf-8")
+            if outcome.passed:
+                survivors.append(m)
+                verdict = "SURVIVED"
+            else:
+                caught += 1
+                verdict = "caught  "
+            by = ("time limit" if outcome.timed_out else
+                  outcome.failures[0] if outcome.failures else "")
+            print(f"[{i:2d}/{len(mutations)}] {verdict} {m.name:32s} "
+                  f"{outcome.seconds:5.1f} s  {by}", flush=True)
+            if args.show:
+                print("    " + "\n    ".join(outcome.output.strip().splitlines()[-40:]) + "\n")
+
+    total = len(mutations)
+    score = caught / total if total else 1.0
+    print(f"\nscore: {caught}/{total} caught ({100 * score:.1f} %)")
+    for m in survivors:
+        print(f"  survivor {m.name}: {m.path}: {m.what}")
+    return 0 if score >= args.min_score else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
