@@ -192,10 +192,13 @@ def require_path(value: Any, name: str) -> Path:
     ------
     ParameterTypeError
         It is something else (a number, a list, bytes).
+    ParameterError
+        It is empty or holds a NUL character.
     """
     if isinstance(value, (str, os.PathLike)):
         path = Path(value)
-        if str(path) and "\0" not in str(path):
+        # the text as given: Path("") is Path("."), so str(path) is never empty
+        if os.fspath(value) and "\0" not in str(path):
             return path
         raise ParameterError(name, value, "must be a non-empty path without NUL characters")
     raise ParameterTypeError(
