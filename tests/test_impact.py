@@ -151,20 +151,25 @@ def test_impact_that_does_not_lift_the_old_stance_foot(any_dyn, state_tools, sta
     assert not res.feasible
 
 
-def test_impact_outside_the_friction_cone(any_dyn, state_tools) -> None:
-    """A foot sliding fast along the ground as it lands: |λt| > μ0 λn, (36) fails."""
+@pytest.mark.parametrize("side", [1.0, -1.0], ids=["lt>0", "lt<0"])
+def test_impact_outside_the_friction_cone(any_dyn, state_tools, side: float) -> None:
+    """A landing whose impulse is λ = (1, ±0.5) N·s, |λt| > μ0 λn with μ0 = 0.3: outside
+    the cone on either side, (36) fails. The swing foot's velocity that gives it is built
+    from (3), λ = −(J2 M⁻¹ J2ᵀ)⁻¹ J2 q̇⁻, so (ż, ẋ) = J2 q̇⁻ = −J2 M⁻¹ J2ᵀ λ."""
     stance = 0
     biped, data = any_dyn.biped, any_dyn.biped.create_data()
     z1 = state_tools["double_support_z1"](
         biped, data, stance, q1=0.0, hip_st=0.2, knee_st=0.2, knee_sw=0.2
     )
     q, K_prime = pinned_configuration(biped, data, z1, stance)
-    A = any_dyn.contact_jacobian(q, 1 - stance) @ K_prime
-    z2 = np.linalg.lstsq(A, np.array([-0.05, 1.0]), rcond=None)[0]  # (ż, ẋ) of the swing foot
-    res = apply_impact(any_dyn, q, K_prime @ z2, stance, mu0=0.6)
+    J2 = any_dyn.contact_jacobian(q, 1 - stance)
+    target = np.array([1.0, 0.5 * side])  # (λn, λt) [N·s]
+    foot_velocity = -J2 @ np.linalg.solve(any_dyn.mass_matrix(q), J2.T) @ target
+    assert foot_velocity[0] < 0.0  # the foot comes down
+    z2 = np.linalg.lstsq(J2 @ K_prime, foot_velocity, rcond=None)[0]
+    res = apply_impact(any_dyn, q, K_prime @ z2, stance, mu0=0.3)
+    np.testing.assert_allclose(res.impulse, target, atol=1e-9)
     lam_n, lam_t = res.impulse
-    assert lam_n > 0.0
-    assert abs(lam_t) > 0.6 * lam_n, res.impulse
     assert not res.in_friction_cone
     # with enough friction the same impact is inside the cone
     res_sticky = apply_impact(any_dyn, q, K_prime @ z2, stance, mu0=2.0 * abs(lam_t) / lam_n)

@@ -449,6 +449,33 @@ def test_markers_stand_at_their_touchdowns_in_their_legs_colour(biped: Biped, wa
         np.testing.assert_array_equal(matrix[:3, :3], np.eye(3))
 
 
+def test_ground_top_is_z_0_and_the_trace_follows_the_hip(biped: Biped, walk: Walk) -> None:
+    """docs/viewer.md: the ground is a thin box whose top face is z = 0, under the whole
+    walk; the hip trace is the line through the hip positions (x, 0, z) of the samples."""
+    commands = decoded_commands(walk_html(biped, walk))
+
+    def one(kind: str, path: str) -> dict:
+        (command,) = [c for c in commands if c["type"] == kind and c["path"] == path]
+        return command
+
+    (box,) = one("set_object", "/meshcat/rabbit/ground")["object"]["geometries"]
+    placed = np.array(one("set_transform", "/meshcat/rabbit/ground")["matrix"]).reshape(4, 4).T
+    assert box["type"] == "BoxGeometry"
+    assert placed[2, 3] + 0.5 * box["depth"] == pytest.approx(0.0, abs=1e-15)  # top face
+    x_lo, x_hi = placed[0, 3] - 0.5 * box["width"], placed[0, 3] + 0.5 * box["width"]
+    assert x_lo < walk.q[:, 0].min() and walk.q[:, 0].max() < x_hi
+    (line,) = one("set_object", "/meshcat/rabbit/hip_trace")["object"]["geometries"]
+    packed = line["data"]["attributes"]["position"]["array"].data  # float32, point by point
+    points = np.frombuffer(packed, dtype="<f4").reshape(-1, 3)
+    data = biped.model.createData()
+    hips = []
+    for q in walk.q:
+        pin.forwardKinematics(biped.model, data, q)
+        hip = data.oMi[biped.legs[0].hip_joint].translation
+        hips.append((hip[0], 0.0, hip[2]))
+    np.testing.assert_allclose(points, hips, rtol=0, atol=1e-6)  # float32
+
+
 def test_export_once_plays_once(biped: Biped, walk: Walk) -> None:
     html = walk_html(biped, walk, loop=False)
     (cmd,) = [c for c in decoded_commands(html) if c["type"] == "set_animation"]
