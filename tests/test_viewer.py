@@ -594,6 +594,15 @@ def _children() -> set[int]:
     return {p.pid for p in psutil.Process().children(recursive=True)}
 
 
+@pytest.fixture
+def outside_the_checkout(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run the test from a scratch folder. The server child starts in this process's working
+    directory, which ``python -m`` puts first on its path: from the checkout's root, its
+    ``rabbit_pin/`` (without ``viewer/``, mapped there only by the install) shadows a
+    non-editable install, the server cannot start and the test would skip (as it did in CI)."""
+    monkeypatch.chdir(tmp_path)
+
+
 def _start(port: int | None = None) -> viewer.MeshcatServer:
     server = viewer.MeshcatServer(port=port)
     try:
@@ -606,6 +615,7 @@ def _start(port: int | None = None) -> viewer.MeshcatServer:
 
 
 @pytest.mark.timeout(60)
+@pytest.mark.usefixtures("outside_the_checkout")
 def test_server_binds_loopback_and_stops() -> None:
     before = _children()
     server = _start()
@@ -630,6 +640,7 @@ def test_server_binds_loopback_and_stops() -> None:
 
 
 @pytest.mark.timeout(60)
+@pytest.mark.usefixtures("outside_the_checkout")
 def test_port_in_use() -> None:
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -643,6 +654,7 @@ def test_port_in_use() -> None:
 
 
 @pytest.mark.timeout(60)
+@pytest.mark.usefixtures("outside_the_checkout")
 def test_default_port_taken_moves_to_next() -> None:
     with socket.socket() as busy:
         # As tornado does: a port in TIME_WAIT after an earlier test is still bindable.
@@ -660,6 +672,7 @@ def test_default_port_taken_moves_to_next() -> None:
 
 
 @pytest.mark.timeout(60)
+@pytest.mark.usefixtures("outside_the_checkout")
 @pytest.mark.usefixtures("sigint_handler")  # interrupt_main() is a no-op if SIGINT is ignored
 def test_animate_until_interrupt_leaves_no_process(biped: Biped, walk: Walk) -> None:
     import _thread
