@@ -443,7 +443,7 @@ def run_tests(
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(scratch), env.get("PYTHONPATH")) if p)
     env["PYTHONDONTWRITEBYTECODE"] = "1"  # a mutant and its restored file may share an mtime
     env.setdefault("MPLBACKEND", "Agg")
-    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-o",
+    cmd = [sys.executable, "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider", "-o",
            "console_output_style=classic", *(["-x"] if first_failure else []), *tests]
     start = time.monotonic()
     proc = subprocess.Popen(cmd, cwd=scratch, env=env, stdout=subprocess.PIPE,
