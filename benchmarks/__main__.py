@@ -20,8 +20,9 @@ run. It prints a table and writes JSON (``--json``, default ``benchmarks/results
   controller instance's methods wrapped with timers).
 * **rhs**: one swing-dynamics evaluation without the torque law (a constant law) and a
   bare ``pinocchio.forwardDynamics`` on the same state, the floor.
-* **qp**: the QP (54) instances of a walk, solved by the project's reused workspace, by
-  a from-scratch PIQP setup per instance and by SLSQP (:mod:`benchmarks.qp`).
+* **qp**: the QP (54) instances of a walk, solved as the controller does (PIQP on the
+  dual), by PIQP on the primal (reused, polished), by a from-scratch PIQP setup per
+  instance and by SLSQP (:mod:`benchmarks.qp`); the routes must agree.
 * **horizon**: ``update`` against ``N`` for ``τ`` = 50, 25, 10, 5 ms (:mod:`benchmarks.horizon`).
 * ``--baseline REV``: the walk and rhs figures of revision ``REV`` measured in the same
   run, each repeat of it right after the current tree's: ``REV`` is exported with
@@ -73,7 +74,8 @@ WALK_FIGURES = (
     ("update_median", "controller update: median", "ms", 1e3),
     ("update_p99", "controller update: p99", "ms", 1e3),
     ("torque_per_call", "controller torque law: per call", "µs", 1e6),
-    ("qp_solve_median", "QP (54) solve in the walk: median", "ms", 1e3),
+    ("qp_solve_median", "QP (54) solve in the walk (PIQP + exact step): median", "ms", 1e3),
+    ("piqp_median", "PIQP call in the walk: median", "ms", 1e3),
 )
 
 
@@ -228,22 +230,27 @@ def table(results: dict[str, Any]) -> str:
     lines.append(f"right-hand side / forwardDynamics: {_fmt(ratio(rhs, fd))}")
     qp = results["qp"]
     p = summarise(qp["project_per_instance"])
+    pr = summarise(qp["primal_per_instance"])
     n = summarise(qp["naive_per_instance"])
     s = summarise(qp["slsqp_per_instance"])
     lines += [
         "",
-        f"QP (54): {qp['instances']} instances ({qp['n']} unknowns, {qp['rows']} rows), "
-        "time per instance",
-        f"  project (QPWorkspace reused)  {_fmt(p['median'], 1e3):>8s} ms "
+        f"QP (54): {qp['instances']} instances with rows ({qp['n']} unknowns in the first, "
+        f"median {qp['rows_median']} rows), time per instance",
+        f"  project (PIQP on the dual + exact step) {_fmt(p['median'], 1e3):>8s} ms "
         f"[{_fmt(p['min'], 1e3)} – {_fmt(p['max'], 1e3)}]",
-        f"  naive (PIQP setup each time)  {_fmt(n['median'], 1e3):>8s} ms "
+        f"  PIQP on the primal, reused + polish     {_fmt(pr['median'], 1e3):>8s} ms "
+        f"[{_fmt(pr['min'], 1e3)} – {_fmt(pr['max'], 1e3)}]  "
+        f"×{_fmt(ratio(pr['median'], p['median']))}  (max distance "
+        f"{qp['primal_max_distance']:.1e}; polish unsettled on {qp['primal_unpolished']}, "
+        f"whose PIQP answers are {qp['primal_raw_max_distance']:.1e} away)",
+        f"  naive (primal PIQP set up each time)    {_fmt(n['median'], 1e3):>8s} ms "
         f"[{_fmt(n['min'], 1e3)} – {_fmt(n['max'], 1e3)}]  ×{_fmt(ratio(n['median'], p['median']))}"
         f"  (max distance {qp['naive_max_distance']:.1e})",
-        f"  scipy SLSQP                   {_fmt(s['median'], 1e3):>8s} ms "
+        f"  scipy SLSQP (preconditioned)            {_fmt(s['median'], 1e3):>8s} ms "
         f"[{_fmt(s['min'], 1e3)} – {_fmt(s['max'], 1e3)}]  ×{_fmt(ratio(s['median'], p['median']))}"
-        f"  ({qp['slsqp_tried']} tried: {qp['slsqp_agree']} agree to 1e-6, "
-        f"{qp['slsqp_farther']} stop farther (median distance "
-        f"{_fmt(qp['slsqp_median_distance'])}), {qp['slsqp_failed']} fail)",
+        f"  ({qp['slsqp_tried']} tried, {qp['slsqp_failed']} fail, max distance "
+        f"{_fmt(qp['slsqp_max_distance'])})",
         "",
         "controller update against the horizon (first samples of the first step):",
     ]
@@ -283,8 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         results["walk"] = measure_walks(cfg, None)
     print("QP (54): capturing and solving the instances", flush=True)
-    problems = qp.capture(cfg.qp_steps)
-    results["qp"] = qp.compare(problems, cfg.qp_passes, cfg.slsqp_every)
+    results["qp"] = qp.compare(qp.capture(cfg.qp_steps), cfg.qp_passes, cfg.slsqp_every)
     print("controller update against the horizon", flush=True)
     results["horizon"] = horizon.measure(list(cfg.taus), cfg.horizon_samples)
     results["elapsed"] = time.perf_counter() - started

@@ -61,7 +61,8 @@ def measure_walk(steps: int) -> dict[str, Any]:
 
     walk_module = _first_module("rabbit_pin.app.walk", "rabbit_pin_cli.walk")
     simulator = _first_module("rabbit_pin.sim.simulator", "sim.simulator")
-    times: dict[str, list[float]] = {"update": [], "torque": [], "qp": [], "simulate": []}
+    times: dict[str, list[float]] = {"update": [], "torque": [], "qp": [], "piqp": [],
+                                     "simulate": []}
     restarts = [0]
     original_init = ChemoriController.__init__
 
@@ -69,7 +70,17 @@ def measure_walk(steps: int) -> dict[str, Any]:
         original_init(self, *args, **kwargs)
         self.update = _timed(times["update"], self.update)
         self.torque = _timed(times["torque"], self.torque)
-        self.workspace.solve = _timed(times["qp"], self.workspace.solve)
+        # the whole QP (54) solve (PIQP and the exact step), and PIQP's own calls; a
+        # baseline without _solve_problem called the workspace's solve for the QP itself
+        if hasattr(self, "_solve_problem"):
+            self._solve_problem = _timed(times["qp"], self._solve_problem)
+        else:
+            self.workspace.solve = _timed(times["qp"], self.workspace.solve)
+        for name in ("solve", "solve_nonnegative"):
+            if hasattr(self.workspace, name) and not (name == "solve" and not hasattr(
+                    self, "_solve_problem")):
+                setattr(self.workspace, name,
+                        _timed(times["piqp"], getattr(self.workspace, name)))
 
     ChemoriController.__init__ = init  # type: ignore[method-assign]
     original_simulate = walk_module.simulate
@@ -118,6 +129,7 @@ def measure_walk(steps: int) -> dict[str, Any]:
         "evaluations_per_second": len(times["torque"]) / simulated,
         "restarts": n_restarts,
         "qp_solve_median": statistics.median(times["qp"]) if times["qp"] else None,
+        "piqp_median": statistics.median(times["piqp"]) if times["piqp"] else None,
         "_state": (res.z[len(res.time) // 2].tolist(), int(res.stance_leg[len(res.time) // 2])),
     }
 

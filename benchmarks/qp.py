@@ -1,19 +1,29 @@
-"""The per-sample QP (54) solved three ways, on the instances of a recorded default walk.
+"""The per-sample QP (54) solved four ways, on the instances of a recorded default walk.
 
-The instances are captured by wrapping ``controller.workspace.solve`` during a walk (each
-is a :class:`rabbit_pin.qp.QuadraticProgram`). They are solved
+The instances are captured by wrapping the controller's ``_solve_problem`` during a walk
+(each a :class:`rabbit_pin.qp.QuadraticProgram` with its Hessian index, whose Cholesky
+factor the horizon keeps). Only instances with rows are kept (the others are one
+Cholesky solve). They are solved
 
-* ``project``: in order through one :class:`rabbit_pin.qp.QPWorkspace`, set up once and
-  updated, as the controller does;
-* ``naive``: a new ``piqp.DenseSolver`` set up from scratch for every instance, with the
-  same settings;
-* ``slsqp``: ``scipy.optimize.minimize(method="SLSQP")`` with exact gradients, from zero.
+* ``project``: as the controller does, by PIQP on the dual through one reused
+  :class:`rabbit_pin.qp.QPWorkspace`, then the exact active-set step
+  (:func:`rabbit_pin.qp.solve_through_dual`);
+* ``primal``: PIQP on the primal (``4(N−k)`` unknowns) through a reused workspace, then
+  polished on its active set (:func:`rabbit_pin.qp.polish`), as the controller did
+  before;
+* ``naive``: a new ``piqp.DenseSolver`` on the primal, set up from scratch for every
+  instance, with the same settings, not polished;
+* ``slsqp``: ``scipy.optimize.minimize(method="SLSQP")`` with exact gradients, in the
+  variables ``y = Lᵀx`` (``P = L Lᵀ``), where the Hessian is the identity: unscaled, the
+  Hessians' condition numbers near 1e8 stop SLSQP about 1e-3 away.
 
-The three must reach the same solution, ``max|x − x_project| ≤ 1e-6·max(1, max|x_project|)``.
-This is asserted for ``naive``. SLSQP is flagged instead: a run that fails, or that reports
-success farther than 1e-6 from the project's solution, is counted; the SLSQP time is that
-of the runs that reported success. (On these QPs, whose Hessians have condition numbers
-near 1e8, SLSQP stops at a distance of about 1e-3.)
+Distances are ``max|x − x_project| / max(1, max|x_project|)``. Asserted: ≤ 1e-9 for
+``primal`` where its polish settles (both exact on the same active set) and ≤ 1e-6 for
+``slsqp`` (its runs that report success; the others are counted). Reported, not asserted:
+the unpolished PIQP answers (``naive``, and ``primal`` where the search does not settle
+from its answer), which stop up to 1e-4 away at PIQP's 1e-7 tolerances: along the small
+curvatures of Hessians with condition numbers near 1e8, small residuals do not make a
+small error in ``x``.
 """
 
 from __future__ import annotations
@@ -24,104 +34,78 @@ from typing import Any
 
 import numpy as np
 import piqp
+import scipy.linalg
 from scipy.optimize import minimize
 
 from rabbit_pin import load_biped
 from rabbit_pin.app import walk
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
-from rabbit_pin.qp import QPWorkspace, QuadraticProgram
+from rabbit_pin.horizon import HorizonCost
+from rabbit_pin.qp import QPWorkspace, QuadraticProgram, polish, solve_through_dual
 
-#: Scale-aware agreement of two solutions.
-AGREEMENT = 1e-6
+#: Scale-aware agreement of two exact solutions, and of an approximate one.
+EXACT, AGREEMENT = 1e-9, 1e-6
 
 
-def capture(steps: int) -> list[QuadraticProgram]:
-    """The QP instances the controller solves during a walk of ``steps`` steps."""
-    problems: list[QuadraticProgram] = []
+def capture(steps: int) -> tuple[list[tuple[QuadraticProgram, int]], HorizonCost]:
+    """The QP instances with rows of a walk of ``steps`` steps, and the controller's cost."""
+    problems: list[tuple[QuadraticProgram, int]] = []
+    costs: list[HorizonCost] = []
     original_init = ChemoriController.__init__
 
     def init(self: Any, *args: Any, **kwargs: Any) -> None:
         original_init(self, *args, **kwargs)
-        solve = self.workspace.solve
+        costs.append(self.cost)
+        solve = self._solve_problem
 
-        def recording(problem: QuadraticProgram) -> Any:
-            problems.append(problem)
-            return solve(problem)
+        def recording(k: int, problem: QuadraticProgram, index: int, soften: bool = True) -> Any:
+            if problem.G is not None and problem.G.shape[0]:
+                problems.append((problem, index))
+            return solve(k, problem, index, soften)
 
-        self.workspace.solve = recording
+        self._solve_problem = recording
 
     ChemoriController.__init__ = init  # type: ignore[method-assign]
     try:
         walk(load_biped(), GaitParameters(), steps=steps)
     finally:
         ChemoriController.__init__ = original_init  # type: ignore[method-assign]
-    return problems
-
-
-def _settings(workspace: QPWorkspace) -> dict[str, Any]:
-    """The PIQP settings of the controller's workspace."""
-    return dict(getattr(workspace, "_settings", {}))
+    return problems, costs[-1]
 
 
 def solve_naive(problem: QuadraticProgram, settings: dict[str, Any]) -> np.ndarray:
-    """A fresh PIQP dense solver, set up for this instance alone."""
+    """A fresh PIQP dense solver on the primal, set up for this instance alone."""
     solver = piqp.DenseSolver()
     for key, value in settings.items():
         setattr(solver.settings, key, value)
-    solver.setup(
-        np.asfortranarray(problem.P),
-        problem.c,
-        None if problem.A is None else np.asfortranarray(problem.A),
-        problem.b,
-        None if problem.G is None else np.asfortranarray(problem.G),
-        problem.h_l,
-        problem.h_u,
-        problem.x_l,
-        problem.x_u,
-    )
+    solver.setup(np.asfortranarray(problem.P), problem.c, None, None,
+                 np.asfortranarray(problem.G), problem.h_l, problem.h_u, None, None)
     status = solver.solve()
     if status != piqp.PIQP_SOLVED:
         raise AssertionError(f"naive PIQP: {status}")
     return np.array(solver.result.x, dtype=float)
 
 
-def solve_slsqp(problem: QuadraticProgram) -> tuple[np.ndarray, bool, str]:
-    """SLSQP with exact gradients from ``x = 0``: ``(x, success, message)``.
+def solve_slsqp(problem: QuadraticProgram, L: np.ndarray) -> tuple[np.ndarray, bool, str]:
+    """SLSQP with exact gradients in ``y = Lᵀx`` from ``y = 0``: ``(x, success, message)``.
 
-    The objective is divided by ``max|P|`` (the terminal weights make it ~1e7): SLSQP's
-    stopping test is on the objective's value, and unscaled it stops far from the optimum.
+    With ``x = L⁻ᵀ y`` the objective is ``½|y|² + (L⁻¹c)ᵀy`` and the rows ``G L⁻ᵀ y``.
     """
-    scale = 1.0 / max(1.0, float(np.max(np.abs(problem.P))))
-    P, c = problem.P * scale, problem.c * scale
-    constraints = []
-    if problem.A is not None and problem.b is not None:
-        A, b = problem.A, problem.b
-        constraints.append({"type": "eq", "fun": lambda x: A @ x - b, "jac": lambda x: A})
-    if problem.G is not None and problem.h_l is not None and problem.h_u is not None:
-        lo, hi = np.isfinite(problem.h_l), np.isfinite(problem.h_u)
-        G_lo, h_lo = problem.G[lo], problem.h_l[lo]
-        G_hi, h_hi = problem.G[hi], problem.h_u[hi]
-        constraints += [
-            {"type": "ineq", "fun": lambda x: G_lo @ x - h_lo, "jac": lambda x: G_lo},
-            {"type": "ineq", "fun": lambda x: h_hi - G_hi @ x, "jac": lambda x: -G_hi},
-        ]
-    bounds = None
-    if problem.x_l is not None and problem.x_u is not None:
-        bounds = [
-            (None if not np.isfinite(lo_) else lo_, None if not np.isfinite(hi_) else hi_)
-            for lo_, hi_ in zip(problem.x_l, problem.x_u, strict=True)
-        ]
-    res = minimize(
-        lambda x: 0.5 * x @ P @ x + c @ x,
-        np.zeros(problem.n),
-        jac=lambda x: P @ x + c,
-        method="SLSQP",
-        bounds=bounds,
-        constraints=constraints,
-        options={"ftol": 1e-15, "maxiter": 2000},
-    )
-    return np.asarray(res.x, dtype=float), bool(res.success), str(res.message)
+    assert problem.G is not None and problem.h_l is not None and problem.h_u is not None
+    c = scipy.linalg.solve_triangular(L, problem.c, lower=True)
+    G = scipy.linalg.solve_triangular(L, problem.G.T, lower=True).T  # G L⁻ᵀ
+    lo, hi = np.isfinite(problem.h_l), np.isfinite(problem.h_u)
+    G_lo, h_lo, G_hi, h_hi = G[lo], problem.h_l[lo], G[hi], problem.h_u[hi]
+    constraints = [
+        {"type": "ineq", "fun": lambda y: G_lo @ y - h_lo, "jac": lambda y: G_lo},
+        {"type": "ineq", "fun": lambda y: h_hi - G_hi @ y, "jac": lambda y: -G_hi},
+    ]
+    res = minimize(lambda y: 0.5 * y @ y + c @ y, np.zeros(problem.n), jac=lambda y: y + c,
+                   method="SLSQP", constraints=constraints,
+                   options={"ftol": 1e-15, "maxiter": 2000})
+    x = scipy.linalg.solve_triangular(L.T, res.x, lower=False)
+    return np.asarray(x, dtype=float), bool(res.success), str(res.message)
 
 
 def distance(x: np.ndarray, reference: np.ndarray) -> float:
@@ -129,60 +113,90 @@ def distance(x: np.ndarray, reference: np.ndarray) -> float:
     return float(np.max(np.abs(x - reference)) / max(1.0, float(np.max(np.abs(reference)))))
 
 
-def compare(problems: list[QuadraticProgram], passes: int, slsqp_every: int) -> dict[str, Any]:
-    """Time the three formulations; check that they agree."""
-    workspace = ChemoriController(load_biped(), GaitParameters()).workspace
-    settings = _settings(workspace)
-    project_t: list[list[float]] = []
-    naive_t: list[list[float]] = []
+def compare(
+    captured: tuple[list[tuple[QuadraticProgram, int]], HorizonCost], passes: int,
+    slsqp_every: int,
+) -> dict[str, Any]:
+    """Time the four routes; check that they agree."""
+    problems, cost = captured
+    settings = dict(ChemoriController(load_biped(), GaitParameters()).workspace._settings)
+    dual_ws, primal_ws = QPWorkspace(**settings), QPWorkspace(**settings)
+    times: dict[str, list[list[float]]] = {"project": [], "primal": [], "naive": []}
     solutions: list[np.ndarray] = []
-    worst_naive = 0.0
+    worst = {"primal": 0.0, "primal_raw": 0.0, "naive": 0.0}
+    unpolished = 0
     for p in range(passes):
-        workspace.reset()
-        pt, nt = [], []
-        for i, problem in enumerate(problems):
+        dual_ws.reset()
+        primal_ws.reset()
+        row: dict[str, list[float]] = {key: [] for key in times}
+        for i, (problem, index) in enumerate(problems):
+            assert problem.G is not None and problem.h_l is not None and problem.h_u is not None
+
+            def solve_P(rhs: np.ndarray, index: int = index) -> np.ndarray:
+                return cost.solve(index, rhs)
+
             t0 = time.perf_counter()
-            sol = workspace.solve(problem)
-            pt.append(time.perf_counter() - t0)
-            if not sol.found:
+            sol, x = solve_through_dual(dual_ws, solve_P, problem.c, problem.G, problem.h_l,
+                                        problem.h_u)
+            row["project"].append(time.perf_counter() - t0)
+            if x is None:
                 raise AssertionError(f"instance {i}: the project's solve failed ({sol.status})")
             t0 = time.perf_counter()
+            primal = primal_ws.solve(problem)
+            x_primal = polish(problem, primal, solve_P) if primal.found else None
+            row["primal"].append(time.perf_counter() - t0)
+            if not primal.found:
+                raise AssertionError(f"instance {i}: the primal route failed ({primal.status})")
+            raw = x_primal is None
+            if raw:  # the search did not settle from PIQP's answer: keep that answer
+                unpolished += p == 0
+                x_primal = np.asarray(primal.x, dtype=float)
+            t0 = time.perf_counter()
             x_naive = solve_naive(problem, settings)
-            nt.append(time.perf_counter() - t0)
+            row["naive"].append(time.perf_counter() - t0)
             if p == 0:
-                solutions.append(np.asarray(sol.x, dtype=float))
-            worst_naive = max(worst_naive, distance(x_naive, solutions[i]))
-        project_t.append(pt)
-        naive_t.append(nt)
-    if worst_naive > AGREEMENT:
-        raise AssertionError(f"naive PIQP and the project's solve differ by {worst_naive:.2e}")
-    slsqp_t, distances, failed, agree = [], [], 0, 0
+                solutions.append(x)
+            d = distance(x_primal, solutions[i])
+            if not raw and d > EXACT:
+                raise AssertionError(f"instance {i}: primal and dual routes differ by {d:.2e}")
+            key = "primal_raw" if raw else "primal"
+            worst[key] = max(worst[key], d)
+            worst["naive"] = max(worst["naive"], distance(x_naive, solutions[i]))
+        for key in times:
+            times[key].append(row[key])
+    slsqp_t, distances, failed = [], [], 0
     chosen = list(range(0, len(problems), slsqp_every))
     for i in chosen:
+        problem, index = problems[i]
         t0 = time.perf_counter()
-        x, ok, _ = solve_slsqp(problems[i])
+        x, ok, _ = solve_slsqp(problem, cost.hessian_chol[index])
         dt = time.perf_counter() - t0
         if not ok:
             failed += 1
             continue
         slsqp_t.append(dt)
         distances.append(distance(x, solutions[i]))
-        agree += distances[-1] <= AGREEMENT
+    if distances and max(distances) > AGREEMENT:
+        raise AssertionError(f"SLSQP (preconditioned) stops {max(distances):.2e} away")
 
     def per_instance(rows: list[list[float]]) -> list[float]:
         return [statistics.mean(r) for r in rows]  # mean time per instance, per pass
 
+    first = problems[0][0] if problems else None
     return {
         "instances": len(problems),
-        "n": problems[0].n if problems else None,
-        "rows": problems[0].n_ineq if problems else None,
-        "project_per_instance": per_instance(project_t),
-        "naive_per_instance": per_instance(naive_t),
+        "n": first.n if first else None,
+        "rows": first.n_ineq if first else None,
+        "rows_median": statistics.median(p.n_ineq for p, _ in problems) if problems else None,
+        "project_per_instance": per_instance(times["project"]),
+        "primal_per_instance": per_instance(times["primal"]),
+        "naive_per_instance": per_instance(times["naive"]),
         "slsqp_per_instance": slsqp_t,
-        "naive_max_distance": worst_naive,
-        "slsqp_median_distance": statistics.median(distances) if distances else None,
+        "primal_max_distance": worst["primal"],
+        "primal_unpolished": unpolished,
+        "primal_raw_max_distance": worst["primal_raw"],
+        "naive_max_distance": worst["naive"],
+        "slsqp_max_distance": max(distances) if distances else None,
         "slsqp_tried": len(chosen),
         "slsqp_failed": failed,
-        "slsqp_agree": agree,
-        "slsqp_farther": len(distances) - agree,
     }

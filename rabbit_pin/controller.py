@@ -62,7 +62,7 @@ from .horizon import HorizonCost, Prediction
 from .linear_model import TorsoLinearModel, linearize_torso
 from .model import Biped
 from .pinned import QDD1, TORQUES, PinnedChain
-from .qp import QPWorkspace, QuadraticProgram, solve_through_dual
+from .qp import QPWorkspace, QuadraticProgram, polish, solve_through_dual
 from .reference import StepReference
 from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
 from .slp import Linearised, minimise_peak
@@ -359,7 +359,9 @@ class ChemoriController:
         self.limits = {s: xc_limits(biped, s) for s in (0, 1)}
         self.rows = {s: ConstraintRows(g, self.limits[s], weight) for s in (0, 1)}
         self.workspace = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7, max_iter=200)
-        self.soft_workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=400)
+        # softened QPs are large (a slack per row) and rare: keep few of their solvers
+        self.soft_workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=400,
+                                          max_solvers=4)
         self.events: list[ControllerEvent] = []
         self.stats = ControllerStats()
         self._step = 0
@@ -818,10 +820,16 @@ class ChemoriController:
         Softening is recorded; with ``soften=False`` an infeasible QP gives ``None``.
         """
         assert problem.G is not None and problem.h_l is not None and problem.h_u is not None
-        sol, exact = solve_through_dual(
-            self.workspace, lambda rhs: self.cost.solve(index, rhs), problem.c, problem.G,
-            problem.h_l, problem.h_u,
-        )
+        def solve_P(rhs: np.ndarray) -> np.ndarray:
+            return self.cost.solve(index, rhs)
+
+        bounds = int(np.isfinite(problem.h_l).sum() + np.isfinite(problem.h_u).sum())
+        if bounds <= problem.n:  # the dual is the smaller problem (nearly always)
+            sol, exact = solve_through_dual(self.workspace, solve_P, problem.c, problem.G,
+                                            problem.h_l, problem.h_u)
+        else:
+            sol = self.workspace.solve(problem)
+            exact = polish(problem, sol, solve_P) if sol.found else None
         self.stats.solves += 1
         self.stats.unconstrained += int(problem.G.shape[0] == 0)
         self.stats.iterations += sol.iterations

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.optimize
+import scipy.sparse
 
 #: Exact-penalty weight of a violated row or condition (rows are scaled to order one) [-].
 PENALTY = 100.0
@@ -180,26 +181,25 @@ def minimise_peak(
 def _lp_step(cur: Linearised, radius: float) -> tuple[np.ndarray, float] | None:
     """The LP's step ``d`` and its predicted merit (``None`` if HiGHS fails)."""
     p, m = cur.J.shape[0], cur.x.size
-    up, down = np.isfinite(cur.hi), np.isfinite(cur.lo)
+    up, down = np.flatnonzero(np.isfinite(cur.hi)), np.flatnonzero(np.isfinite(cur.lo))
     q, e = cur.g.size, cur.b.size
     # variables y = (d (m), t, s (q), r⁺ (e), r⁻ (e)): a slack per row, used by either
-    # side, and the conditions A (x + d) − b = r⁺ − r⁻ (exact when they can be met)
-    eye = np.eye(q)
-    width = m + 1 + q + 2 * e
-    A_ub = np.zeros((2 * p + up.sum() + down.sum(), width))
-    A_ub[:p, :m], A_ub[:p, m] = cur.J, -1.0
-    A_ub[p:2 * p, :m], A_ub[p:2 * p, m] = -cur.J, -1.0
-    r0 = 2 * p
-    A_ub[r0:r0 + up.sum(), :m] = cur.G[up]
-    A_ub[r0:r0 + up.sum(), m + 1:m + 1 + q] = -eye[up]
-    r1 = r0 + up.sum()
-    A_ub[r1:, :m] = -cur.G[down]
-    A_ub[r1:, m + 1:m + 1 + q] = -eye[down]
+    # side, and the conditions A (x + d) − b = r⁺ − r⁻ (exact when they can be met); the
+    # slack blocks are sparse, so is the matrix HiGHS gets
+    sp = scipy.sparse
+    ones = sp.csr_matrix(-np.ones((p, 1)))
+    A_ub = sp.vstack([
+        sp.hstack([sp.csr_matrix(cur.J), ones, sp.csr_matrix((p, q + 2 * e))]),
+        sp.hstack([sp.csr_matrix(-cur.J), ones, sp.csr_matrix((p, q + 2 * e))]),
+        sp.hstack([sp.csr_matrix(cur.G[up]), sp.csr_matrix((up.size, 1)),
+                   -_select(up, q), sp.csr_matrix((up.size, 2 * e))]),
+        sp.hstack([sp.csr_matrix(-cur.G[down]), sp.csr_matrix((down.size, 1)),
+                   -_select(down, q), sp.csr_matrix((down.size, 2 * e))]),
+    ], format="csr")
     b_ub = np.concatenate([-cur.f, cur.f, (cur.hi - cur.g)[up], (cur.g - cur.lo)[down]])
-    A_eq = np.zeros((e, width))
-    A_eq[:, :m] = cur.A
-    A_eq[:, m + 1 + q:m + 1 + q + e] = -np.eye(e)
-    A_eq[:, m + 1 + q + e:] = np.eye(e)
+    eye = sp.identity(e, format="csr")
+    A_eq = sp.hstack([sp.csr_matrix(cur.A), sp.csr_matrix((e, 1 + q)), -eye, eye],
+                     format="csr")
     b_eq = cur.b - cur.A @ cur.x
     cost = np.concatenate([np.zeros(m), [1.0 if p else 0.0], np.full(q + 2 * e, PENALTY)])
     bounds = [(-radius, radius)] * m + [(0.0, None)] * (1 + q + 2 * e)
@@ -208,6 +208,12 @@ def _lp_step(cur: Linearised, radius: float) -> tuple[np.ndarray, float] | None:
     if result.status != 0:
         return None
     return np.asarray(result.x[:m]), float(result.fun)
+
+
+def _select(rows: np.ndarray, q: int) -> scipy.sparse.csr_matrix:
+    """The rows ``rows`` of the q × q identity, sparse."""
+    return scipy.sparse.csr_matrix(
+        (np.ones(rows.size), (np.arange(rows.size), rows)), shape=(rows.size, q))
 
 
 __all__ = ["FEASIBILITY", "PENALTY", "TOLERANCE", "Linearised", "SLPResult", "minimise_peak"]

@@ -36,8 +36,10 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
         "integrator restarts",
         "controller update: p99",
         "controller torque law: per call",
-        "naive (PIQP setup each time)",
-        "scipy SLSQP",
+        "project (PIQP on the dual + exact step)",
+        "PIQP on the primal, reused + polish",
+        "naive (primal PIQP set up each time)",
+        "scipy SLSQP (preconditioned)",
         "growth exponent",
         f"written: {out}",
     ):
@@ -50,14 +52,17 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
     for key in (
         "real_time_factor", "walk_wall", "cli_real_time_factor", "cli_wall", "simulator_share",
         "rhs_us", "forward_dynamics_us", "evaluations_per_second", "restarts", "update_median",
-        "update_p99", "torque_per_call", "qp_solve_median",
+        "update_p99", "torque_per_call", "qp_solve_median", "piqp_median",
     ):  # fmt: skip
         figure = current[key]
         assert figure["min"] <= figure["median"] <= figure["max"], key
         assert figure["median"] > 0, key
     qp = results["qp"]
-    assert qp["instances"] > 0 and qp["naive_max_distance"] <= 1e-6
-    assert qp["slsqp_tried"] == qp["slsqp_agree"] + qp["slsqp_farther"] + qp["slsqp_failed"]
+    # the exact routes agree to rounding (asserted inside the benchmark, 1e-9, and SLSQP
+    # in well-conditioned variables to 1e-6); what is recorded must say so
+    assert qp["instances"] > 0 and qp["primal_max_distance"] <= 1e-9
+    assert qp["slsqp_max_distance"] is None or qp["slsqp_max_distance"] <= 1e-6
+    assert 0 <= qp["slsqp_failed"] <= qp["slsqp_tried"]
     rows = results["horizon"]["rows"]
     assert [r["N"] for r in rows] == [24, 48]
     assert results["horizon"]["exponent"] is not None

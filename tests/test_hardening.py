@@ -379,8 +379,16 @@ def test_negative_numbers_with_exponents_are_values(words: list[str]) -> None:
 
 
 def test_a_negative_torso_rate_reaches_the_walk(tmp_path: Path) -> None:
-    """-1e3 deg/s tips the robot over at once: the walk runs and fails (exit 1)."""
+    """-1e3 deg/s tips the robot over at once: the reach check refuses the gait (exit 2,
+    one line); without it the walk runs and fails (exit 1)."""
     done = run_cli("walk", "--steps", "1", "--torso-rate", "-1e3", cwd=tmp_path)
+    # not input the parser can refuse at once: the check solves LPs and softened QPs
+    # (about 5 s here), so only the time-out bounds it
+    assert not done.timed_out and done.returncode == 2 and done.stdout == ""
+    assert len(done.error_lines) == 1
+    assert "the gait is beyond the robot (the first step from rest" in done.error_lines[0]
+    done = run_cli("walk", "--steps", "1", "--torso-rate", "-1e3", "--no-reach-check",
+                   cwd=tmp_path)
     assert done.returncode == 1, done.stderr
     assert "walk FAILED" in done.stdout and done.stderr == ""
 
@@ -473,6 +481,7 @@ def test_a_record_too_fine_for_its_bound_is_refused_before_the_walk(biped) -> No
         walk(biped, gait, steps=100, options=simulation_options(gait, output_step=1e-4))
 
 
+@pytest.mark.timeout(120)
 def test_sigint_to_walk_view_exits_130(tmp_path: Path) -> None:
     """Ctrl-C while the live viewer plays: the server is stopped and the status is 130."""
     child = start_cli("walk", "--steps", "1", "--view", cwd=tmp_path,

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.gait import GaitParameters
 from rabbit_pin.scaling import derive_gait
 
 from ._base import (
@@ -33,12 +34,21 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
         "RABBIT the paper's values); paper: the paper's literal values (0.132 m/s, 1.2 s, "
         "0.05 s, -0.07 m/s, 6 deg/s). The options below override either.",
     )
-    p.add_argument("--speed", type=float, default=None, help="mean speed [m/s]")
-    p.add_argument("--step-time", type=float, default=None, help="t_f [s]")
-    p.add_argument("--sample-time", type=float, default=None, help="tau [s]")
-    p.add_argument("--impact-velocity", type=float, default=None, help="v_p < 0 [m/s]")
+    d = GaitParameters()  # RABBIT's derived gait is the paper's section V exactly
+    scaled = "default: scaled to the robot;"
+    p.add_argument("--speed", type=float, default=None,
+                   help=f"mean speed [m/s] ({scaled} {d.speed:g} for RABBIT)")
+    p.add_argument("--step-time", type=float, default=None,
+                   help=f"t_f [s] ({scaled} {d.step_time:g} for RABBIT)")
+    p.add_argument("--sample-time", type=float, default=None,
+                   help=f"tau [s] ({scaled} {d.sample_time:g} for RABBIT: "
+                   f"{d.samples_per_step} samples per step)")
+    p.add_argument("--impact-velocity", type=float, default=None,
+                   help=f"v_p < 0 [m/s] ({scaled} {d.impact_velocity:g} for RABBIT)")
     p.add_argument(
-        "--torso-rate", type=float, default=None, help="initial torso rate q1dot(0) [deg/s]"
+        "--torso-rate", type=float, default=None,
+        help=f"initial torso rate q1dot(0) [deg/s] ({scaled} "
+        f"{math.degrees(d.initial_torso_rate):g} for RABBIT)",
     )
     p.add_argument(
         "--post-impact-speed",
