@@ -824,10 +824,11 @@ class ChemoriController:
             return self.cost.solve(index, rhs)
 
         bounds = int(np.isfinite(problem.h_l).sum() + np.isfinite(problem.h_u).sum())
+        sol, exact = None, None
         if bounds <= problem.n:  # the dual is the smaller problem (nearly always)
             sol, exact = solve_through_dual(self.workspace, solve_P, problem.c, problem.G,
                                             problem.h_l, problem.h_u)
-        else:
+        if sol is None or not sol.found:  # the primal, also before calling it infeasible
             sol = self.workspace.solve(problem)
             exact = polish(problem, sol, solve_P) if sol.found else None
         self.stats.solves += 1

@@ -785,14 +785,19 @@ def solve_through_dual(
     sign = np.concatenate([np.ones(up.size), -np.ones(down.size)])
     H = Q[np.ix_(rows, rows)] * np.outer(sign, sign)
     q = -sign * g0[rows] + np.concatenate([h_u[up], -h_l[down]])
-    dual = workspace.solve_nonnegative(H, q)
+    # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
+    # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
+    # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0
+    d = 1.0 / np.sqrt(np.maximum(np.diag(H), np.finfo(float).tiny))
+    dual = workspace.solve_nonnegative(H * np.outer(d, d), q * d)
+    w = d * dual.x
     y = np.zeros(m)
-    np.add.at(y, rows, sign * dual.x)
+    np.add.at(y, rows, sign * w)
     x = x_u - Y @ y
     z_u = np.zeros(m)
     z_l = np.zeros(m)
-    z_u[up] = dual.x[: up.size]
-    z_l[down] = dual.x[up.size :]
+    z_u[up] = w[: up.size]
+    z_l[down] = w[up.size :]
     status = dual.status
     if status == "PIQP_DUAL_INFEASIBLE":  # the dual is unbounded: no x meets the rows
         status = "PIQP_PRIMAL_INFEASIBLE"
