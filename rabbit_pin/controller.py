@@ -238,13 +238,13 @@ class _Rows:
         n = V.shape[0]
         zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
         base = lt.a + (lt.Gz @ zl[:, :, None])[:, :, 0]
-        # start of hold j uses V[j]; end of hold j − 1 uses V[j − 1] (j = 1 … n); the
-        # last instant starts no hold, the first ends none (the applied hold's points)
+        # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
+        # instant starts none) and the end of hold i (input V[i]), as in linear_forms
+        GvV = (lt.Gv @ V[:, :, None])[:, :, 0]
+        ve = base + GvV
         vs = base.copy()
-        ve = base
         if n > 1:
             vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])[:, :, 0]
-            ve[1:] += (lt.Gv[1:] @ V[:-1, :, None])[:, :, 0]
         return vh, vs, ve
 
     def masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -808,6 +808,12 @@ class ChemoriController:
                 break
             self.stats.row_rounds += 1
             chosen = tuple(ch | b for ch, b in zip(chosen, broken, strict=True))
+        else:
+            # every round broke more rows: the answer has left the region where the rows,
+            # linearised along the plan, describe the robot; without softening, say so
+            # (the caller re-plans), else keep the last answer
+            if not soften:
+                return None
         self.stats.rows += int(sum(ch.sum() for ch in chosen))
         assert x is not None
         return x, values

@@ -345,7 +345,85 @@ MUTATIONS: tuple[Mutation, ...] = (
 
 #: Mutations of controller.py, rows.py, horizon.py, pinned.py, qp.py and the simulator
 #: (sim/). The lead engineer adds them here; they run with the list above.
-LEAD_MUTATIONS: tuple[Mutation, ...] = ()
+PINNED = ("tests/test_pinned.py",)
+CONTROLLER = ("tests/test_controller.py",)
+WALK = ("tests/test_walk.py",)
+QP = ("tests/test_qp.py",)
+SLP = ("tests/test_slp.py",)
+HORIZON = ("tests/test_horizon.py",)
+SIM_FAILURES = ("tests/test_sim_failures.py",)
+SIM = ("tests/test_sim.py", "tests/test_sim_failures.py")
+
+LEAD_MUTATIONS: tuple[Mutation, ...] = (
+    # --- rabbit_pin/pinned.py -----------------------------------------------------------------
+    _m("pinned-weight-sign", "rabbit_pin/pinned.py",
+       "y[:, LAM_N] += self.mass * self.gravity", "y[:, LAM_N] -= self.mass * self.gravity",
+       PINNED, "the normal force leaves out the weight with the wrong sign"),
+    _m("pinned-implicit-sign", "rabbit_pin/pinned.py",
+       "qz = -Kz[:, 0] / den[:, None]", "qz = Kz[:, 0] / den[:, None]",
+       PINNED, "the implicit-function derivative of q̈1 in Z has the wrong sign"),
+    _m("pinned-force-rows-swapped", "rabbit_pin/pinned.py",
+       "hq[2::-2], hv[2::-2], ha[2::-2]", "hq[:3:2], hv[:3:2], ha[:3:2]",
+       PINNED, "the derivatives of (λn, λt) taken from the world (x, z) rows, not (z, x)"),
+    # --- rabbit_pin/rows.py -------------------------------------------------------------------
+    _m("friction-row-sign", "rabbit_pin/rows.py",
+       "C[0, LAM_T], C[0, LAM_N] = 1.0, -am", "C[0, LAM_T], C[0, LAM_N] = 1.0, am",
+       CONTROLLER, "the friction row λt − αμ0 λn ≤ 0 written with +αμ0 λn"),
+    _m("clearance-row-scale", "rabbit_pin/rows.py",
+       "Gz[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE",
+       "Gz[:, CLEARANCE, :NZ1] = pts.height_z1 * CLEARANCE_SCALE",
+       CONTROLLER, "the clearance row's gradient scaled the wrong way"),
+    # --- rabbit_pin/controller.py -------------------------------------------------------------
+    _m("hold-mean-weights", "rabbit_pin/controller.py",
+       "        w[:-1] += dw", "        w[:-1] += 2 * dw",
+       CONTROLLER + WALK, "the torso residual's mean over the hold weights its start twice"),
+    _m("hold-residual-offset", "rabbit_pin/controller.py",
+       "hold_z0 = hold_z0 + R @ (r - slope @ v_lin)", "hold_z0 = hold_z0 + R @ r",
+       CONTROLLER, "the hold's residual correction forgets that its slope in v is counted"),
+    _m("start-rows-input", "rabbit_pin/controller.py",
+       "vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])", "vs[:-1] += (lt.Gv[:-1] @ V[:-1, :, None])",
+       CONTROLLER + WALK, "a row at the start of hold j evaluated with the input of hold j−1"),
+    _m("clearance-wrong-half", "rabbit_pin/controller.py",
+       "inside &= foot_x < 0.5 * g.step_length", "inside &= foot_x > 0.5 * g.step_length",
+       WALK, "the clearance profile held where the foot lands instead of where it swings"),
+    _m("no-input-before", "rabbit_pin/controller.py",
+       "        plan.v_before = v_k", "        plan.v_before = None",
+       WALK, "the change of input is not penalised against the input applied before"),
+    # --- rabbit_pin/horizon.py ----------------------------------------------------------------
+    _m("smoothing-sign", "rabbit_pin/horizon.py",
+       "c[:_NU] -= self.w_smooth * v_before", "c[:_NU] += self.w_smooth * v_before",
+       HORIZON, "the first input is pulled away from the one applied before"),
+    # --- rabbit_pin/discretization.py ---------------------------------------------------------
+    _m("forced-off-by-one", "rabbit_pin/discretization.py",
+       "return self.Psi[1 : h + 1, :, : self.input_dim * h] @ v",
+       "return self.Psi[0:h, :, : self.input_dim * h] @ v",
+       DISCRETE, "the inputs' share of Z_{k+1} … Z_N shifted by one sample"),
+    # --- rabbit_pin/qp.py ---------------------------------------------------------------------
+    _m("active-set-sign", "rabbit_pin/qp.py",
+       "bad = np.where(upper[active], mu < -tol * mu_scale, mu > tol * mu_scale)",
+       "bad = np.where(upper[active], mu > tol * mu_scale, mu < -tol * mu_scale)",
+       QP, "the active-set step keeps multipliers of the wrong sign"),
+    _m("dual-linear-sign", "rabbit_pin/qp.py",
+       "q = -sign * g0[rows] + np.concatenate", "q = sign * g0[rows] + np.concatenate",
+       QP, "the dual's linear term with the rows' values at the free optimum negated"),
+    _m("dual-infeasible-unmapped", "rabbit_pin/qp.py",
+       'if status == "PIQP_DUAL_INFEASIBLE":', 'if status == "PIQP_PRIMAL_INFEASIBLE":',
+       QP, "an unbounded dual is not reported as an infeasible QP"),
+    # --- rabbit_pin/slp.py --------------------------------------------------------------------
+    _m("slp-no-shrink", "rabbit_pin/slp.py",
+       "            radius *= 0.25", "            radius *= 1.0",
+       SLP, "the trust region never shrinks after a rejected step"),
+    _m("slp-conditions-absolute", "rabbit_pin/slp.py",
+       "    b_eq = cur.b - cur.A @ cur.x", "    b_eq = cur.b",
+       SLP, "the LP's conditions on the step d written as if on x"),
+    # --- sim/ ---------------------------------------------------------------------------------
+    _m("sim-torque-limit-event", "sim/simulator.py",
+       'if i == events.index["torque-limit"]:', 'if i == events.index["torque-at-limit"]:',
+       SIM_FAILURES, "a torque beyond its limit is recorded as one at the limit"),
+    _m("sim-slip-cone", "sim/events.py",
+       "thr.mu0 * lam_n - abs(lam_t),", "thr.mu0 * lam_n - lam_t,",
+       SIM, "the slip event watches one side of the friction cone only"),
+)
 
 
 # --- the scratch copy ----------------------------------------------------------------------

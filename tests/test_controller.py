@@ -207,3 +207,81 @@ def test_rows_infeasible_along_the_plan_are_replanned_not_softened(biped):
     z = z_from_state(biped, q0, v0, stance)
     x = ctl.cost.segments[ctl._cost_index(0, plan)].gather(plan.V)
     assert ctl.row_linearisation(0, z, plan)(x).violation().max() <= FEASIBILITY
+
+
+def _rows_at_sample(ctl, q0, v0, stance):
+    """The controller's row sets at sample 0 and the QP's answer there."""
+    seen = []
+    rows_of = ctl._rows
+
+    def spy(*args, **kwargs):
+        seen.append(rows_of(*args, **kwargs))
+        return seen[-1]
+
+    ctl._rows = spy
+    v_k = ctl.update(0, 0.0, q0, v0, stance)
+    ctl._rows = rows_of
+    plan = ctl._plan
+    x = ctl.cost.segments[ctl._cost_index(0, plan)].gather(plan.V)
+    return seen[-1], x, v_k
+
+
+def test_row_values_and_linear_forms_are_the_same_rows(started):
+    """The values the screening and the broken-row check read (``values``) are the linear
+    forms PIQP holds (``linear_forms``) evaluated at the same inputs, row for row."""
+    ctl, q0, v0, stance = started
+    rows, x, _ = _rows_at_sample(ctl, q0, v0, stance)
+    rng = np.random.default_rng(2)
+    for trial in (x, x + 0.1 * rng.standard_normal(x.size)):
+        values = rows.values(trial)
+        G, const, _, _, _, _ = rows.linear_forms(rows.masks(), trial.size)
+        expected = np.concatenate([v[m] for v, m in zip(values, rows.masks(), strict=True)])
+        np.testing.assert_allclose(const + G @ trial, expected, rtol=0, atol=1e-12)
+
+
+def test_the_applied_hold_is_predicted_to_second_order(started):
+    """Integrated on the model's pinned dynamics with the QP's input (RK4, 400 steps), the
+    hold's collocation states agree with the prediction the rows are written on
+    (``hold_z0 + Γ v_k``, the linear model (20) corrected by the torso residual, linear
+    between the points): within 1e-5 (measured 4.9e-6 at the hold's end; without the
+    residual's slope in v counted once, 3.2e-5)."""
+    ctl, q0, v0, stance = started
+    rows, _, v_k = _rows_at_sample(ctl, q0, v0, stance)
+    chain, tau = ctl.chains[stance], ctl.gait.sample_time
+    z = z_from_state(ctl.biped, q0, v0, stance)
+
+    def f(zz):
+        return np.concatenate([zz[NZ1:], [chain.outputs(zz, v_k)[0]], v_k])
+
+    steps = 400
+    h = tau / steps
+    path = [z]
+    for _ in range(steps):
+        k1 = f(z)
+        k2 = f(z + 0.5 * h * k1)
+        k3 = f(z + 0.5 * h * k2)
+        k4 = f(z + h * k3)
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        path.append(z)
+    at_points = np.array(path)[np.round(ctl.fractions * steps).astype(int)]
+    predicted = rows.hold_z0 + rows.hold_gamma @ v_k
+    assert np.abs(predicted - at_points).max() <= 1e-5
+
+
+def test_the_next_qp_penalises_the_change_from_the_input_applied(started):
+    """The smoothing term of (54) at sample k + 1 is written against v_k, the input the
+    controller returned at sample k (and against rest at sample 0 of the walk)."""
+    ctl, q0, v0, stance = started
+    seen = []
+    linear_cost = ctl._linear_cost
+
+    def spy(k, index, free, plan):
+        seen.append(None if plan.v_before is None else plan.v_before.copy())
+        return linear_cost(k, index, free, plan)
+
+    ctl._linear_cost = spy
+    v_k = ctl.update(0, 0.0, q0, v0, stance)
+    assert seen and all(np.array_equal(v, np.zeros(4)) for v in seen)
+    seen.clear()
+    ctl.update(1, ctl.gait.sample_time, q0, v0, stance)  # the state only enters the prediction
+    assert seen and all(np.array_equal(v, v_k) for v in seen)

@@ -285,9 +285,16 @@ def test_solving_through_the_dual_gives_the_primal_minimiser(seed):
     assert feasibility <= 1e-10 and stationarity <= 1e-9 * scale and sign <= 1e-9
     primal = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7).solve(qp)
     np.testing.assert_allclose(x, polish(qp, primal), atol=1e-9)
-    # the multipliers PIQP found for the dual are those of the primal rows
+    # PIQP's own answer to the dual is the QP's solution to its tolerances (1e-7: measured
+    # 1e-9 … 1.1e-7 here), with the rows' KKT multipliers: the exact step only finishes it
+    assert np.abs(sol.x - x).max() <= 1e-6 * (1.0 + np.abs(x).max())
     y = sol.z_upper - sol.z_lower
-    np.testing.assert_allclose(qp.P @ sol.x + qp.c + qp.G.T @ y, 0.0, atol=1e-9 * scale)
+    g = qp.G @ x
+    active = np.isclose(g, qp.h_u, atol=1e-9) | np.isclose(g, qp.h_l, atol=1e-9)
+    mu, *_ = np.linalg.lstsq(qp.G[active].T, -(qp.P @ x + qp.c), rcond=None)
+    exact = np.zeros(qp.G.shape[0])
+    exact[active] = mu
+    assert np.abs(y - exact).max() <= 1e-6 * (1.0 + np.abs(exact).max())
 
 
 def test_an_infeasible_qp_is_reported_through_its_unbounded_dual():

@@ -81,3 +81,22 @@ def test_feasibility_search_stops_at_the_first_feasible_point():
     # |d| <= 1 first (to x0 = 2, x1 = -1, the LP's full step), then the radius doubles to
     # 2 and the second LP reaches the box
     assert out.at.feasible() and out.linear_programs == 2
+
+
+def test_the_trust_region_shrinks_where_the_linearisation_overpromises():
+    """min max|x − (2, 2)| inside the unit disc: the peak is 2 − 1/√2 at (1, 1)/√2.
+
+    The disc is convex, so its linearisation promises points outside it: from the origin
+    with a radius of 5, the first steps are rejected and the trust region must shrink for
+    the search to reach the answer."""
+    A, b = np.zeros((0, 2)), np.zeros(0)
+    a = np.array([2.0, 2.0])
+
+    def lin(x):
+        return _problem(x, a, np.zeros((1, 2)), np.array([-np.inf]), np.array([1.0]), A, b,
+                        g_of=lambda y: np.array([y @ y]), G_of=lambda y: 2.0 * y[None, :])
+
+    result = minimise_peak(lin, np.array([0.0, 0.1]), radius=5.0, max_iterations=200,
+                           tolerance=1e-12)
+    assert result.at.violation().max() <= FEASIBILITY
+    assert abs(result.at.peak()[0] - (2.0 - 1.0 / np.sqrt(2.0))) < 1e-6

@@ -96,3 +96,32 @@ def test_literal_paper_reading_fails_as_it_should(biped):
 def test_other_biped_walks_without_code_changes(any_biped):
     w = walk(any_biped, GaitParameters(), steps=4)
     assert w.summary["status"] == "ok", w.summary["failure"]
+
+
+def _torques_at_samples(w, step):
+    """Joint torques at the start of every hold of ``step`` (the value each command
+    starts with), in time order: (samples, 4)."""
+    r, tau = w.result, w.controller.sample_time
+    s = r.steps[step]
+    rows = []
+    for k in range(int(np.floor(s.duration / tau + 1e-9)) + 1):
+        at = np.flatnonzero(np.abs(r.time - (s.start_time + k * tau)) < 1e-9)
+        if at.size:  # the last sample recorded at that instant starts the new hold
+            rows.append(r.torque[at[-1]])
+    return np.array(rows)
+
+
+def test_step_zero_is_smooth(default_walk):
+    """From rest, the first step does not ring: its peak torque is at most twice the
+    cycle's, and no torque changes sign at three consecutive samples."""
+    steps = default_walk.summary["steps"]
+    assert steps[0]["max_abs_torque"] <= 2.0 * steps[-1]["max_abs_torque"]
+    U = _torques_at_samples(default_walk, 0)
+    assert U.shape[0] >= default_walk.controller.N  # every hold of the step
+    flips = np.sign(U[1:]) * np.sign(U[:-1]) < 0  # (samples - 1, 4)
+    for j in range(4):
+        run = longest = 0
+        for flip in flips[:, j]:
+            run = run + 1 if flip else 0
+            longest = max(longest, run)
+        assert longest < 3, (j, U[:, j])
