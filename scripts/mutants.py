@@ -374,9 +374,10 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "Gz[:, CLEARANCE, :NZ1] = pts.height_z1 * CLEARANCE_SCALE",
        CONTROLLER, "the clearance row's gradient scaled the wrong way"),
     # --- rabbit_pin/controller.py -------------------------------------------------------------
-    _m("hold-mean-weights", "rabbit_pin/controller.py",
-       "        w[:-1] += dw", "        w[:-1] += 2 * dw",
-       CONTROLLER + WALK, "the torso residual's mean over the hold weights its start twice"),
+    _m("residual-model-sign", "rabbit_pin/controller.py",
+       "return qdd1 - (lm.a * z[:, 0] - z[:, 1:NZ1] @ lm.L0 + v @ lm.L2 + lm.c0)",
+       "return qdd1 - (lm.a * z[:, 0] + z[:, 1:NZ1] @ lm.L0 + v @ lm.L2 + lm.c0)",
+       CONTROLLER, "the torso residual measured against (20) with L0's sign flipped"),
     _m("hold-residual-offset", "rabbit_pin/controller.py",
        "hold_z0 = hold_z0 + R @ (r - slope @ v_lin)", "hold_z0 = hold_z0 + R @ r",
        CONTROLLER, "the hold's residual correction forgets that its slope in v is counted"),
@@ -388,7 +389,7 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        WALK, "the clearance profile held where the foot lands instead of where it swings"),
     _m("no-input-before", "rabbit_pin/controller.py",
        "        plan.v_before = v_k", "        plan.v_before = None",
-       WALK, "the change of input is not penalised against the input applied before"),
+       CONTROLLER, "the change of input is not penalised against the input applied before"),
     # --- rabbit_pin/horizon.py ----------------------------------------------------------------
     _m("smoothing-sign", "rabbit_pin/horizon.py",
        "c[:_NU] -= self.w_smooth * v_before", "c[:_NU] += self.w_smooth * v_before",
