@@ -61,7 +61,7 @@ from .gait import GaitParameters
 from .horizon import HorizonCost, Prediction
 from .linear_model import TorsoLinearModel, linearize_torso
 from .model import Biped
-from .pinned import QDD1, TORQUES, PinnedChain
+from .pinned import QDD1, PinnedChain
 from .qp import QPWorkspace, QuadraticProgram, polish, solve_through_dual
 from .reference import StepReference
 from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
@@ -357,6 +357,7 @@ class ChemoriController:
         self.cost = HorizonCost.build(self.prediction, g)
         weight = biped.total_mass * biped.gravity
         self.limits = {s: xc_limits(biped, s) for s in (0, 1)}
+        self._labels = {s: labeling(biped, s) for s in (0, 1)}
         self.rows = {s: ConstraintRows(g, self.limits[s], weight) for s in (0, 1)}
         self.workspace = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7, max_iter=200)
         # softened QPs are large (a slack per row) and rare: keep few of their solvers
@@ -426,7 +427,7 @@ class ChemoriController:
         The rows are first linearised along the trajectory of the QP (54) without its rows.
         """
         self._step = step
-        lab = labeling(self.biped, stance)
+        lab = self._labels[stance]
         z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
         g, N = self.gait, self.N
         ref = StepReference.between(z, self.final_state.z, g.step_time, g.swing_knee_bump)
@@ -464,7 +465,7 @@ class ChemoriController:
             self.events.append(ControllerEvent(self._step, k, "coast", f"t={t:.4f} s"))
             plan.v_before = np.zeros(_NU)
             return np.zeros(_NU)
-        lab = labeling(self.biped, stance)
+        lab = self._labels[stance]
         z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
         can_replan = not plan.replanned
         x = self._solve_sample(k, z, plan, soften=not can_replan)
@@ -489,11 +490,11 @@ class ChemoriController:
         self, t: float, q: np.ndarray, v: np.ndarray, stance: int, command: np.ndarray
     ) -> np.ndarray:
         """Input–output linearisation: ``u`` with ``Ẍc = command`` exactly, within the limits."""
-        lab = labeling(self.biped, stance)
+        lab = self._labels[stance]
         z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
-        u = self.chains[stance].outputs(z, command)[TORQUES]
+        u = self.chains[stance].torques(z, command)
         lim = self.limits[stance].effort
-        if np.any(np.abs(u) > lim):
+        if (np.abs(u) > lim).any():
             if not self._clipped:  # one record per sample, however often the law is called
                 self._clipped = True
                 self.stats.saturations += 1

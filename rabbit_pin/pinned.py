@@ -219,6 +219,13 @@ class PinnedChain:
         y[TORQUES] = self._T1.T @ tau
         return y
 
+    def torques(self, z: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``u`` (4,) of :meth:`outputs` alone: the torque law's hot path (no ``λ``)."""
+        theta, theta_dot, qdd1 = self._solve(z, v)
+        acc = self._T1 @ v
+        acc[0] += qdd1  # T[:, 0] = e_0
+        return self._T1.T @ pin.rnea(self.model, self.data, theta, theta_dot, acc)
+
     def linearize(self, z: np.ndarray, v: np.ndarray) -> PinnedLinearization:
         """``y`` at ``(Z, v)`` and its exact Jacobians ``∂y/∂Z``, ``∂y/∂v`` (module docstring)."""
         model, data = self.model, self.data

@@ -150,3 +150,13 @@ def test_dynamics_workspace_is_not_shared(biped):
     a, b = PinnedChain(biped, 0), PinnedChain(biped, 0)
     assert a.data is not b.data
     assert isinstance(BipedDynamics(biped).data, type(a.data))
+
+
+def test_the_torque_law_is_the_torques_of_the_outputs(biped):
+    """``torques`` (the hot path) is ``outputs``' four torques, bit for bit."""
+    rng = np.random.default_rng(5)
+    for stance in (0, 1):
+        chain = PinnedChain(biped, stance)
+        for _ in range(5):
+            z, v = 0.3 * rng.standard_normal(10), rng.standard_normal(4)
+            np.testing.assert_array_equal(chain.torques(z, v), chain.outputs(z, v)[TORQUES])
