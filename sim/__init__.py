@@ -1,14 +1,17 @@
 """The hybrid simulator of planar bipeds: swing phases, impacts, relabeling, failures.
 
-Quick start::
+Quick start: hold the initial joint angles with a PD law (``tests/test_docs.py`` runs it)
 
-    from rabbit_pin import load_biped
-    from rabbit_pin.sim import PDPosture, SimulationOptions, pinned_initial_state, simulate
-
-    biped = load_biped()
-    q0, v0 = pinned_initial_state(biped, z0, stance=0)
-    result = simulate(biped, controller, q0, v0, stance=0, duration=12.0)
-    result.save("walk.npz")
+>>> from rabbit_pin import load_biped
+>>> from rabbit_pin.sim import PDPosture, pinned_initial_state, simulate
+>>> biped = load_biped()
+>>> z0 = [0.0, -0.1, -0.3, 0.2, 0.6, 0.0, 0.5, 0.0, 0.0, 0.0]  # Z = (q1, Xc, q̇1, Ẋc)
+>>> q0, v0 = pinned_initial_state(biped, z0, stance=0)
+>>> controller = PDPosture(biped, z0[1:5])  # kp 300, kd 30
+>>> result = simulate(biped, controller, q0, v0, stance=0, duration=12.0)
+>>> result.failure.kind, round(result.failure.time, 3)
+('scuff', 0.596)
+>>> result.save("walk.npz")  # load_result("walk.npz") reads it back, bit for bit
 
 See ``docs/simulator.md``.
 """

@@ -6,7 +6,8 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from rabbit_pin.exceptions import SimulationInputError
+from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.validation import require_number
 
 #: Accepted values of :attr:`SimulationOptions.torque_policy`.
 TORQUE_POLICIES = ("fail", "saturate")
@@ -79,31 +80,36 @@ class SimulationOptions:
             "max_torso_angle": "[rad]",
         }
         for name, unit in positive.items():
-            _check_positive(name, getattr(self, name), unit)
-        _check_finite("min_step_length", self.min_step_length, "[m]")
+            self._set(name, require_number(getattr(self, name), _field(name), unit, positive=True))
+        self._set(
+            "min_step_length",
+            require_number(self.min_step_length, _field("min_step_length"), "[m]"),
+        )
         if self.min_step_length < 0:
-            raise SimulationInputError(
-                f"SimulationOptions.min_step_length={self.min_step_length!r}: must be "
-                "non-negative [m] (the swing foot must touch down ahead of the stance foot)"
+            raise ParameterError(
+                _field("min_step_length"),
+                self.min_step_length,
+                "must be non-negative [m] (the swing foot must touch down ahead of the stance "
+                "foot)",
             )
         if self.tolerance < 1e-14:
-            raise SimulationInputError(
-                f"SimulationOptions.tolerance={self.tolerance!r}: below 1e-14 the integrator "
-                "cannot meet it in double precision; use 1e-14 or more"
+            raise ParameterError(
+                _field("tolerance"),
+                self.tolerance,
+                "below 1e-14 the integrator cannot meet it in double precision; use 1e-14 or "
+                "more",
             )
         if self.max_torso_angle >= math.pi / 2:
-            raise SimulationInputError(
-                f"SimulationOptions.max_torso_angle={self.max_torso_angle!r}: must be below π/2 rad"
+            raise ParameterError(
+                _field("max_torso_angle"), self.max_torso_angle, "must be below π/2 rad"
             )
-        if self.torque_policy not in TORQUE_POLICIES:
-            raise SimulationInputError(
-                f"SimulationOptions.torque_policy={self.torque_policy!r}: must be one of "
-                f"{TORQUE_POLICIES}"
-            )
-        if self.integrator not in INTEGRATORS:
-            raise SimulationInputError(
-                f"SimulationOptions.integrator={self.integrator!r}: must be one of {INTEGRATORS}"
-            )
+        for name, choices in (("torque_policy", TORQUE_POLICIES), ("integrator", INTEGRATORS)):
+            if not isinstance(getattr(self, name), str) or getattr(self, name) not in choices:
+                raise ParameterError(_field(name), getattr(self, name), f"must be one of {choices}")
+
+    def _set(self, name: str, value: Any) -> None:
+        """Store a checked field in its canonical type (the dataclass is frozen)."""
+        object.__setattr__(self, name, value)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain ``dict`` of the fields (JSON-serialisable)."""
@@ -115,14 +121,6 @@ class SimulationOptions:
         return cls(**values)
 
 
-def _check_finite(name: str, value: Any, unit: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SimulationInputError(
-            f"SimulationOptions.{name}={value!r}: must be a finite number {unit}"
-        )
-
-
-def _check_positive(name: str, value: Any, unit: str) -> None:
-    _check_finite(name, value, unit)
-    if value <= 0:
-        raise SimulationInputError(f"SimulationOptions.{name}={value!r}: must be positive {unit}")
+def _field(name: str) -> str:
+    """The name of a field in error messages: ``SimulationOptions.tolerance``."""
+    return f"SimulationOptions.{name}"

@@ -58,8 +58,14 @@ from .failure import Failure
 from .integrator import DOP853Stepper, ScipyDOP853Stepper, Stepper
 from .options import SimulationOptions
 from .recorder import Recorder
-from .result import StepRecord, WalkResult
+from .result import MAX_RECORD_SAMPLES, StepRecord, WalkResult
 from .swing import NonFiniteStateError, PinnedSwingModel
+
+#: Longest simulated time of one run [s]: the bound of ``rabbit_pin.app.walk``
+#: (``MAX_WALK_DURATION``, 500 steps of the paper's gait). A run of this length at the
+#: default output step and the paper's sample time records about 144 000 samples, well
+#: inside a record's :data:`~rabbit_pin.sim.result.MAX_RECORD_SAMPLES`.
+MAX_DURATION = 600.0
 
 #: The initial stance foot must be this close to the ground [m].
 INITIAL_CONTACT_TOLERANCE = 1e-9
@@ -145,6 +151,19 @@ def _check_inputs(
         or duration <= 0
     ):
         raise SimulationInputError(f"duration={duration!r} must be a positive finite time [s]")
+    if duration > MAX_DURATION:
+        raise SimulationInputError(
+            f"duration={duration!r} s is more than the {MAX_DURATION:g} s a run may last; "
+            "simulate a shorter time (split a longer walk into runs)"
+        )
+    samples = duration / options.output_step + 2.0 * duration / float(controller.sample_time)
+    if samples > MAX_RECORD_SAMPLES:
+        raise SimulationInputError(
+            f"duration={duration!r} s would record about {samples:.3g} samples (output_step "
+            f"{options.output_step:g} s, sample_time {float(controller.sample_time):g} s), more "
+            f"than the {MAX_RECORD_SAMPLES} a record may have; use a larger output_step or a "
+            "shorter duration"
+        )
     if max_steps is not None and (
         isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1
     ):
@@ -600,7 +619,7 @@ def simulate(
     stance
         True index of the initial stance leg, 0 or 1.
     duration
-        Time to simulate [s].
+        Time to simulate [s], at most :data:`MAX_DURATION` (600 s).
     options
         Numerical and physical settings; ``SimulationOptions()`` by default.
     max_steps
@@ -616,8 +635,10 @@ def simulate(
     ------
     SimulationInputError
         A non-finite or wrongly shaped state, a stance foot off the ground or moving, a
-        stance not in {0, 1}, a non-positive duration, invalid options, or a controller
-        without the protocol members.
+        stance not in {0, 1}, a non-positive duration or one beyond :data:`MAX_DURATION`
+        (or whose record would exceed
+        :data:`~rabbit_pin.sim.result.MAX_RECORD_SAMPLES` samples), options that are not a
+        :class:`SimulationOptions`, or a controller without the protocol members.
     ControllerOutputError
         ``controller.torque`` returned something other than a finite (4,) array.
     IntegrationError

@@ -38,6 +38,21 @@ def test_the_simulator_page_snippet_runs(tmp_path, monkeypatch, capsys) -> None:
     assert load_result(tmp_path / "walk.npz") == result
 
 
+def test_the_simulator_package_docstring_runs(tmp_path, monkeypatch) -> None:
+    """The quick start of ``rabbit_pin.sim``'s docstring, as a doctest."""
+    import doctest
+
+    import rabbit_pin.sim
+    from rabbit_pin.sim import load_result
+
+    monkeypatch.chdir(tmp_path)
+    (test,) = doctest.DocTestFinder(recurse=False).find(rabbit_pin.sim)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    assert (runner.failures, runner.tries) == (0, 9)
+    assert load_result(tmp_path / "walk.npz").failure.kind == "scuff"
+
+
 def test_the_readme_python_api_snippet_runs(tmp_path, monkeypatch, capsys) -> None:
     readme = REPO / "README.md"
     (code,) = [b for b in python_blocks(readme) if "ChemoriController" in b]

@@ -505,7 +505,11 @@ def test_finite_bound_names_are_consistent() -> None:
     """The walk bound, the record bound and the frame bound fit together (see their docs)."""
     from rabbit_pin.app import MAX_WALK_DURATION
     from rabbit_pin.sim.result import MAX_RECORD_SAMPLES
+    from rabbit_pin.sim.simulator import MAX_DURATION
     from rabbit_pin.viewer import DEFAULT_FPS, MAX_FRAMES, frame_count
+
+    # every walk the application runs is a run the simulator accepts, and no longer
+    assert MAX_WALK_DURATION == MAX_DURATION
 
     # the longest walk plays at real time, and records fewer samples than a record may hold
     assert frame_count(MAX_WALK_DURATION, 1.0) <= MAX_FRAMES

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 
 from rabbit_pin import BipedDynamics, labeling, load_biped
-from rabbit_pin.exceptions import ControllerOutputError, RabbitPinError, SimulationInputError
+from rabbit_pin.exceptions import (
+    ControllerOutputError,
+    ParameterError,
+    ParameterTypeError,
+    RabbitPinError,
+    SimulationInputError,
+)
 from rabbit_pin.sim import (
     FAILURE_KINDS,
     CubicPosture,
@@ -442,6 +449,11 @@ def _bad_cases(biped, q0, v0):
         "zero duration": (dict(duration=0.0), "duration=0.0"),
         "negative duration": (dict(duration=-1.0), "duration=-1.0"),
         "NaN duration": (dict(duration=float("nan")), "duration=nan"),
+        "duration beyond the bound": (dict(duration=600.5), "more than the 600 s a run may last"),
+        "record beyond its bound": (
+            dict(duration=300.0, controller=ZeroTorque(sample_time=1e-3)),
+            r"would record about 6.6e\+05 samples .*more than the 500000",
+        ),
         "missing update": (dict(controller=no_update()), "lacks update"),
         "not a controller": (dict(controller=object()), "lacks sample_time, start_step"),
         "zero sample time": (dict(controller=Scripted([0] * 4, sample_time=0.0)), "sample_time"),
@@ -462,6 +474,8 @@ CASES = [
     "zero duration",
     "negative duration",
     "NaN duration",
+    "duration beyond the bound",
+    "record beyond its bound",
     "missing update",
     "not a controller",
     "zero sample time",
@@ -483,22 +497,33 @@ def test_bad_input(biped, stand, case):
 
 
 @pytest.mark.parametrize(
-    "field, value, pattern",
+    "field, value, error, pattern",
     [
-        ("tolerance", 0.0, "tolerance=0.0: must be positive"),
-        ("tolerance", -1e-10, "tolerance=-1e-10: must be positive"),
-        ("tolerance", float("nan"), "tolerance=nan: must be a finite number"),
-        ("output_step", 0.0, "output_step=0.0"),
-        ("mu0", -0.1, "mu0=-0.1"),
-        ("torque_policy", "clip", "torque_policy='clip'"),
-        ("max_torso_angle", 2.0, "max_torso_angle=2.0"),
-        ("min_step_length", -0.01, "min_step_length=-0.01: must be non-negative"),
-        ("min_step_length", float("inf"), "min_step_length=inf: must be a finite number"),
+        ("tolerance", 0.0, ParameterError, r"tolerance=0.0: must be a finite number > 0 \[-\]"),
+        ("tolerance", -1e-10, ParameterError, "tolerance=-1e-10: must be a finite number > 0"),
+        ("tolerance", float("nan"), ParameterError, "tolerance=nan: must be a finite number"),
+        ("tolerance", 1e-15, ParameterError, "tolerance=1e-15: below 1e-14"),
+        ("tolerance", "1e-10", ParameterTypeError, "tolerance='1e-10': .*got str"),
+        ("output_step", 0.0, ParameterError, r"output_step=0.0: .* > 0 \[s\]"),
+        ("mu0", -0.1, ParameterError, "mu0=-0.1"),
+        ("mu0", True, ParameterTypeError, "mu0=True: .*got bool"),
+        ("torque_policy", "clip", ParameterError, "torque_policy='clip': must be one of"),
+        ("integrator", None, ParameterError, "integrator=None: must be one of"),
+        ("max_torso_angle", 2.0, ParameterError, "max_torso_angle=2.0: must be below"),
+        ("min_step_length", -0.01, ParameterError, "min_step_length=-0.01: must be non-negative"),
+        ("min_step_length", float("inf"), ParameterError, "min_step_length=inf: must be a finite"),
     ],
 )
-def test_bad_options(field, value, pattern):
-    with pytest.raises(SimulationInputError, match=pattern):
+def test_bad_options(field, value, error, pattern):
+    with pytest.raises(error, match=pattern) as info:
         SimulationOptions(**{field: value})
+    assert info.value.name == f"SimulationOptions.{field}" and "\n" not in str(info.value)
+
+
+def test_options_store_plain_floats():
+    opts = SimulationOptions(tolerance=np.float32(1e-9), output_step=1, mu0=np.float64(0.5))
+    assert all(type(getattr(opts, f)) is float for f in ("tolerance", "output_step", "mu0"))
+    assert SimulationOptions.from_dict(json.loads(json.dumps(opts.to_dict()))) == opts
 
 
 def test_pinned_initial_state_rejects_bad_z(biped):

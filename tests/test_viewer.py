@@ -175,6 +175,65 @@ def test_bad_inputs_raise(walk: Walk) -> None:
         viewer.animation_frames(object())  # type: ignore[arg-type]
 
 
+def test_only_a_trailing_run_of_non_finite_states_is_cut(walk: Walk) -> None:
+    from rabbit_pin.viewer.trajectory import finite_prefix
+
+    q = walk.q.copy()
+    q[-3:, 2] = np.nan  # the end of a walk that failed as "non-finite"
+    shown, cut = finite_prefix(Walk(walk.time, q, walk.stance_leg, walk.touchdowns), 7)
+    assert cut == 3 and shown.time.tolist() == walk.time[:-3].tolist()
+    np.testing.assert_array_equal(shown.q, walk.q[:-3])
+    assert np.all(shown.touchdowns[:, 0] <= shown.time[-1])
+    q[10, 4] = np.inf  # and one inside the walk: not drawable
+    middle = Walk(walk.time, q, walk.stance_leg, walk.touchdowns)
+    with pytest.raises(ResultFileError, match=r"not finite at 1 of its .* first at sample 10"):
+        finite_prefix(middle, 7)
+    with pytest.raises(ResultFileError, match="first at sample 10"):
+        viewer.animation_frames(middle)
+    q[:] = np.nan
+    with pytest.raises(ResultFileError, match="none of its .* configurations q is finite"):
+        finite_prefix(Walk(walk.time, q, walk.stance_leg, walk.touchdowns), 7)
+
+
+def test_a_walk_that_failed_non_finite_is_viewed_up_to_its_last_finite_state(
+    biped: Biped, tmp_path: Path
+) -> None:
+    from bounded import run_cli
+
+    from rabbit_pin.sim import SimulationOptions, load_result, pinned_initial_state, simulate
+
+    class Blowup:  # the swing knee's torque overflows the state at t = 0.0123 s
+        sample_time = 0.05
+
+        def start_step(self, *args: object) -> None:
+            pass
+
+        def update(self, *args: object) -> None:
+            return None
+
+        def torque(self, t, q, v, stance, command):
+            return np.array([0.0, 0.0, 0.0, 1e300 * max(t - 0.0123, 0.0)])
+
+    import dataclasses
+
+    legs = tuple(dataclasses.replace(leg, hip_effort_limit=np.inf, knee_effort_limit=np.inf)
+                 for leg in biped.legs)
+    robot = dataclasses.replace(biped, legs=legs)
+    z = np.r_[0.0, -0.1, -0.3, 0.2, 0.6, np.zeros(5)]
+    q0, v0 = pinned_initial_state(robot, z, 0)
+    result = simulate(robot, Blowup(), q0, v0, 0, 1.0, SimulationOptions(mu0=1e3))
+    assert result.failure is not None and result.failure.kind == "non-finite"
+    assert not np.isfinite(result.q[-1]).any() and np.isfinite(result.q[:-1]).all()
+    record = tmp_path / "nan.npz"
+    result.save(record)
+    assert load_result(record) == result  # NaN samples load, bit for bit
+    html = tmp_path / "nan.html"
+    done = run_cli("view", str(record), "--html", str(html), cwd=tmp_path, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "the last 1 sample(s) of the record are not finite" in done.stderr
+    assert "up to t = 0.01 s" in done.stderr and html.is_file()
+
+
 # --- HTML export -----------------------------------------------------------------------
 
 _COMMAND = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)")

@@ -17,6 +17,8 @@ Public API
     Render an HTML file to PNG with headless Chromium.
 :func:`check_drawable`
     Check, before a walk, that its robot can be drawn (meshcat installed, meshes found).
+:func:`finite_prefix`
+    A record up to its last finite configuration (a walk that failed as non-finite).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from .frames import DEFAULT_FPS, MAX_FRAMES, AnimationFrames, frame_count, sampl
 from .html import export_html, external_urls, walk_html
 from .player import animate
 from .server import MeshcatServer
-from .trajectory import CheckedTrajectory, WalkTrajectory, check_trajectory
+from .trajectory import CheckedTrajectory, WalkTrajectory, check_trajectory, finite_prefix
 
 __all__ = [
     "DEFAULT_FPS",
@@ -44,6 +46,7 @@ __all__ = [
     "export_html",
     "external_urls",
     "find_chromium",
+    "finite_prefix",
     "frame_count",
     "sample_configurations",
     "screenshot_html",

@@ -126,8 +126,14 @@ def check_trajectory(trajectory: WalkTrajectory, nq: int) -> CheckedTrajectory:
     q = np.asarray(arrays["q"], dtype=float)
     if q.shape != (n, nq):
         raise ResultFileError(f"walk record: q has shape {q.shape}, expected ({n}, {nq})")
-    if not np.all(np.isfinite(q)):
-        raise ResultFileError("walk record: q contains non-finite values")
+    finite = np.all(np.isfinite(q), axis=1)
+    if not np.all(finite):
+        first = int(np.argmin(finite))
+        raise ResultFileError(
+            f"walk record: q is not finite at {int(np.sum(~finite))} of its {n} samples, the "
+            f"first at sample {first} (t = {time[first]:.9g} s); only a trailing run may be "
+            "(a walk that failed as 'non-finite'), which finite_prefix() and rabbit-pin view cut"
+        )
     stance = np.asarray(arrays["stance_leg"])
     if stance.shape != (n,):
         raise ResultFileError(f"walk record: stance_leg has shape {stance.shape}, expected ({n},)")
@@ -147,3 +153,54 @@ def check_trajectory(trajectory: WalkTrajectory, nq: int) -> CheckedTrajectory:
     return CheckedTrajectory(
         time=time.copy(), q=q.copy(), stance_leg=stance.astype(int), touchdowns=touchdowns.copy()
     )
+
+
+def finite_prefix(trajectory: WalkTrajectory, nq: int) -> tuple[CheckedTrajectory, int]:
+    """The walk up to its last finite configuration, checked, and how many samples were cut.
+
+    A walk that fails as ``"non-finite"`` ends with samples whose state is NaN or infinite
+    (the point where the integrator stopped): there is nothing to draw there, and the
+    motion before it is the interesting part. Only such a trailing run is cut; a
+    non-finite configuration before a finite one is an error, as in
+    :func:`check_trajectory`.
+
+    Raises
+    ------
+    ResultFileError
+        What :func:`check_trajectory` raises; or no configuration is finite.
+    """
+    try:
+        time = np.asarray(trajectory.time, dtype=float)
+        q = np.asarray(trajectory.q, dtype=float)
+    except AttributeError:
+        return check_trajectory(trajectory, nq), 0  # says which attribute is missing
+    if q.ndim != 2 or q.shape[0] != time.shape[0] or q.shape[0] == 0:
+        return check_trajectory(trajectory, nq), 0  # says what is wrong with the shapes
+    finite = np.all(np.isfinite(q), axis=1)
+    if not finite.any():
+        raise ResultFileError(
+            f"walk record: none of its {q.shape[0]} configurations q is finite; nothing to draw"
+        )
+    keep = int(np.flatnonzero(finite)[-1]) + 1
+    if keep == q.shape[0]:
+        return check_trajectory(trajectory, nq), 0
+    touchdowns = np.asarray(trajectory.touchdowns, dtype=float)
+    if touchdowns.ndim == 2 and touchdowns.shape[1] == 4:
+        touchdowns = touchdowns[touchdowns[:, 0] <= time[keep - 1]]
+    cut = _Slice(
+        time=time[:keep],
+        q=q[:keep],
+        stance_leg=np.asarray(trajectory.stance_leg)[:keep],
+        touchdowns=touchdowns[touchdowns[:, 0] <= time[keep - 1]],
+    )
+    return check_trajectory(cut, nq), q.shape[0] - keep
+
+
+@dataclass(frozen=True)
+class _Slice:
+    """The first samples of a walk record (a :class:`WalkTrajectory`)."""
+
+    time: np.ndarray
+    q: np.ndarray
+    stance_leg: np.ndarray
+    touchdowns: np.ndarray

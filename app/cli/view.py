@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rabbit_pin.exceptions import RobotMismatchError
 from rabbit_pin.model import Biped, load_biped
@@ -20,8 +22,11 @@ from ._base import (
     writable,
 )
 
+if TYPE_CHECKING:
+    from rabbit_pin.viewer.trajectory import WalkTrajectory
 
-def show(biped: Biped, result: WalkResult, args: argparse.Namespace) -> None:
+
+def show(biped: Biped, result: WalkTrajectory, args: argparse.Namespace) -> None:
     """Export and/or play ``result`` as ``args.html`` / ``args.view`` ask.
 
     The live viewer plays until Ctrl-C and then returns (its API); for the command line
@@ -96,16 +101,37 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     add_view_options(p)
 
 
+def drawable(result: WalkResult, nq: int) -> WalkTrajectory:
+    """The part of ``result`` that can be drawn: all of it, or up to its last finite state.
+
+    A walk that failed as ``"non-finite"`` ends with samples that are not finite; they are
+    cut, with a note on stderr (:func:`rabbit_pin.viewer.trajectory.finite_prefix`).
+    """
+    from rabbit_pin.viewer.trajectory import finite_prefix
+
+    shown, cut = finite_prefix(result, nq)
+    if cut:
+        print(
+            f"note: the last {cut} sample(s) of the record are not finite (the walk failed: "
+            f"{result.failure.kind if result.failure else 'no failure recorded'}); showing "
+            f"it up to t = {shown.time[-1]:.6g} s",
+            file=sys.stderr,
+        )
+        return shown
+    return result
+
+
 def _run(args: argparse.Namespace) -> int:
     result = load_result(args.result)
     if args.html is None and not args.view:
         args.view = True
-    check_view_options(args, float(result.time[-1] - result.time[0]))
+    shown = drawable(result, 7)
+    check_view_options(args, float(shown.time[-1] - shown.time[0]))
     if args.html is not None:
         writable(args.html, "HTML")
     biped = record_robot(result, args)
     check_drawable(biped, args)
-    show(biped, result, args)
+    show(biped, shown, args)
     return 0
 
 
