@@ -16,6 +16,8 @@ FAILURE_KINDS = (
     "infeasible-impact",
     "torque-limit",
     "non-finite",
+    "lift-off-at-push",
+    "slip-at-push",
 )
 
 
@@ -37,7 +39,11 @@ class Failure:
         * ``"infeasible-impact"`` — at touchdown, the old stance foot does not lift off
           (eq. 35) or the impulse leaves the friction cone (eq. 36);
         * ``"torque-limit"`` — a torque beyond the URDF effort limit (policy ``"fail"``);
-        * ``"non-finite"`` — the state or the accelerations stopped being finite.
+        * ``"non-finite"`` — the state or the accelerations stopped being finite;
+        * ``"lift-off-at-push"`` — a push (``SimulationOptions.pushes``) would need the
+          ground to pull the stance foot down, ``Λn < 0`` (:mod:`rabbit_pin.sim.pushes`);
+        * ``"slip-at-push"`` — a push's contact impulse leaves the friction cone,
+          ``|Λt| > μ0 Λn``.
     time
         Simulation time of the failure [s].
     step

@@ -9,6 +9,8 @@ from typing import Any
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.validation import require_number
 
+from .pushes import check_pushes
+
 #: Accepted values of :attr:`SimulationOptions.torque_policy`.
 TORQUE_POLICIES = ("fail", "saturate")
 
@@ -58,6 +60,11 @@ class SimulationOptions:
         allowed. ``"saturate"``: torques are clipped to the limits and the step record is
         flagged (``torque_saturated``). Either way the time spent at a limit is recorded
         (``StepRecord.time_at_torque_limit``).
+    pushes
+        External impulses on the torso's centre of mass, ``(t, Px)`` or ``(t, Px, Pz)``
+        [s, N·s], each applied at the simulated time ``0 < t < duration`` with the stance
+        foot held (:mod:`rabbit_pin.sim.pushes`). Stored sorted by time as
+        ``(t, Px, Pz)`` triples; at most :data:`~rabbit_pin.sim.pushes.MAX_PUSHES`.
     """
 
     tolerance: float = 1e-10  # [-] rtol = atol on Z
@@ -69,6 +76,7 @@ class SimulationOptions:
     max_torso_angle: float = math.radians(45.0)  # [rad]
     torque_policy: str = "fail"
     integrator: str = "dop853"
+    pushes: tuple[tuple[float, ...], ...] = ()  # [(s, N·s, N·s)]
 
     def __post_init__(self) -> None:
         positive = {
@@ -103,6 +111,7 @@ class SimulationOptions:
             raise ParameterError(
                 _field("max_torso_angle"), self.max_torso_angle, "must be below π/2 rad"
             )
+        self._set("pushes", check_pushes(self.pushes))
         for name, choices in (("torque_policy", TORQUE_POLICIES), ("integrator", INTEGRATORS)):
             if not isinstance(getattr(self, name), str) or getattr(self, name) not in choices:
                 raise ParameterError(_field(name), getattr(self, name), f"must be one of {choices}")
@@ -112,8 +121,10 @@ class SimulationOptions:
         object.__setattr__(self, name, value)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain ``dict`` of the fields (JSON-serialisable)."""
-        return asdict(self)
+        """Plain ``dict`` of the fields (JSON-serialisable: the pushes as lists)."""
+        values = asdict(self)
+        values["pushes"] = [list(p) for p in self.pushes]
+        return values
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> SimulationOptions:

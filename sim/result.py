@@ -41,12 +41,20 @@ from rabbit_pin.validation import require_instance, require_int, require_number,
 
 from .failure import FAILURE_KINDS, Failure
 from .options import SimulationOptions
+from .pushes import PUSH_COLUMNS
 
 #: ``format`` tag of the metadata; a file without it is not a walk record.
 FORMAT = "rabbit-pin-walk"
 #: Version of the file layout. Version 2 names the robot by the SHA-256 of its URDF;
-#: version 1 records (without it) are refused: re-run the walk to record it again.
-FORMAT_VERSION = 3
+#: version 4 records the pushes applied (``pushes``). Older records are refused with the
+#: reason (:data:`_OLDER_VERSIONS`): re-run the walk to record it again.
+FORMAT_VERSION = 4
+#: What each older version lacks, for the message that refuses it.
+_OLDER_VERSIONS = {
+    1: "does not name its robot by the SHA-256 of its URDF",
+    2: "does not record the time spent at a torque limit",
+    3: "does not record the pushes applied to the robot",
+}
 
 #: Largest record file read, and largest total of its entries [bytes]: 256 MiB.
 MAX_RECORD_BYTES = 256 * 2**20
@@ -237,6 +245,11 @@ class WalkResult:
         (T,) height of the swing foot [m].
     touchdowns
         (n, 4) rows ``(time [s], leg, x [m], z [m])``: the leg that touched down and where.
+    pushes
+        (p, 5) rows ``(time [s], Px, Pz [N·s], Λn, Λt [N·s])``: each push of
+        ``SimulationOptions.pushes`` that was applied (a run that stops earlier applies
+        fewer), the impulse on the torso and the ground's impulse on the stance foot
+        (:mod:`rabbit_pin.sim.pushes`); ``(0, 5)`` without pushes.
     steps
         One :class:`StepRecord` per step begun.
     failure
@@ -261,6 +274,7 @@ class WalkResult:
     steps: list[StepRecord] = field(default_factory=list)
     failure: Failure | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
+    pushes: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
 
     def __post_init__(self) -> None:
         n = None
@@ -274,6 +288,8 @@ class WalkResult:
             object.__setattr__(self, name, _frozen(arr))
         td = np.asarray(self.touchdowns, dtype=float).reshape(-1, 4)
         object.__setattr__(self, "touchdowns", _frozen(td))
+        pushes = np.asarray(self.pushes, dtype=float).reshape(-1, 5)
+        object.__setattr__(self, "pushes", _frozen(pushes))
         object.__setattr__(self, "steps", list(self.steps))
 
     # --- summary -------------------------------------------------------------------------
@@ -314,6 +330,8 @@ class WalkResult:
             "min_swing_clearance": _nanmin([s.min_swing_clearance for s in self.steps]),
             "torque_saturated": any(s.torque_saturated for s in self.steps),
             "time_at_torque_limit": sum(s.time_at_torque_limit for s in self.steps),
+            "pushes": [dict(zip(PUSH_COLUMNS, (float(x) for x in row), strict=True))
+                       for row in self.pushes],
             "urdf": self.metadata.get("urdf"),
             "options": self.metadata.get("options"),
             "controller": self.metadata.get("controller"),
@@ -362,6 +380,7 @@ class WalkResult:
         _check_metadata(self.metadata, where)
         arrays: dict[str, np.ndarray] = {name: getattr(self, name) for name in SAMPLED_ARRAYS}
         arrays["touchdowns"] = self.touchdowns
+        arrays["pushes"] = self.pushes
         n = len(self.steps)
         arrays["steps_z_post_impact_start"] = np.array(
             [s.z_post_impact_start for s in self.steps], dtype=float
@@ -404,7 +423,10 @@ class WalkResult:
         if not isinstance(other, WalkResult):
             return NotImplemented
         return (
-            all(_same(getattr(self, n), getattr(other, n)) for n in (*SAMPLED_ARRAYS, "touchdowns"))
+            all(
+                _same(getattr(self, n), getattr(other, n))
+                for n in (*SAMPLED_ARRAYS, "touchdowns", "pushes")
+            )
             and self.steps == other.steps
             and self.failure == other.failure
             and self.metadata == other.metadata
@@ -444,7 +466,7 @@ class _Entry:
 
     kind: str  # "f" float64, "i" int64, "b" bool, "U" the metadata string
     trailing: tuple[int, ...] = ()
-    rows: str = "samples"  # "samples", "steps", "touchdowns", or "" for a 0-d entry
+    rows: str = "samples"  # "samples", "steps", "touchdowns", "pushes", or "" for a 0-d entry
 
 
 def _entries() -> dict[str, _Entry]:
@@ -453,6 +475,7 @@ def _entries() -> dict[str, _Entry]:
         for name, trailing in SAMPLED_ARRAYS.items()
     }
     entries["touchdowns"] = _Entry("f", (4,), "touchdowns")
+    entries["pushes"] = _Entry("f", (5,), "pushes")
     entries["steps_z_post_impact_start"] = _Entry("f", (10,), "steps")
     for name in _STEP_OPTIONAL:
         entries[f"steps_{name}"] = _Entry("f", (_STEP_OPTIONAL_SIZE[name],), "steps")
@@ -683,11 +706,11 @@ def _read_meta(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise _Damaged(f"its metadata has no format tag {FORMAT!r}")
     version = meta.get("format_version")
-    if version == 1:
+    if type(version) is int and version in _OLDER_VERSIONS:
         raise _Old(
-            "is a version 1 walk record, which does not name its robot by the SHA-256 of "
-            f"its URDF; this rabbit-pin reads version {FORMAT_VERSION}: run the walk again "
-            "with --save (or WalkResult.save)"
+            f"is a version {version} walk record, which {_OLDER_VERSIONS[version]}; this "
+            f"rabbit-pin reads version {FORMAT_VERSION}: run the walk again with --save (or "
+            "WalkResult.save)"
         )
     if version != FORMAT_VERSION:
         raise _Old(
@@ -709,6 +732,9 @@ def _check_values(arrays: dict[str, np.ndarray], n_steps: int) -> None:
         raise _Damaged("it has no samples")
     if arrays["touchdowns"].shape[0] > n_steps:
         raise _Damaged("it has more touchdowns than steps")
+    pushes = arrays["pushes"]
+    if not np.all(np.isfinite(pushes)) or np.any(np.diff(pushes[:, 0]) < 0.0):
+        raise _Damaged("entry 'pushes' is not finite with non-decreasing times")
     time = arrays["time"]
     if not np.all(np.isfinite(time)) or np.any(np.diff(time) < 0.0):
         raise _Damaged("entry 'time' is not finite and non-decreasing")
@@ -775,6 +801,7 @@ def load_result(path: str | Path) -> WalkResult:
         return WalkResult(
             **{name: arrays[name] for name in SAMPLED_ARRAYS},
             touchdowns=arrays["touchdowns"],
+            pushes=arrays["pushes"],
             steps=steps,
             failure=failure,
             metadata=meta["metadata"],

@@ -57,6 +57,8 @@ from .events import (
 from .failure import Failure
 from .integrator import DOP853Stepper, ScipyDOP853Stepper, Stepper
 from .options import SimulationOptions
+from .pushes import PushResponse, push_response
+from .pushes import describe as describe_push
 from .recorder import Recorder
 from .result import MAX_RECORD_SAMPLES, StepRecord, WalkResult
 from .swing import NonFiniteStateError, PinnedSwingModel
@@ -164,6 +166,12 @@ def _check_inputs(
             f"than the {MAX_RECORD_SAMPLES} a record may have; use a larger output_step or a "
             "shorter duration"
         )
+    if options.pushes and options.pushes[-1][0] >= duration:
+        t_last = options.pushes[-1][0]
+        raise SimulationInputError(
+            f"SimulationOptions.pushes: a push at t = {t_last!r} s is not within the run "
+            f"(0, {duration!r}) s; push before the end of the run or simulate longer"
+        )
     if max_steps is not None and (
         isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1
     ):
@@ -253,6 +261,10 @@ class _Run:
         self.steps: list[StepRecord] = []
         self.touchdowns: list[tuple[float, float, float, float]] = []
         self.failure: Failure | None = None
+        #: Pushes not applied yet, ``(t, Px, Pz)`` in time order, and the applied ones'
+        #: rows ``(t, Px, Pz, Λn, Λt)``.
+        self.pending = list(options.pushes)
+        self.pushes: list[tuple[float, float, float, float, float]] = []
 
     # --- helpers -----------------------------------------------------------------------
     def _grid(self, t0: float, t1: float) -> np.ndarray:
@@ -269,6 +281,47 @@ class _Run:
             return ctrl.torque(t, q, v, stance, command)
 
         self.swing.set_torque_law(law, type(ctrl).__name__, saturate=not self.fail_on_torque)
+
+    def _next_push(self) -> float:
+        """Time of the next push not applied yet [s] (``inf`` when there is none)."""
+        return self.pending[0][0] if self.pending else math.inf
+
+    def _push_response(self, z: np.ndarray) -> PushResponse:
+        """The velocity jump of the next push at the state ``z`` (the configuration counts)."""
+        q, _ = self.swing.state(z)
+        return push_response(self.dyn, q, self.swing.stance, self.pending[0][1:])
+
+    def _apply_push(
+        self, step: _Step, t: float, z: np.ndarray, response: PushResponse
+    ) -> np.ndarray | None:
+        """Apply the next push at ``(t, z)``: its row, the check of ``Λ``, the new ``Z``.
+
+        Returns ``None`` (a failure) when the stance foot cannot hold the push.
+        """
+        _, px, pz = self.pending.pop(0)
+        lam_n, lam_t = (float(x) for x in response.contact_impulse)
+        self.pushes.append((t, px, pz, lam_n, lam_t))
+        kind = response.holds(self.thr.mu0)
+        if kind is not None:
+            self._fail(kind, t, step, describe_push(kind, t, (px, pz), response, self.thr.mu0))
+            return None
+        if not np.any(response.dv):  # a zero impulse: nothing moves, bit for bit
+            return z
+        q, v = self.swing.state(z)
+        return z_from_state(self.biped, q, v + response.dv, self.swing.stance)
+
+    def _pushes_at_sample(self, step: _Step, t: float, z: np.ndarray) -> np.ndarray | None:
+        """Apply the pushes due at the sample instant ``t``, before the controller's update.
+
+        The previous interval's last sample (the old command) and the next interval's first
+        (the new command) are the two sides of such a push; no other sample is recorded.
+        """
+        while self.pending and self.pending[0][0] <= t:
+            pushed = self._apply_push(step, t, z, self._push_response(z))
+            if pushed is None:
+                return None
+            z = pushed
+        return z
 
     def _fail(self, kind: str, t: float, step: _Step, message: str) -> None:
         self.failure = Failure(kind=kind, time=float(t), step=step.index, message=message)
@@ -341,6 +394,10 @@ class _Run:
         while True:  # one iteration per step
             k = 0
             while True:  # one iteration per controller sample
+                pushed = self._pushes_at_sample(step, t, z)
+                if pushed is None:
+                    return "failure", foot_x0
+                z = pushed
                 q, v = sw.state(z)
                 command = ctrl.update(k, t, q, v, sw.stance)
                 self._install(command)
@@ -423,13 +480,47 @@ class _Run:
                 )
                 return None
             t_b = st.t
+            # A push inside this step (one at t1 is applied at the next sample): the step
+            # is cut there, like an event, unless the push moves nothing (a zero impulse).
+            t_p, z_p = self._next_push(), st.y
+            push: PushResponse | None = None
+            if t_p < t1 and t_p <= t_b:
+                z_p = st.y.copy() if t_p == t_b else st.dense(t_p)
+                push = self._push_response(z_p)
+            cut = push is not None and bool(np.any(push.dv))
+            t_end, z_end = (t_p, z_p) if cut else (t_b, st.y)
             try:
-                sw.evaluate(t_b, st.y)  # cached: the step's last evaluation
-                g_new = events.values(sw, st.y)
-                stop = self._step_events(step, events, g_old, g_new)
+                sw.evaluate(t_end, z_end)  # cached at t_b: the step's last evaluation
+                g_new = events.values(sw, z_end)
+                stop = self._step_events(step, events, g_old, g_new, t_end)
             except NonFiniteStateError as exc:  # on the dense output
                 self._fail("non-finite", exc.t, step, f"{exc} (inside the integration)")
                 return None
+            if push is not None and (stop is None or stop[0] >= t_p):
+                gi = self._record_grid(grid, gi, t_p, inclusive=False)
+                rec.sample(t_p, z_p)  # before the push, with the held command
+                if cut:
+                    step.leave_limit(t_p)
+                pushed = self._apply_push(step, t_p, z_p, push)
+                if pushed is None:
+                    return None
+                rec.sample(t_p, pushed)  # after it, with the same command
+                if cut:  # a new state: check it, and integrate on from it
+                    try:
+                        bad = check_point(sw, t_p, pushed, self.thr, self.fail_on_torque)
+                    except NonFiniteStateError as exc:
+                        self._fail("non-finite", t_p, step, str(exc))
+                        return None
+                    if bad is not None:
+                        self._fail(bad[0], t_p, step, f"{bad[1]} (right after the push)")
+                        return None
+                    if beyond_limit_margin(sw) < 0:
+                        step.saturated = True
+                    st.restart(t_p, pushed)
+                    g_old = events.values(sw, pushed)
+                    if at_limit_margin(sw) < 0:
+                        step.enter_limit(t_p)
+                    continue
             if stop is None:
                 gi = self._record_grid(grid, gi, t_b, inclusive=True)
                 if t_b >= t1:
@@ -473,12 +564,19 @@ class _Run:
         return gi
 
     def _step_events(
-        self, step: _Step, events: EventSet, g_old: list[float], g_new: list[float]
+        self,
+        step: _Step,
+        events: EventSet,
+        g_old: list[float],
+        g_new: list[float],
+        t_end: float,
     ) -> tuple[float, int] | None:
-        """Locate the events that fired in the last step; return the first terminal one.
+        """Locate the events that fired in the last step up to ``t_end``; the first terminal one.
 
-        Non-terminal events located before it are applied: the saturation flag (policy
-        ``"saturate"``) and the start or end of a stretch at a torque limit.
+        ``t_end`` is the step's end, or a push inside it where the step is cut (``g_new``
+        is then the value there). Non-terminal events located before the terminal one are
+        applied: the saturation flag (policy ``"saturate"``) and the start or end of a
+        stretch at a torque limit.
         """
         st = self.stepper
         fired = [
@@ -486,7 +584,7 @@ class _Run:
         ]
         if not fired:
             return None
-        t_a, t_b = st.t_old, st.t
+        t_a, t_b = st.t_old, t_end
         roots = sorted((self._locate(events, i, t_a, t_b, g_old[i], g_new[i]), i) for i in fired)
         for t_e, i in roots:
             event = events.events[i]
@@ -673,6 +771,7 @@ def simulate(
     return WalkResult(
         **run.rec.arrays(),
         touchdowns=np.array(run.touchdowns, dtype=float).reshape(-1, 4),
+        pushes=np.array(run.pushes, dtype=float).reshape(-1, 5),
         steps=run.steps,
         failure=run.failure,
         metadata=metadata,

@@ -47,23 +47,44 @@ def test_an_archive_of_many_members_is_refused_before_its_directory_is_parsed(
         load_result(record)
 
 
-def test_a_record_of_an_older_version_names_its_version(saved_walk, tmp_path) -> None:
-    """Version 2 had no time-at-torque-limit entry: the error says the version, one line."""
-    import json
+@pytest.mark.parametrize(
+    ("version", "dropped_by", "reason"),
+    [(2, "torque_limit", "which does not record the time spent at a torque limit"),
+     (3, "pushes", "which does not record the pushes applied to the robot")],
+)
+def test_a_record_of_an_older_version_names_its_version(
+    saved_walk, tmp_path, version, dropped_by, reason
+) -> None:
+    """An older version lacks an entry: the error says the version and why, in one line."""
+    from rabbit_pin.sim.result import FORMAT_VERSION
 
     entries = record_entries(saved_walk)
     meta = json.loads(str(entries["metadata"][()]))
-    meta["format_version"] = 2
+    meta["format_version"] = version
     entries["metadata"] = np.array(json.dumps(meta))
-    dropped = [name for name in entries if "torque_limit" in name]
-    assert dropped, "the version-3 entry this test drops"
+    dropped = [name for name in entries if dropped_by in name]
+    assert dropped, f"the entry that version {version} lacks"
     for name in dropped:
         del entries[name]
-    record = write_record(tmp_path / "v2.npz", entries)
-    with pytest.raises(ResultFileError, match=r"walk record of version 2; this rabbit-pin reads "
-                                              r"version 3 only") as info:
+    record = write_record(tmp_path / f"v{version}.npz", entries)
+    with pytest.raises(ResultFileError, match=rf"is a version {version} walk record, {reason}; "
+                                              rf"this rabbit-pin reads version {FORMAT_VERSION}: "
+                                              "run the walk again") as info:
         load_result(record)
     assert "\n" not in str(info.value)
+
+
+def test_a_record_of_a_later_version_names_its_version(saved_walk, tmp_path) -> None:
+    from rabbit_pin.sim.result import FORMAT_VERSION
+
+    entries = record_entries(saved_walk)
+    meta = json.loads(str(entries["metadata"][()]))
+    meta["format_version"] = FORMAT_VERSION + 1
+    entries["metadata"] = np.array(json.dumps(meta))
+    with pytest.raises(ResultFileError, match=rf"walk record of version {FORMAT_VERSION + 1}; "
+                                              rf"this rabbit-pin reads version {FORMAT_VERSION} "
+                                              "only"):
+        load_result(write_record(tmp_path / "later.npz", entries))
 
 
 def test_a_header_that_disagrees_with_the_zip_directory_is_refused(saved_walk, tmp_path) -> None:
@@ -154,7 +175,7 @@ def test_every_entry_the_writer_writes_is_known_and_no_other(saved_walk) -> None
     ("edit", "fragment"),
     [
         (lambda m: m["metadata"].update(urdf_sha256="ABC"), "urdf_sha256 must be 64 lowercase"),
-        (lambda m: m["metadata"]["options"].update(mu0=-1), "mu0=-1: must be positive"),
+        (lambda m: m["metadata"]["options"].update(mu0=-1), "mu0=-1: must be a finite number > 0"),
         (lambda m: m["metadata"]["options"].update(colour=1), "unexpected keyword"),
         (lambda m: m["metadata"].update(sample_time=True), "sample_time=True: must be a finite"),
         (lambda m: m["metadata"].update(initial_stance=2), "initial_stance=2: must be at most 1"),

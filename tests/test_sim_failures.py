@@ -404,6 +404,8 @@ def test_every_kind_is_known():
         "infeasible-impact",
         "torque-limit",
         "non-finite",
+        "lift-off-at-push",
+        "slip-at-push",
     }
     with pytest.raises(SimulationInputError, match="unknown failure kind 'explosion'"):
         Failure("explosion", 0.0, 0, "")

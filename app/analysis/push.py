@@ -33,13 +33,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.dynamics import BipedDynamics
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import SimulationOptions, WalkResult, pinned_initial_state, simulate
+from rabbit_pin.sim.pushes import push_response
 from rabbit_pin.validation import require_int, require_number
 
 from .adapters import MidWalkController, ResumedController
@@ -58,8 +58,6 @@ DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 RESULT_COLUMNS = ("phase_used", "largest_survived", "smallest_failed", "failure",
                   "evaluations")
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
 
 def pushes_supported() -> bool:
     """Whether the simulator applies impulses itself (``SimulationOptions.pushes``)."""
@@ -71,26 +69,10 @@ def push_velocity(
 ) -> np.ndarray:
     """The velocity right after an impulse ``impulse_x`` [N·s] on the torso's centre of mass.
 
-    The stance foot stays still (module docstring); the torso's centre of mass is that
-    of the body carried by the floating base.
+    The stance foot stays still: :func:`rabbit_pin.sim.pushes.push_response`, the solve the
+    simulator applies its pushes with.
     """
-    model, data = biped.model, biped.create_data()
-    joint = int(model.frames[biped.torso_frame].parentJoint)
-    pin.computeJointJacobians(model, data, q)
-    J = pin.getJointJacobian(model, data, joint, _LWA)
-    oMi = data.oMi[joint]
-    r = oMi.rotation @ model.inertias[joint].lever  # from the joint origin to the COM
-    # linear velocity of the point: v_o + ω × r
-    Jp = J[:3] - pin.skew(r) @ J[3:]
-    dyn = BipedDynamics(biped)
-    M = dyn.mass_matrix(q)
-    Jc = dyn.contact_jacobian(q, stance)
-    n, m = M.shape[0], Jc.shape[0]
-    K = np.zeros((n + m, n + m))
-    K[:n, :n], K[:n, n:], K[n:, :n] = M, Jc.T, Jc
-    rhs = np.zeros(n + m)
-    rhs[:n] = Jp[0] * float(impulse_x)
-    return v + np.linalg.solve(K, rhs)[:n]
+    return v + push_response(BipedDynamics(biped), q, stance, (float(impulse_x), 0.0)).dv
 
 
 @dataclass(frozen=True)
