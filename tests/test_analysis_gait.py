@@ -9,10 +9,13 @@ from rabbit_pin.app import simulation_options, walk
 from rabbit_pin.app.analysis import (
     MidWalkController,
     PostImpactChart,
+    Setup,
     StepMap,
     analyze_gait,
     find_fixed_point,
+    largest_push,
 )
+from rabbit_pin.app.analysis.push import PushContext, survives
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.sim import pinned_initial_state, simulate
@@ -74,3 +77,34 @@ def test_newton_converges_from_a_step_of_the_transient(biped, gait_walk, analysi
     z, out, residuals = find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)
     assert residuals[0] > 1e-6 and residuals[-1] <= 1e-11
     assert np.max(np.abs(z - analysis.fixed_point)) <= 1e-9
+
+
+@pytest.fixture(scope="module")
+def push_context(gait_walk, analysis):
+    stance = 1 - gait_walk.result.steps[-1].stance_leg
+    return PushContext(Setup(), tuple(analysis.fixed_point), stance, max_impulse=8.0,
+                       tolerance=1.0, steps_after=2)
+
+
+def test_a_push_is_bracketed_at_its_exact_phase(push_context, analysis):
+    t_star = analysis.step_time
+    row = largest_push(push_context, {"phase": 0.37, "direction": "forward", "step_time": t_star})
+    t = row["push_time"]
+    assert t == 0.37 * t_star and abs(t / 0.05 - round(t / 0.05)) > 0.1  # not at a sample
+    lo, hi = row["largest_survived"], row["smallest_failed"]
+    assert hi is not None and 0.0 < lo < hi <= lo + push_context.tolerance, row
+    assert row["failure"] and row["evaluations"] == 4  # 8 N·s, then 3 halvings to 1 N·s
+    assert survives(push_context, t, lo) == (True, "")
+    assert survives(push_context, t, hi) == (False, row["failure"])
+
+
+def test_a_failure_at_the_push_holds_for_every_size(push_context, analysis):
+    """Λ is linear in the push: the sign of Λn does not depend on its size."""
+    t_star = analysis.step_time
+    row = largest_push(push_context, {"phase": 0.2, "direction": "backward", "step_time": t_star})
+    assert (row["largest_survived"], row["smallest_failed"], row["failure"],
+            row["evaluations"]) == (0.0, 0.0, "lift-off-at-push", 1)
+    t = row["push_time"]
+    assert survives(push_context, t, -1e-3) == (False, "lift-off-at-push")
+    assert survives(push_context, t, 0.0) == (True, "")  # a zero push is no push
+    assert survives(push_context, t, +1e-3) == (True, "")  # forward is held there

@@ -240,3 +240,41 @@ def test_pushes_are_sorted_and_must_lie_within_the_run(biped):
     assert all(type(x) is float for p in opts.pushes for x in p)
     with pytest.raises(SimulationInputError, match=r"push at t = 0.6 s is not within the run"):
         stand(biped, pushes=((0.6, 1.0),), duration=0.6)
+
+
+# --- against a walk split at the push ---------------------------------------------------
+def test_a_push_at_a_sample_is_the_walk_split_there_with_the_velocity_jump(biped):
+    """The simulator's push at a sample against two runs and push_velocity in between.
+
+    The second run goes on with the same controller (``ResumedController``), so the two
+    differ only by the integrator's restart (a fresh first step in the second run) and
+    the controller's QP tolerance (1e-9) acting on that: closed-loop agreement.
+    """
+    from rabbit_pin.app.analysis import ResumedController
+    from rabbit_pin.controller import ChemoriController
+    from rabbit_pin.scenario import standing_start
+
+    gait = GaitParameters()
+    options = simulation_options(gait)
+    t, p = 0.25, (2.0, -1.0)  # sample 5 of step 0; a horizontal push alone slips here
+    _, q0, v0, stance = standing_start(biped, gait)
+    pushed = simulate(biped, ChemoriController(biped, gait), q0, v0, stance, 4.0,
+                      simulation_options(gait, pushes=((t, *p),)), max_steps=2)
+    controller = ChemoriController(biped, gait)
+    before = simulate(biped, controller, q0, v0, stance, t, options)
+    q = before.q[-1]
+    v = before.v[-1] + push_response(BipedDynamics(biped), q, stance, p).dv
+    after = simulate(biped, ResumedController(controller, 5, first_step=0), q, v, stance,
+                     4.0 - t, options, max_steps=2)
+    assert pushed.failure is None and after.failure is None
+    dt = np.max(np.abs(pushed.touchdowns[:, 0] - (after.touchdowns[:, 0] + t)))
+    dz = max(np.max(np.abs(a.z_post_impact - b.z_post_impact))
+             for a, b in zip(pushed.steps[:2], after.steps[:2], strict=True))
+    print(f"split walk against the simulator's push: touchdowns {dt:.2e} s, Z+ {dz:.2e}")
+    # measured 1.6e-13 s and 2e-12; two closed-loop runs that differ only in the
+    # integrator's steps agree to 5e-11 s and 3e-10 (docs/simulator.md, tolerance study)
+    assert dt <= 1e-10 and dz <= 1e-9
+    # and the push mattered: the unpushed walk touches down 0.6 ms later
+    plain = simulate(biped, ChemoriController(biped, gait), q0, v0, stance, 4.0, options,
+                     max_steps=2)
+    assert np.max(np.abs(plain.touchdowns[:, 0] - pushed.touchdowns[:, 0])) > 1e-4

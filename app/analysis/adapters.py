@@ -9,8 +9,9 @@ the basin and the pushes start the controller at step index 1 through
 :class:`MidWalkController`.
 
 :class:`ResumedController` continues a controller's current step in a new simulator run
-(its sample ``k`` is the controller's ``k + sample_offset``); :mod:`.push` uses it to apply
-an impulse between two runs while the simulator has no impulses of its own.
+(its sample ``k`` is the controller's ``k + sample_offset``): a walk split at a sample
+instant into two runs, with anything done to the state in between. It is the independent
+reference of the simulator's own pushes at a sample instant (``tests/test_pushes.py``).
 """
 
 from __future__ import annotations

@@ -64,7 +64,7 @@ def push_png(rows: Rows, path: Path, title: str = "") -> Path:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for direction, sign in (("forward", 1.0), ("backward", -1.0)):
-        pts = sorted((_number(r["phase_used"]), sign * _number(r["largest_survived"]))
+        pts = sorted((_number(r["phase"]), sign * _number(r["largest_survived"]))
                      for r in rows if r["direction"] == direction and r["status"] == "ok")
         if pts:
             xs, ys = zip(*pts, strict=True)

@@ -1,28 +1,27 @@
 r"""Pushes: the largest horizontal impulse on the torso that the gait survives.
 
 A push is an impulse ``p`` [N·s] along x (forward for ``p > 0``) at the torso's centre of
-mass, at a phase of the first step from the fixed point ``Z*``. It changes the velocity at
-once, with the stance foot kept pinned (the contact impulse ``Λ`` of the stance foot):
+mass, at a phase ``φ`` of the first step from the fixed point ``Z*``: at the time
+``φ · T*`` of that step (``T*`` the periodic step time), anywhere in a controller interval.
+The simulator applies it (``SimulationOptions(pushes=((t, p),))``,
+:mod:`rabbit_pin.sim.pushes`): the velocity changes at once, with the stance foot held by
+the ground's impulse ``Λ``,
 
 .. math:: \begin{bmatrix} M & J_c^T \\ J_c & 0 \end{bmatrix}
           \begin{bmatrix} \Delta v \\ -\Lambda \end{bmatrix}
-          = \begin{bmatrix} J_p^T\,(p, 0) \\ 0 \end{bmatrix}
+          = \begin{bmatrix} J_p^T\,(p, 0) \\ 0 \end{bmatrix},
 
-(:func:`push_velocity`). The push is *survived* when the plant then walks
-``steps_after`` more touchdowns without failure. :func:`largest_push` bisects on ``|p|``
-between 0 and ``max_impulse`` to ``tolerance``, assuming that every push smaller than a
-survived one is survived too; it reports the bracket ``[survived, failed]``.
+and fails at once when the ground cannot give ``Λ`` (``"lift-off-at-push"``: ``Λn < 0``;
+``"slip-at-push"``: ``|Λt| > μ0 Λn``). The push is *survived* when the plant then walks
+``steps_after`` more touchdowns without failure.
 
-**Where the simulator call is.** :func:`simulate_push` is the one function that simulates
-a push. The simulator has no impulses yet; until it has (the interface asked for is
-``SimulationOptions(pushes=((t, impulse_x),))``, an impulse ``impulse_x`` [N·s] at the
-torso's centre of mass at time ``t`` [s], applied by the contact impulse solve above),
-it splits the walk at the push: one run to the push time, the velocity change, and a
-second run in which the same controller goes on with its step
-(:class:`~.adapters.ResumedController`). That split is exact only at a controller sample
-instant, so the push is applied at the sample nearest the requested phase and the
-table reports the phase used (``phase_used``). When ``SimulationOptions`` has a
-``pushes`` field, :func:`simulate_push` uses it instead, at the exact phase.
+:func:`largest_push` bisects on ``|p|`` between 0 and ``max_impulse`` to ``tolerance``,
+assuming that every push smaller than a survived one is survived too; it reports the
+bracket ``[survived, failed]``. ``Λ`` is linear in ``p`` and the motion before the push
+does not depend on it, so a push that fails *at the push* fails at every size in that
+direction and phase: the bracket is then ``[0, 0]`` with that failure, found by one walk.
+
+:func:`simulate_push` is the one function that simulates a push.
 """
 
 from __future__ import annotations
@@ -38,14 +37,13 @@ from rabbit_pin.controller import ChemoriController
 from rabbit_pin.dynamics import BipedDynamics
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
-from rabbit_pin.sim import SimulationOptions, WalkResult, pinned_initial_state, simulate
+from rabbit_pin.sim import WalkResult
 from rabbit_pin.sim.pushes import push_response
 from rabbit_pin.validation import require_int, require_number
 
-from .adapters import MidWalkController, ResumedController
 from .ranges import Range
 from .setup import Setup
-from .stepmap import TIME_FACTOR, walk_from
+from .stepmap import walk_from
 from .sweep import Sweep
 
 DEFAULT_PHASES = Range(0.1, 0.9, 9, "phases")
@@ -55,13 +53,10 @@ DEFAULT_TOLERANCE = 0.25
 #: Touchdowns after the push that make it survived.
 DEFAULT_STEPS_AFTER = 4
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
-RESULT_COLUMNS = ("phase_used", "largest_survived", "smallest_failed", "failure",
+RESULT_COLUMNS = ("push_time", "largest_survived", "smallest_failed", "failure",
                   "evaluations")
-
-
-def pushes_supported() -> bool:
-    """Whether the simulator applies impulses itself (``SimulationOptions.pushes``)."""
-    return "pushes" in {f.name for f in dataclasses.fields(SimulationOptions)}
+#: Failures at the push itself: they do not depend on the impulse's size (module docstring).
+AT_PUSH = ("lift-off-at-push", "slip-at-push")
 
 
 def push_velocity(
@@ -88,37 +83,24 @@ class PushContext:
 
 
 def simulate_push(
-    plant: Biped, model: Biped, setup: Setup, z: np.ndarray, stance: int, sample: int,
+    plant: Biped, model: Biped, setup: Setup, z: np.ndarray, stance: int, t_push: float,
     impulse_x: float, steps_after: int,
-) -> tuple[WalkResult, float]:
-    """Walk from ``Z`` with a push at the controller's sample ``sample`` of the first step.
+) -> WalkResult:
+    """Walk ``steps_after + 1`` steps from ``Z`` with a push ``impulse_x`` [N·s] at ``t_push``.
 
-    Returns the record after the push and the push time [s] (module docstring for how).
+    The controller is built from ``model`` and started mid-walk; ``plant`` is simulated.
     """
-    gait, options = setup.gait, setup.simulation_options()
-    t_push = sample * gait.sample_time
-    controller = ChemoriController(model, gait)
-    if pushes_supported():  # pragma: no cover - the simulator's own impulses
-        opts = dataclasses.replace(options, pushes=((t_push, float(impulse_x)),))  # type: ignore[call-arg]
-        return walk_from(plant, controller, z, stance, steps_after + 1, opts), t_push
-    q0, v0 = pinned_initial_state(plant, z, stance)
-    before = simulate(plant, MidWalkController(controller), q0, v0, stance, t_push, options,
-                      max_steps=1)
-    if before.failure is not None or before.touchdowns.shape[0]:
-        return before, t_push
-    q, v = before.q[-1], before.v[-1]
-    v = push_velocity(plant, q, v, stance, impulse_x)
-    duration = (steps_after + 1) * gait.step_time * TIME_FACTOR + 1.0
-    after = simulate(plant, ResumedController(controller, sample, first_step=1), q, v, stance,
-                     duration, options, max_steps=steps_after + 1)
-    return after, t_push
+    options = dataclasses.replace(setup.simulation_options(),
+                                  pushes=((float(t_push), float(impulse_x)),))
+    return walk_from(plant, ChemoriController(model, setup.gait), z, stance, steps_after + 1,
+                     options)
 
 
-def survives(context: PushContext, sample: int, impulse_x: float) -> tuple[bool, str]:
+def survives(context: PushContext, t_push: float, impulse_x: float) -> tuple[bool, str]:
     """Whether a push is survived, and the failure kind when it is not."""
     biped = context.setup.biped()
-    result, _ = simulate_push(biped, biped, context.setup, np.array(context.fixed_point),
-                              context.stance, sample, impulse_x, context.steps_after)
+    result = simulate_push(biped, biped, context.setup, np.array(context.fixed_point),
+                           context.stance, t_push, impulse_x, context.steps_after)
     if result.failure is not None:
         return False, result.failure.kind
     if result.touchdowns.shape[0] < context.steps_after + 1:
@@ -128,31 +110,30 @@ def survives(context: PushContext, sample: int, impulse_x: float) -> tuple[bool,
 
 def largest_push(context: PushContext, params: Mapping[str, Any]) -> dict[str, Any]:
     """Bisect the largest push survived at one phase and direction (a job)."""
-    gait = context.setup.gait
     sign = DIRECTIONS[str(params["direction"])]
-    sample = int(round(float(params["phase"]) * gait.samples_per_step))
-    sample = min(max(sample, 1), gait.samples_per_step - 1)
+    t_push = float(params["phase"]) * float(params["step_time"])
     lo, hi = 0.0, context.max_impulse
     evaluations = 1
-    ok, kind = survives(context, sample, sign * hi)
+    ok, kind = survives(context, t_push, sign * hi)
     failure = ""
     if ok:
         hi_out: float | None = None
         lo = hi
+    elif kind in AT_PUSH:  # every size fails at the push
+        hi_out, failure = 0.0, kind
     else:
         failure = kind
         while hi - lo > context.tolerance:
             mid = 0.5 * (lo + hi)
-            ok, kind = survives(context, sample, sign * mid)
+            ok, kind = survives(context, t_push, sign * mid)
             evaluations += 1
             if ok:
                 lo = mid
             else:
                 hi, failure = mid, kind
         hi_out = hi
-    period = float(params.get("step_time", gait.step_time))
     return {
-        "phase_used": sample * gait.sample_time / period,
+        "push_time": t_push,
         "largest_survived": lo,
         "smallest_failed": hi_out,
         "failure": failure,
@@ -210,7 +191,6 @@ def push_sweep(
         "setup": setup.describe(), "fixed_point": list(context.fixed_point),
         "phases": str(phases), "max_impulse": max_impulse, "tolerance": tolerance,
         "steps_after": steps_after, "directions": list(directions),
-        "simulator_pushes": pushes_supported(),
     }
     return Sweep("push", definition, ("phase", "direction", "step_time"), RESULT_COLUMNS,
                  largest_push, context, jobs, seconds_per_job=8.0)

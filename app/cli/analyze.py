@@ -248,7 +248,7 @@ def _push(args: argparse.Namespace) -> int:
                           tolerance=args.tolerance, steps_after=args.steps_after)
 
     _, report = _sweep(args, make, table)
-    _print_rows(report.rows, ("phase", "direction", "phase_used", "largest_survived",
+    _print_rows(report.rows, ("phase", "direction", "push_time", "largest_survived",
                               "smallest_failed", "failure"))
     print(f"wrote {push_png(report.rows, png)}")
     return 0
