@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -81,6 +82,46 @@ def require_number(value: Any, name: str, unit: str = "", *, positive: bool = Fa
     if positive and not number > 0.0:
         raise ParameterError(name, value, f"must be {wants}")
     return number
+
+
+def require_numbers(
+    value: Any, name: str, size: int, unit: str = "", *, nonnegative: bool = False
+) -> tuple[float, ...]:
+    """Return ``value`` as a tuple of ``size`` floats if it is a sequence of finite numbers.
+
+    Each entry is checked by :func:`require_number` as ``name[i]``.
+
+    Parameters
+    ----------
+    value
+        A list, tuple or 1-D NumPy array.
+    name
+        The argument's name, for the message.
+    size
+        How many numbers it must hold.
+    unit
+        Their unit, for the message.
+    nonnegative
+        Also require every entry ``≥ 0``.
+
+    Raises
+    ------
+    ParameterTypeError
+        Not a sequence (a string, a number), or an entry that is not a number.
+    ParameterError
+        Another length, an entry that is not finite, or a negative one with
+        ``nonnegative``.
+    """
+    wants = f"{size} finite numbers{' ≥ 0' if nonnegative else ''}{' ' + unit if unit else ''}"
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise ParameterTypeError(name, value, f"must be {wants}, got {_type_name(value)}")
+    if len(value) != size:
+        raise ParameterError(name, value, f"must be {wants}, got {len(value)}")
+    numbers = tuple(require_number(x, f"{name}[{i}]", unit) for i, x in enumerate(value))
+    if nonnegative and any(x < 0.0 for x in numbers):
+        i = next(i for i, x in enumerate(numbers) if x < 0.0)
+        raise ParameterError(f"{name}[{i}]", numbers[i], f"must be ≥ 0{' ' + unit if unit else ''}")
+    return numbers
 
 
 def require_bool(value: Any, name: str) -> bool:

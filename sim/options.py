@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from rabbit_pin.exceptions import ParameterError
-from rabbit_pin.validation import require_number
+from rabbit_pin.validation import require_number, require_numbers
 
 from .pushes import check_pushes
 
@@ -65,6 +65,19 @@ class SimulationOptions:
         [s, N·s], each applied at the simulated time ``0 < t < duration`` with the stance
         foot held (:mod:`rabbit_pin.sim.pushes`). Stored sorted by time as
         ``(t, Px, Pz)`` triples; at most :data:`~rabbit_pin.sim.pushes.MAX_PUSHES`.
+    joint_damping
+        Viscous friction ``b`` of each joint [N·m·s/rad], in joint order
+        ``(hip₀, knee₀, hip₁, knee₁)`` (the legs in the URDF's joint order, as the recorded
+        torques): the joint gets ``u − b·q̇`` with ``u`` the motor torque and ``q̇`` its
+        rate. A property of the plant that the controller does not know; non-negative.
+    joint_armature
+        Rotor inertia reflected through the gear, ``gear² · J_rotor`` [kg·m²], of each
+        joint in the same order: added to the diagonal of the plant's joint-space mass
+        matrix (Pinocchio's ``model.armature``), so it enters the swing dynamics, the
+        impact map and the push solve, and the kinetic energy. Non-negative.
+
+    All zero (the default), the plant is the URDF's and the run is the same bit for bit as
+    without these fields.
     """
 
     tolerance: float = 1e-10  # [-] rtol = atol on Z
@@ -77,6 +90,8 @@ class SimulationOptions:
     torque_policy: str = "fail"
     integrator: str = "dop853"
     pushes: tuple[tuple[float, ...], ...] = ()  # [(s, N·s, N·s)]
+    joint_damping: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # [N·m·s/rad]
+    joint_armature: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # [kg·m²]
 
     def __post_init__(self) -> None:
         positive = {
@@ -112,6 +127,9 @@ class SimulationOptions:
                 _field("max_torso_angle"), self.max_torso_angle, "must be below π/2 rad"
             )
         self._set("pushes", check_pushes(self.pushes))
+        for name, unit in (("joint_damping", "[N·m·s/rad]"), ("joint_armature", "[kg·m²]")):
+            checked = require_numbers(getattr(self, name), _field(name), 4, unit, nonnegative=True)
+            self._set(name, checked)
         for name, choices in (("torque_policy", TORQUE_POLICIES), ("integrator", INTEGRATORS)):
             if not isinstance(getattr(self, name), str) or getattr(self, name) not in choices:
                 raise ParameterError(_field(name), getattr(self, name), f"must be one of {choices}")
@@ -124,6 +142,8 @@ class SimulationOptions:
         """Plain ``dict`` of the fields (JSON-serialisable: the pushes as lists)."""
         values = asdict(self)
         values["pushes"] = [list(p) for p in self.pushes]
+        for name in ("joint_damping", "joint_armature"):
+            values[name] = list(values[name])
         return values
 
     @classmethod

@@ -30,11 +30,13 @@ The output grid inside an interval is recorded from the dense output of the step
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, NoReturn
 
 import numpy as np
+import pinocchio as pin
 from scipy.optimize import brentq
 
 import rabbit_pin
@@ -249,7 +251,7 @@ class _Run:
         self.name = controller_name
         self.options = options
         self.tau = float(controller.sample_time)
-        self.swing = PinnedSwingModel(biped)
+        self.swing = PinnedSwingModel(biped, options.joint_damping)
         self.dyn = BipedDynamics(biped)
         self.thr = Thresholds.from_options(biped, options)
         self.fail_on_torque = options.torque_policy == "fail"
@@ -681,6 +683,24 @@ class _Run:
         return z_post, new_stance
 
 
+def plant(biped: Biped, options: SimulationOptions) -> Biped:
+    """The simulated robot: ``biped``, with ``options.joint_armature`` on its joints.
+
+    The armature (reflected rotor inertia [kg·m²], joint order ``(hip₀, knee₀, hip₁,
+    knee₁)``) goes into a copy of the Pinocchio model (``model.armature``), whose CRBA adds
+    it to the joint-space mass matrix of the swing dynamics, the impact map and the push
+    solve. Without armature the biped itself is returned (its model is not copied).
+    """
+    if not any(options.joint_armature):
+        return biped
+    model = pin.Model(biped.model)
+    armature = np.array(model.armature, dtype=float)
+    a, b = biped.legs
+    armature[[a.hip_v, a.knee_v, b.hip_v, b.knee_v]] += options.joint_armature
+    model.armature = armature
+    return dataclasses.replace(biped, model=model)
+
+
 def _stepper(options: SimulationOptions, swing: PinnedSwingModel) -> Stepper:
     """The integrator of ``options.integrator`` on the swing-phase right-hand side."""
     tol = options.tolerance
@@ -704,7 +724,9 @@ def simulate(
     Parameters
     ----------
     biped
-        The model.
+        The model. The simulated robot is this one with ``options.joint_armature`` on its
+        joints (:func:`plant`) and ``options.joint_damping`` as viscous joint friction;
+        the controller knows neither unless it was built for them.
     controller
         Any object following :class:`rabbit_pin.sim.controller.Controller`. ``torque`` may be
         called any number of times, at any time inside the current sample interval and not in time
@@ -747,7 +769,7 @@ def simulate(
     name, q, v, st, dur = _check_inputs(
         biped, controller, q0, v0, stance, duration, opts, max_steps
     )
-    run = _Run(biped, controller, name, opts)
+    run = _Run(plant(biped, opts), controller, name, opts)
     reason, foot_x0 = run.run(q, v, st, dur, max_steps)
     metadata = {
         "urdf": str(biped.urdf),

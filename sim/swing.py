@@ -16,7 +16,10 @@ dynamics (eq. 2),
 
     M\ddot q + h = S u + J_1^T\lambda, \qquad J_1\ddot q + \dot J_1\dot q = 0,
 
-and ``Z̈ = sign ⊙ q̈[v_index]``.
+and ``Z̈ = sign ⊙ q̈[v_index]``. With viscous joint friction (``SimulationOptions.
+joint_damping``) each joint gets ``S u − B q̇`` instead of ``S u``, ``B`` the diagonal of the
+dampings on the joint rates; rotor inertia (``joint_armature``) is in the plant model's
+``M`` already (Pinocchio's ``model.armature``, which ``forwardDynamics`` adds).
 
 :class:`PinnedSwingModel` evaluates this with one kinematics pass and one
 ``forwardDynamics`` call, and without building ``K`` explicitly. It relies on the base
@@ -100,7 +103,10 @@ class PinnedSwingModel:
     Parameters
     ----------
     biped
-        The model description.
+        The plant's model description.
+    joint_damping
+        Viscous friction of each joint, ``(hip₀, knee₀, hip₁, knee₁)`` [N·m·s/rad]; all
+        zero (the default) evaluates exactly as without it.
 
     Notes
     -----
@@ -112,7 +118,7 @@ class PinnedSwingModel:
     from the cache), i.e. the calls of the torque law. Not thread-safe.
     """
 
-    def __init__(self, biped: Biped) -> None:
+    def __init__(self, biped: Biped, joint_damping: tuple[float, ...] = (0.0,) * 4) -> None:
         self.biped = biped
         self.model = biped.model
         self.data = biped.create_data()
@@ -126,6 +132,11 @@ class PinnedSwingModel:
         self.joint_v_index = np.array([a.hip_v, a.knee_v, b.hip_v, b.knee_v])
         self._limit_by_v = np.zeros(nv)
         self._limit_by_v[self.joint_v_index] = biped.effort_limits
+        #: ``B`` on ``v`` [N·m·s/rad], or ``None`` without joint friction.
+        self._damping_by_v: np.ndarray | None = None
+        if any(joint_damping):
+            self._damping_by_v = np.zeros(nv)
+            self._damping_by_v[self.joint_v_index] = joint_damping
         self.saturate = False
         self.stance = -1
         self.foot_x = 0.0
@@ -246,8 +257,11 @@ class PinnedSwingModel:
         if self.saturate:
             u = np.clip(u, -self.limits, self.limits)
         self.u = u
+        tau = self._to_tau @ u
+        if self._damping_by_v is not None:  # the joints' viscous friction, −B q̇
+            tau -= self._damping_by_v * v
         # eq. (2) with the contact rows (normal, tangential) = (z, x): J[2::-2] = rows 2, 0
-        a = pin.forwardDynamics(model, data, q, v, self._to_tau @ u, J[2::-2], drift[2::-2])
+        a = pin.forwardDynamics(model, data, q, v, tau, J[2::-2], drift[2::-2])
         lam = data.lambda_c.copy()
         self.zdd, self.lam = self._to_zdd @ a, lam
         if not (_all_finite(a) and _all_finite(lam)):
@@ -304,5 +318,8 @@ class PinnedSwingModel:
         return float(self._hip[2] + self._base_xz[1])
 
     def tau_joint(self) -> np.ndarray:
-        """Return the applied torques in joint order (hip₀, knee₀, hip₁, knee₁) [N·m]."""
+        """Return the motor torques in joint order (hip₀, knee₀, hip₁, knee₁) [N·m].
+
+        The joint friction ``−b q̇`` (``joint_damping``) is not included.
+        """
         return (self._to_tau @ self.u)[self.joint_v_index]
