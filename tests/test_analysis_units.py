@@ -14,6 +14,7 @@ from rabbit_pin.app.analysis import (
     Case,
     PostImpactChart,
     ResultTable,
+    case_options,
     check_dask_address,
     impact_map_rank,
     parse_named_range,
@@ -163,7 +164,15 @@ def test_perturbed_plants(biped) -> None:
 
 
 def test_rotor_inertia_enters_the_plant_dynamics(biped) -> None:
-    plant = perturbed_plant(biped, Case("rotor-inertia", 0.83))
+    from rabbit_pin.sim import SimulationOptions
+    from rabbit_pin.sim.simulator import plant as simulated_plant
+
+    case = Case("rotor-inertia", 0.83)
+    options = case_options(case, SimulationOptions())
+    assert options.joint_armature == (0.83,) * 4 and options.joint_damping == (0.0,) * 4
+    damping = case_options(Case("joint-damping", 1.5), SimulationOptions())
+    assert damping.joint_damping == (1.5,) * 4 and damping.joint_armature == (0.0,) * 4
+    plant = simulated_plant(perturbed_plant(biped, case), options)
     rng = np.random.default_rng(3)
     q, v = pinned_initial_state(plant, 0.3 * rng.standard_normal(10), 0)
     tau = np.r_[0, 0, 0, rng.standard_normal(4)]
@@ -207,3 +216,17 @@ def push_velocity_generalized(biped, q: np.ndarray, p: float) -> np.ndarray:
         e[i] = 1e-6
         g[i] = (com_x(q + e) - com_x(q - e)) / 2e-6
     return p * g
+
+
+def test_friction_and_rotor_inertia_cases_run_in_the_simulator() -> None:
+    """Both walk through the simulator's plant options (no 'unsupported' any more)."""
+    from rabbit_pin.app.analysis import Setup
+    from rabbit_pin.app.analysis.mismatch import MismatchContext, run_case
+
+    context = MismatchContext(Setup(), steps=2)
+    nominal = run_case(context, {"kind": "nominal", "amount": 0.0})
+    rubbing = run_case(context, {"kind": "joint-damping", "amount": 0.5})
+    assert nominal["walks"] and rubbing["walks"] and rubbing["steps_walked"] == 2
+    assert rubbing["max_abs_torque"] > nominal["max_abs_torque"]  # the motors overcome it
+    heavy = run_case(context, {"kind": "rotor-inertia", "amount": 0.83})  # RABBIT's
+    assert not heavy["walks"] and heavy["failure_step"] == 0 and heavy["failure"], heavy

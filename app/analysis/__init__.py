@@ -34,7 +34,7 @@ from .fixed_point import (
     periodic_state,
 )
 from .manifold import COMPONENTS, PostImpactChart, component_direction, impact_map_rank
-from .mismatch import Case, default_cases, mismatch_sweep, perturbed_plant
+from .mismatch import Case, case_options, default_cases, mismatch_sweep, perturbed_plant
 from .push import largest_push, push_sweep, push_velocity, simulate_push
 from .ranges import Range, parse_named_range, parse_range
 from .setup import Setup
@@ -61,6 +61,7 @@ __all__ = [
     "SweepReport",
     "analyze_gait",
     "basin_sweep",
+    "case_options",
     "check_dask_address",
     "component_direction",
     "converged_fraction",

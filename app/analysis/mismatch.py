@@ -12,14 +12,17 @@ found):
 * ``leg-length``: both legs' femur and tibia × ``1 + f``: the knee joint placement, the
   foot frame placement and the femur's and tibia's centres of mass scaled about their
   proximal joint (masses and rotational inertias unchanged);
-* ``rotor-inertia``: the reflected rotor inertia ``gear² · J_rotor`` (RABBIT: 50² ×
-  3.32e-4 = 0.83 kg·m²) on every actuated joint, as Pinocchio's ``model.armature``,
-  which its CRBA — and so the simulator's swing dynamics and impact map — adds to the
-  mass matrix;
-* ``joint-damping``: unmodelled viscous joint friction ``b`` [N·m·s/rad] on every actuated
-  joint. The simulator has no joint friction yet: the case runs when
-  ``SimulationOptions`` has a ``joint_damping`` field (the interface asked of the
-  simulator) and is reported ``unsupported`` otherwise.
+* ``rotor-inertia``: a reflected rotor inertia [kg·m²] on every actuated joint
+  (``SimulationOptions.joint_armature``: Pinocchio's ``model.armature`` of the plant, in
+  its swing dynamics, impact map and push solve). RABBIT's is ``gear² · J_rotor`` = 50² ×
+  3.32e-4 = 0.83 kg·m²; the default cases take 10 %, 25 % and all of it;
+* ``joint-damping``: viscous joint friction ``b`` [N·m·s/rad] on every actuated joint
+  (``SimulationOptions.joint_damping``: the joint gets ``u − b·q̇``). RABBIT's is not
+  published with the paper; the default cases take half, once and twice
+  :data:`DEFAULT_DAMPING`.
+
+These two are properties of the plant the simulator models (:func:`case_options`); the
+others change a copy of the model (:func:`perturbed_plant`).
 
 Each case walks ``steps`` steps from rest (the plant's own standing pose) and records
 whether it walked them all, what failed first and when, the mean speed, the last cycle
@@ -46,9 +49,12 @@ from .sweep import Sweep
 #: Reflected rotor inertia of RABBIT's actuators: gear ratio and rotor inertia [kg·m²].
 GEAR_RATIO = 50.0
 ROTOR_INERTIA = 3.32e-4
-#: Default viscous friction of the joint-damping case [N·m·s/rad] (assumed: RABBIT's is
-#: not published with the paper).
+#: Default viscous friction of the joint-damping cases [N·m·s/rad] (assumed: RABBIT's is
+#: not published with the paper), and the factors of the default cases.
 DEFAULT_DAMPING = 1.0
+DAMPING_FACTORS = (0.5, 1.0, 2.0)
+#: Fractions of RABBIT's reflected rotor inertia in the default cases.
+ROTOR_FRACTIONS = (0.1, 0.25, 1.0)
 #: Steps each case walks.
 DEFAULT_STEPS = 20
 RESULT_COLUMNS = (
@@ -77,25 +83,40 @@ KINDS = ("torso-mass", "torso-com-x", "torso-com-z", "inertia", "leg-length",
 def default_cases(damping: float = DEFAULT_DAMPING) -> tuple[Case, ...]:
     """The default cases: the nominal plant and every kind of the module docstring.
 
-    ±20 % torso mass, ±2 cm torso COM, ±20 % inertias, ±2 % legs, the rotor inertia and
-    the joint friction ``damping`` [N·m·s/rad].
+    ±20 % torso mass, ±2 cm torso COM, ±20 % inertias, ±2 % legs, the rotor inertia at
+    :data:`ROTOR_FRACTIONS` of RABBIT's and the joint friction at :data:`DAMPING_FACTORS`
+    times ``damping`` [N·m·s/rad].
     """
     cases = [Case("nominal", 0.0)]
     for kind, amount in (("torso-mass", 0.2), ("torso-com-x", 0.02), ("torso-com-z", 0.02),
                          ("inertia", 0.2), ("leg-length", 0.02)):
         cases += [Case(kind, -amount), Case(kind, amount)]
-    cases += [Case("rotor-inertia", GEAR_RATIO**2 * ROTOR_INERTIA),
-              Case("joint-damping", float(damping))]
+    rotor = GEAR_RATIO**2 * ROTOR_INERTIA
+    cases += [Case("rotor-inertia", f * rotor) for f in ROTOR_FRACTIONS]
+    cases += [Case("joint-damping", f * float(damping)) for f in DAMPING_FACTORS]
     return tuple(cases)
 
 
-def damping_supported() -> bool:
-    """Whether the simulator models joint friction (``SimulationOptions.joint_damping``)."""
-    return "joint_damping" in {f.name for f in dataclasses.fields(SimulationOptions)}
+def case_options(case: Case, options: SimulationOptions) -> SimulationOptions:
+    """The simulator options of ``case``: ``options``, with the joint friction or armature.
+
+    Raises
+    ------
+    ParameterError
+        A negative or non-finite amount for those two kinds.
+    """
+    if case.kind == "joint-damping":
+        return dataclasses.replace(options, joint_damping=(case.amount,) * 4)
+    if case.kind == "rotor-inertia":
+        return dataclasses.replace(options, joint_armature=(case.amount,) * 4)
+    return options
 
 
 def perturbed_plant(nominal: Biped, case: Case) -> Biped:
     """A copy of ``nominal`` with the perturbation ``case`` (module docstring).
+
+    For ``rotor-inertia`` and ``joint-damping`` the model is the nominal one: what they
+    change is in the simulator options (:func:`case_options`).
 
     Raises
     ------
@@ -106,7 +127,7 @@ def perturbed_plant(nominal: Biped, case: Case) -> Biped:
     torso = int(model.frames[nominal.torso_frame].parentJoint)
     legs = nominal.legs
     kind, x = case.kind, float(case.amount)
-    if kind in ("nominal", "joint-damping"):
+    if kind in ("nominal", "joint-damping", "rotor-inertia"):  # the model is the URDF's
         pass
     elif kind == "torso-mass":
         body = model.inertias[torso]
@@ -136,11 +157,6 @@ def perturbed_plant(nominal: Biped, case: Case) -> Biped:
                 leg, femur_length=leg.femur_length * (1 + x),
                 tibia_length=leg.tibia_length * (1 + x)))
         legs = (new_legs[0], new_legs[1])
-    elif kind == "rotor-inertia":
-        armature = np.array(model.armature)
-        for leg in legs:
-            armature[[leg.hip_v, leg.knee_v]] = x
-        model.armature = armature
     else:
         raise ParameterError("case", case.name, f"the kind must be one of {', '.join(KINDS)}")
     total = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
@@ -167,13 +183,7 @@ def run_case(context: MismatchContext, params: Mapping[str, Any]) -> dict[str, A
     setup = context.setup
     nominal = setup.biped()
     case = Case(str(params["kind"]), float(params["amount"]))
-    options = setup.simulation_options()
-    if case.kind == "joint-damping":
-        if not damping_supported():
-            return {"status": "unsupported",
-                    "message": "the simulator has no joint friction yet "
-                               "(SimulationOptions.joint_damping)"}
-        options = dataclasses.replace(options, joint_damping=(case.amount,) * 4)  # type: ignore[call-arg]
+    options = case_options(case, setup.simulation_options())
     plant = perturbed_plant(nominal, case)
     controller = ChemoriController(nominal, setup.gait)
     _, q0, v0, stance = standing_start(plant, setup.gait)
