@@ -10,18 +10,19 @@ and checks each one's declared size, dtype and shape from the zip directory and 
 metadata is checked field by field. Every bound is a module constant below.
 
 The record names its robot by the path *and* the SHA-256 of the URDF's bytes
-(``metadata["urdf_sha256"]``); :func:`load_record_robot` loads that robot and refuses
-another one.
+(``metadata["urdf_sha256"]``), and says how the loader reduced that URDF to the biped
+(``locked`` joints, the ``feet``, the ``dropped`` root links); :func:`load_record_robot`
+loads that robot the same way and refuses another one.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import struct
 import zipfile
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import IO, Any, cast
@@ -35,7 +36,7 @@ from rabbit_pin.exceptions import (
     RobotMismatchError,
     short_repr,
 )
-from rabbit_pin.model import MAX_URDF_BYTES, Biped, load_biped
+from rabbit_pin.model import Biped, load_biped, urdf_file_sha256
 from rabbit_pin.resources import shipped_urdfs, urdf_path
 from rabbit_pin.validation import require_instance, require_int, require_number, require_path
 
@@ -46,15 +47,19 @@ from .pushes import PUSH_COLUMNS
 #: ``format`` tag of the metadata; a file without it is not a walk record.
 FORMAT = "rabbit-pin-walk"
 #: Version of the file layout. Version 2 names the robot by the SHA-256 of its URDF;
-#: version 4 records the pushes applied (``pushes``). Older records are refused with the
-#: reason (:data:`_OLDER_VERSIONS`): re-run the walk to record it again.
-FORMAT_VERSION = 4
+#: version 4 records the pushes applied (``pushes``); version 5 how the robot was loaded
+#: (``locked``, ``feet``, ``dropped``). Older records are refused with the reason
+#: (:data:`_OLDER_VERSIONS`): re-run the walk to record it again.
+FORMAT_VERSION = 5
 #: What each older version lacks, for the message that refuses it.
 _OLDER_VERSIONS = {
     1: "does not name its robot by the SHA-256 of its URDF",
     2: "does not record the time spent at a torque limit",
     3: "does not record the pushes applied to the robot",
+    4: "does not record how its robot was loaded (locked joints, feet)",
 }
+#: Most locked joints and dropped links a record may name.
+_MAX_LOAD_ITEMS = 64
 
 #: Largest record file read, and largest total of its entries [bytes]: 256 MiB.
 MAX_RECORD_BYTES = 256 * 2**20
@@ -666,6 +671,7 @@ def _check_metadata_fields(metadata: Any) -> None:
     _check_string(_field(metadata, "urdf", m), "metadata.urdf")
     _check_sha256(_field(metadata, "urdf_sha256", m), "metadata.urdf_sha256")
     _check_string(_field(metadata, "robot", m), "metadata.robot", 256)
+    _check_loading(metadata)
     _check_string(_field(metadata, "controller", m), "metadata.controller", 256)
     _check_string(_field(metadata, "rabbit_pin_version", m), "metadata.rabbit_pin_version", 64)
     options = _field(metadata, "options", m)
@@ -683,6 +689,28 @@ def _check_metadata_fields(metadata: Any) -> None:
     )
     if _field(metadata, "stop_reason", m) not in _STOP_REASONS:
         raise _Damaged(f"metadata.stop_reason must be one of {_STOP_REASONS}")
+
+
+def _check_loading(metadata: dict[str, Any]) -> None:
+    """``locked`` ([name, value] pairs), ``feet`` (two frame names), ``dropped`` (names)."""
+    locked = _field(metadata, "locked", "metadata")
+    if not isinstance(locked, list) or len(locked) > _MAX_LOAD_ITEMS:
+        raise _Damaged(f"metadata.locked must be a list of at most {_MAX_LOAD_ITEMS} pairs")
+    for i, pair in enumerate(locked):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise _Damaged(f"metadata.locked[{i}] must be a pair [joint name, value]")
+        _check_string(pair[0], f"metadata.locked[{i}][0]", 256)
+        require_number(pair[1], f"metadata.locked[{i}][1]", "[rad or m]")
+    feet = _field(metadata, "feet", "metadata")
+    if not isinstance(feet, list) or len(feet) != 2:
+        raise _Damaged("metadata.feet must be the two foot frame names")
+    for i, name in enumerate(feet):
+        _check_string(name, f"metadata.feet[{i}]", 256)
+    dropped = _field(metadata, "dropped", "metadata")
+    if not isinstance(dropped, list) or len(dropped) > _MAX_LOAD_ITEMS:
+        raise _Damaged(f"metadata.dropped must be a list of at most {_MAX_LOAD_ITEMS} names")
+    for i, name in enumerate(dropped):
+        _check_string(name, f"metadata.dropped[{i}]", 1024)
 
 
 def _check_failure(failure: Any) -> Failure | None:
@@ -828,25 +856,19 @@ def load_result(path: str | Path) -> WalkResult:
 # --- the robot of a record ------------------------------------------------------------------
 
 
-def file_sha256(path: Path) -> str | None:
-    """SHA-256 (hex) of a URDF file's bytes, or ``None`` if it is missing or too large."""
-    try:
-        if not path.is_file() or path.stat().st_size > MAX_URDF_BYTES:
-            return None
-        with open(path, "rb") as f:
-            return hashlib.sha256(f.read(MAX_URDF_BYTES + 1)).hexdigest()
-    except OSError:
-        return None
-
-
-def load_record_robot(result: WalkResult, urdf: str | Path | None = None) -> Biped:
+def load_record_robot(
+    result: WalkResult,
+    urdf: str | Path | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> Biped:
     """Load the robot a walk record was made with, and refuse any other.
 
-    The record names its robot by the URDF's path and the SHA-256 of its bytes. With
-    ``urdf`` given, that file is loaded and must have the recorded SHA-256. Without it, the
-    recorded path is used; if that file is gone or has changed, a URDF shipped with
-    rabbit-pin with the recorded SHA-256 is used (the built-in robots move with the
-    installation).
+    The record names its robot by the URDF's path and the SHA-256 of its bytes, and says
+    how the loader reduced it (``metadata["locked"]`` and ``["feet"]``, given to
+    :func:`~rabbit_pin.model.load_biped` again: Bolt's locked hip abductions). With ``urdf``
+    given, that file is loaded and must have the recorded SHA-256. Without it, the recorded
+    path is used; if that file is gone or has changed, a URDF shipped with rabbit-pin with
+    the recorded SHA-256 is used (the built-in robots move with the installation).
 
     Parameters
     ----------
@@ -854,11 +876,13 @@ def load_record_robot(result: WalkResult, urdf: str | Path | None = None) -> Bip
         The record.
     urdf
         Where the robot's URDF is now; ``None`` for the recorded path.
+    package_dirs
+        Folders for its ``package://`` meshes (:func:`~rabbit_pin.model.load_biped`).
 
     Returns
     -------
     Biped
-        The robot, whose ``urdf_sha256`` is the recorded one.
+        The robot, whose ``urdf_sha256``, ``locked`` joints and feet are the recorded ones.
 
     Raises
     ------
@@ -870,14 +894,22 @@ def load_record_robot(result: WalkResult, urdf: str | Path | None = None) -> Bip
     """
     result = require_instance(result, "result", WalkResult, "from load_result(path)")
     _check_metadata(result.metadata, "the walk record")
-    recorded_path = str(result.metadata["urdf"])
-    recorded = str(result.metadata["urdf_sha256"])
+    meta = result.metadata
+    recorded_path = str(meta["urdf"])
+    recorded = str(meta["urdf_sha256"])
+    locked = {str(name): float(value) for name, value in meta["locked"]}
+    feet = tuple(str(name) for name in meta["feet"])
+
+    def load(path: str | Path) -> Biped:  # as the walk's robot was loaded
+        return load_biped(path, locked=locked or None, feet=feet, package_dirs=package_dirs)
+
     if urdf is not None:
         given = require_path(urdf, "urdf").expanduser().resolve()
-        biped = load_biped(given)  # a file that cannot be loaded says why
-        found = biped.urdf_sha256
+        found = urdf_file_sha256(given)
+        if found is None:  # a file that cannot be read says why
+            found = load_biped(given).urdf_sha256
         if found == recorded:
-            return biped
+            return load(given)
         raise RobotMismatchError(
             recorded_path,
             recorded,
@@ -887,12 +919,12 @@ def load_record_robot(result: WalkResult, urdf: str | Path | None = None) -> Bip
             f"record, which was made with {recorded_path!r} (SHA-256 {recorded[:12]}…); "
             "give the URDF the walk was recorded with",
         )
-    now = file_sha256(Path(recorded_path))
+    now = urdf_file_sha256(recorded_path)
     if now == recorded:
-        return load_biped(recorded_path)
+        return load(recorded_path)
     for name in shipped_urdfs():
-        if file_sha256(urdf_path(name)) == recorded:
-            return load_biped(urdf_path(name))
+        if urdf_file_sha256(urdf_path(name)) == recorded:
+            return load(urdf_path(name))
     state = (
         "is missing" if now is None else f"has changed since the walk (SHA-256 now {now[:12]}…)"
     )

@@ -775,6 +775,10 @@ def simulate(
         "urdf": str(biped.urdf),
         "urdf_sha256": biped.urdf_sha256,
         "robot": biped.name,
+        # how the URDF was reduced to this biped, so that load_record_robot loads it again
+        "locked": [[name, float(value)] for name, value in biped.locked],
+        "feet": [leg.foot_frame_name for leg in biped.legs],
+        "dropped": list(biped.dropped),
         "options": opts.to_dict(),
         "controller": name,
         "sample_time": float(controller.sample_time),

@@ -266,6 +266,29 @@ def test_the_shipped_robot_is_found_after_the_install_moved(saved_walk, tmp_path
     assert load_record_robot(load_result(record)).urdf == RABBIT
 
 
+def test_a_record_of_bolt_loads_bolt_as_it_was_loaded(tmp_path: Path) -> None:
+    """Bolt needs its hip abductions locked: the record says so, and the viewer needs nothing."""
+    from rabbit_pin.robots import load_robot
+
+    bolt = load_robot("bolt")
+    record = tmp_path / "bolt.npz"
+    walk(bolt, steps=1).result.save(record)
+    meta = load_result(record).metadata
+    assert meta["locked"] == [["FL_HAA", 0.0], ["FR_HAA", 0.0]]
+    assert meta["feet"] == ["FL_FOOT", "FR_FOOT"] and meta["dropped"] == list(bolt.dropped)
+    again = load_record_robot(load_result(record))
+    assert (again.urdf_sha256, again.locked, again.nq) == (bolt.urdf_sha256, bolt.locked, 7)
+    assert [leg.foot_frame_name for leg in again.legs] == ["FL_FOOT", "FR_FOOT"]
+    assert again.total_mass == bolt.total_mass
+    html = tmp_path / "bolt.html"
+    done = run_cli("view", str(record), "--html", str(html), cwd=tmp_path, timeout=60)
+    assert done.returncode == 0 and html.stat().st_size > 1000, done.stderr
+    # with the locks removed from the record, the loader says what is missing
+    bare = rewrite(record, tmp_path / "bare.npz", lambda m: m["metadata"].update(locked=[]))
+    with pytest.raises(RabbitPinError, match="lock the joints that do not turn about"):
+        load_record_robot(load_result(bare))
+
+
 def test_a_version_1_record_says_why_it_is_refused(saved_walk, tmp_path: Path) -> None:
     def to_version_1(meta: dict[str, Any]) -> None:
         meta["format_version"] = 1

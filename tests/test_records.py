@@ -50,7 +50,8 @@ def test_an_archive_of_many_members_is_refused_before_its_directory_is_parsed(
 @pytest.mark.parametrize(
     ("version", "dropped_by", "reason"),
     [(2, "torque_limit", "which does not record the time spent at a torque limit"),
-     (3, "pushes", "which does not record the pushes applied to the robot")],
+     (3, "pushes", "which does not record the pushes applied to the robot"),
+     (4, "", r"which does not record how its robot was loaded \(locked joints, feet\)")],
 )
 def test_a_record_of_an_older_version_names_its_version(
     saved_walk, tmp_path, version, dropped_by, reason
@@ -61,11 +62,15 @@ def test_a_record_of_an_older_version_names_its_version(
     entries = record_entries(saved_walk)
     meta = json.loads(str(entries["metadata"][()]))
     meta["format_version"] = version
+    if dropped_by:  # an entry it lacks
+        dropped = [name for name in entries if dropped_by in name]
+        assert dropped, f"the entry that version {version} lacks"
+        for name in dropped:
+            del entries[name]
+    else:  # metadata fields it lacks
+        for key in ("locked", "feet", "dropped"):
+            del meta["metadata"][key]
     entries["metadata"] = np.array(json.dumps(meta))
-    dropped = [name for name in entries if dropped_by in name]
-    assert dropped, f"the entry that version {version} lacks"
-    for name in dropped:
-        del entries[name]
     record = write_record(tmp_path / f"v{version}.npz", entries)
     with pytest.raises(ResultFileError, match=rf"is a version {version} walk record, {reason}; "
                                               rf"this rabbit-pin reads version {FORMAT_VERSION}: "
@@ -179,14 +184,18 @@ def test_every_entry_the_writer_writes_is_known_and_no_other(saved_walk) -> None
         (lambda m: m["metadata"]["options"].update(colour=1), "unexpected keyword"),
         (lambda m: m["metadata"].update(sample_time=True), "sample_time=True: must be a finite"),
         (lambda m: m["metadata"].update(initial_stance=2), "initial_stance=2: must be at most 1"),
+        (lambda m: m["metadata"].update(locked=[["FL_HAA"]]), r"locked\[0\] must be a pair"),
+        (lambda m: m["metadata"].update(locked=[["x", "0"]]), r"locked\[0\]\[1\]='0': must be"),
+        (lambda m: m["metadata"].update(feet=["a"]), "feet must be the two foot frame names"),
+        (lambda m: m["metadata"].pop("dropped"), "has no field 'dropped'"),
         (lambda m: m["metadata"].update(stop_reason="bored"), "stop_reason must be one of"),
         (lambda m: m.update(failure={"kind": "fall"}), "failure must be null or an object"),
         (lambda m: m.update(failure={"kind": "x", "time": 0, "step": 0, "message": "m"}),
          "failure.kind must be one of"),
         (lambda m: m.update(n_steps_records=-1), "n_steps_records=-1: must be at least 0"),
     ],
-    ids=["sha", "options-value", "options-key", "bool-number", "stance", "stop", "failure-keys",
-         "failure-kind", "steps"],
+    ids=["sha", "options-value", "options-key", "bool-number", "stance", "locked-pair",
+         "locked-value", "feet", "dropped", "stop", "failure-keys", "failure-kind", "steps"],
 )
 def test_metadata_is_checked_field_by_field(saved_walk, tmp_path, edit, fragment) -> None:
     entries = record_entries(saved_walk)

@@ -8,8 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rabbit_pin.exceptions import RobotMismatchError
-from rabbit_pin.model import Biped, load_biped
-from rabbit_pin.robots import robot_with_sha256
+from rabbit_pin.model import Biped
 from rabbit_pin.sim import WalkResult, load_result
 from rabbit_pin.sim.result import load_record_robot
 
@@ -56,10 +55,9 @@ def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
     """The robot of a record, loaded as the options say, and refused if it is another one.
 
     With ``--robot``, ``--lock`` or ``--feet`` the robot is loaded as they say and must have
-    the recorded SHA-256. Without them, a named robot whose URDF has the recorded SHA-256
-    and that needs locks or feet (Bolt) is loaded with them; otherwise
-    :func:`~rabbit_pin.sim.result.load_record_robot` finds it (``--urdf``, the recorded
-    path, or a shipped URDF).
+    the recorded SHA-256. Without them :func:`~rabbit_pin.sim.result.load_record_robot`
+    finds it (``--urdf``, the recorded path, or a shipped URDF) and loads it as the record
+    says it was (its locked joints and feet: Bolt needs no options).
 
     Raises
     ------
@@ -80,13 +78,7 @@ def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
                 f"{recorded[:12]}…)",
             )
         return biped
-    spec = robot_with_sha256(recorded) if args.urdf is None else None
-    if spec is not None and (spec.locked or spec.feet is not None):
-        return spec.load(package_dirs=args.package_dirs)
-    biped = load_record_robot(result, args.urdf)
-    if args.package_dirs:
-        biped = load_biped(biped.urdf, package_dirs=args.package_dirs)
-    return biped
+    return load_record_robot(result, args.urdf, package_dirs=args.package_dirs or ())
 
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
