@@ -8,13 +8,24 @@ The library flows one way: :mod:`~rabbit_pin.model` (URDF â†’ :class:`Biped`) â†
 from __future__ import annotations
 
 import os as _os
+import sys as _sys
 
 # Every matrix here is small (at most a few hundred rows): BLAS threads only add latency,
 # and on a busy machine a 100 x 100 solve took 90 ms with two OpenBLAS threads against
-# 80 us with one. Pin them to one thread unless the user has chosen (set the variables
-# before importing numpy to override; processes, not threads, parallelise the sweeps).
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+# 80 us with one. Pin them to one thread unless the user has chosen (set the variables to
+# override; processes, not threads, parallelise the sweeps). One thread also makes the
+# results independent of the machine's core count: a threaded BLAS splits its sums
+# differently, and the walks then differ in the last digits (1e-13 on a mean speed).
+_BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+_chosen = any(_var in _os.environ for _var in _BLAS_VARIABLES)
+for _var in _BLAS_VARIABLES:
     _os.environ.setdefault(_var, "1")
+if not _chosen and "numpy" in _sys.modules:
+    # numpy came first (imported by the user, pytest or dask.distributed): its BLAS has
+    # read the variables already, so its thread pool is limited at run time instead
+    from threadpoolctl import threadpool_limits as _threadpool_limits
+
+    _threadpool_limits(1, user_api="blas")
 
 from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
 from .dynamics import BipedDynamics

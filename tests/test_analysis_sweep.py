@@ -47,19 +47,37 @@ def test_dask_local_cluster_gives_the_local_pool_table_bit_for_bit(tmp_path: Pat
         dask = run_sweep(_sweep(), tmp_path / "dask.csv", client.get_executor(pure=False),
                          progress=False)
     inline = run_sweep(_sweep(), tmp_path / "inline.csv", InlineExecutor(), progress=False)
-    assert local.ran == dask.ran == 3
+    assert local.ran == dask.ran == inline.ran == 3
     assert all(r["walks"] == "true" for r in local.rows)
-    for a, b in [*zip(local.rows, dask.rows, strict=True), *zip(local.rows, inline.rows,
-                                                                strict=True)]:
-        assert a.keys() == b.keys()
-        for k in a:
-            try:
-                assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-9, abs=1e-9), k
-            except ValueError:
-                assert a[k] == b[k]
-    if _sorted_text(tmp_path / "local.csv") != _sorted_text(tmp_path / "dask.csv"):
-        pytest.xfail("in a process that has imported dask.distributed the walks differ from a "
-                     "fresh worker's in the last digits (about 1e-13); see docs/analysis.md")
+    # one BLAS thread everywhere (rabbit_pin pins it, also when numpy came first):
+    # the same sums in the same order, so the same digits
+    text = _sorted_text(tmp_path / "local.csv")
+    assert _sorted_text(tmp_path / "dask.csv") == text
+    assert _sorted_text(tmp_path / "inline.csv") == text
+
+
+@pytest.mark.parametrize(
+    ("first", "env", "threads"),
+    [("", {}, 1), ("numpy", {}, 1), ("dask.distributed", {}, 1),
+     ("numpy", {"OPENBLAS_NUM_THREADS": "2"}, 2)],
+)
+def test_blas_runs_on_one_thread_whatever_was_imported_first(first, env, threads) -> None:
+    """The cause of the old Dask difference: dask.distributed imports numpy before rabbit_pin,
+    whose BLAS then ran on every core (threaded sums: 1e-13 on a walk's mean speed)."""
+    pytest.importorskip("threadpoolctl")
+    if first == "dask.distributed":
+        pytest.importorskip("dask.distributed")
+    code = (f"import {first}\n" if first else "") + (
+        "import rabbit_pin, threadpoolctl\n"
+        "print(max(i['num_threads'] for i in threadpoolctl.threadpool_info()"
+        " if i['user_api'] == 'blas'))"
+    )
+    clean = {k: v for k, v in os.environ.items() if k not in
+             ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**clean, **env}, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert int(done.stdout) == threads
 
 
 def test_resume_skips_the_finished_jobs(tmp_path: Path) -> None:
