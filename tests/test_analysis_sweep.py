@@ -16,6 +16,7 @@ from rabbit_pin.app.analysis import (
     Case,
     InlineExecutor,
     Setup,
+    default_cases,
     mismatch_sweep,
     open_executor,
     read_table,
@@ -120,7 +121,8 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
     assert child.returncode == 130, err.decode()[-2000:]
     assert b"--resume" in err and b"Traceback" not in err
     partial = read_table(table)
-    assert 2 <= len(partial) < 13
+    total = len(default_cases())
+    assert 2 <= len(partial) < total
     before = table.read_text()
     done = subprocess.run(
         [sys.executable, "-m", "rabbit_pin.app.cli", *args, "--resume"], cwd=tmp_path,
@@ -128,11 +130,11 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
     )
     assert done.returncode == 0, done.stderr.decode()[-2000:]
     out = done.stdout.decode()
-    assert f"{13 - len(partial)} jobs run, {len(partial)} taken from the table" in out
+    assert f"{total - len(partial)} jobs run, {len(partial)} taken from the table" in out
     after = table.read_text()
     assert after.startswith(before)  # the finished rows are kept as they were
     rows = read_table(table)
-    assert len(rows) == 13 and len({r["case"] for r in rows}) == 13
+    assert len(rows) == total and len({r["case"] for r in rows}) == total
 
 
 @pytest.mark.parametrize(
