@@ -14,7 +14,14 @@ One run of :func:`simulate` alternates
    limit; plus a non-finite state;
 3. **impacts** at touchdown (:func:`rabbit_pin.impact.apply_impact`, eq. 34–36); a feasible
    impact is followed by the relabeling (eq. 4): the swing leg becomes the stance leg,
-   pinned where it touched down, and ``controller.start_step`` is called.
+   pinned where it touched down, and ``controller.start_step`` is called;
+4. **pushes** (``SimulationOptions.pushes``, :mod:`rabbit_pin.sim.pushes`): an impulse on
+   the torso at a given time, where the integration stops like at an event (inside a
+   controller interval) or before the controller's update (at a sample instant), the
+   velocity jumping by the contact impulse solve with the stance foot held.
+
+The plant is ``biped`` with ``SimulationOptions.joint_armature`` added to its mass matrix
+(:func:`plant`) and ``joint_damping`` as viscous joint friction.
 
 A failure stops the run and is returned in :attr:`WalkResult.failure`; it is not raised.
 Errors of the *caller* (bad inputs, a controller that returns a malformed torque) are
