@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from rabbit_pin.app import simulation_options, walk
 from rabbit_pin.app.analysis import (
@@ -15,6 +16,7 @@ from rabbit_pin.app.analysis import (
     find_fixed_point,
     largest_push,
 )
+from rabbit_pin.app.analysis.fixed_point import NEWTON_TOLERANCE
 from rabbit_pin.app.analysis.push import PushContext, survives
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
@@ -31,7 +33,8 @@ def gait_walk(biped):
 @pytest.fixture(scope="module")
 def analysis(biped, gait_walk):
     last = gait_walk.result.steps[-1]
-    return analyze_gait(biped, initial=last.z_post_impact, stance=1 - last.stance_leg)
+    return analyze_gait(biped, initial=last.z_post_impact, stance=1 - last.stance_leg,
+                        noise=True)
 
 
 def test_a_step_from_mid_walk_reproduces_the_walk_only_at_step_index_one(biped, gait_walk):
@@ -48,19 +51,56 @@ def test_a_step_from_mid_walk_reproduces_the_walk_only_at_step_index_one(biped, 
     assert errors[0] > 1e-5  # step 0 is a start from rest (its first input against zero)
 
 
+def test_the_step_map_is_smooth_down_to_its_noise_floor(analysis):
+    """Second differences of P grow as δ² above a floor below the integrator's tolerance."""
+    noise = analysis.noise
+    scales, second = np.array(noise.scales), np.array(noise.second_differences)
+    assert noise.floor <= 1e-10  # SimulationOptions().tolerance: P is no noisier than that
+    smooth = scales >= 1e-5  # where δ²|P''| is above the floor
+    ratio = second[smooth][1:] / second[smooth][:-1]
+    steps = scales[smooth][1:] / scales[smooth][:-1]
+    np.testing.assert_allclose(ratio, steps**2, rtol=0.5)  # measured 99 for a step of 10
+    first = np.array(noise.first_differences)[scales >= 1e-9]  # linear in δ above the noise
+    lin = scales[scales >= 1e-9]
+    np.testing.assert_allclose(first[1:] / first[:-1], lin[1:] / lin[:-1], rtol=0.1)
+
+
 def test_the_fixed_point_reproduces_itself(analysis):
-    assert analysis.residual <= 1e-9
+    """‖P(Z*) − Z*‖∞ at the map's round-off: below its noise floor, measured 2e-13."""
+    assert analysis.residual <= max(analysis.noise.floor, 1e-13) * 10
+    assert analysis.residual <= NEWTON_TOLERANCE
     assert analysis.manifold_dimension == 9
     assert analysis.step_time == pytest.approx(1.2, abs=2e-3)
     assert analysis.mean_speed == pytest.approx(0.132, abs=1e-3)
 
 
 def test_eigenvalues_do_not_depend_on_the_difference_step(analysis):
+    """DP and its eigenvalues at h and 10h agree within the differences' error model.
+
+    An entry of a central difference of step h is off by the noise of P over 2h plus the
+    truncation h²|P‴|/6. The noise floor ε (second differences, up to four times the noise
+    of one evaluation) bounds the first by ε/h; the second is below 1e-10 here (second
+    differences of P are 7e-11 at δ = 1e-5) against ε/h ≈ 5e-7. So
+    ``|DP(h1) − DP(h2)| ≤ 4ε(1/h1 + 1/h2)`` entry by entry (measured 3.7e-7 against 2.3e-6),
+    and each simple eigenvalue moves by at most its condition number times ``‖ΔDP‖₂ ≤ 9 ×``
+    that (first-order perturbation; measured changes 1e-10 … 6e-7). A kink of P between
+    the two scales (a constraint of the QP switching) would break the first bound.
+    """
     h1, h2 = analysis.difference_steps
     assert h2 == pytest.approx(10 * h1)
-    assert analysis.eigenvalue_change <= 1e-3
+    J1, J2 = analysis.jacobians
+    entry_bound = 4 * analysis.noise.floor * (1 / h1 + 1 / h2)
+    assert np.max(np.abs(J1 - J2)) <= entry_bound
+    w, left, right = scipy.linalg.eig(J1, left=True, right=True)
+    condition = (np.linalg.norm(left, axis=0) * np.linalg.norm(right, axis=0)
+                 / np.abs(np.sum(left.conj() * right, axis=0)))
+    e1, e2 = analysis.eigenvalues
+    for lam, cond in zip(w, condition, strict=True):
+        i = int(np.argmin(np.abs(e1 - lam)))
+        change = abs(e1[i] - e2[i])
+        assert change <= cond * 9 * entry_bound, (lam, change, cond)
+    assert analysis.eigenvalue_change <= np.max(condition) * 9 * entry_bound
     assert analysis.spectral_radius < 1.0
-    assert analysis.eigenvalues[0].shape == (9,)
     doc = analysis.to_dict()
     for key in ("fixed_point", "residual", "eigenvalues", "spectral_radius", "step_time",
                 "mean_speed"):
