@@ -6,7 +6,10 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from rabbit_pin.exceptions import SimulationInputError
+from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.validation import require_number, require_numbers
+
+from .pushes import check_pushes
 
 #: Accepted values of :attr:`SimulationOptions.torque_policy`.
 TORQUE_POLICIES = ("fail", "saturate")
@@ -57,6 +60,24 @@ class SimulationOptions:
         allowed. ``"saturate"``: torques are clipped to the limits and the step record is
         flagged (``torque_saturated``). Either way the time spent at a limit is recorded
         (``StepRecord.time_at_torque_limit``).
+    pushes
+        External impulses on the torso's centre of mass, ``(t, Px)`` or ``(t, Px, Pz)``
+        [s, N·s], each applied at the simulated time ``0 < t < duration`` with the stance
+        foot held (:mod:`rabbit_pin.sim.pushes`). Stored sorted by time as
+        ``(t, Px, Pz)`` triples; at most :data:`~rabbit_pin.sim.pushes.MAX_PUSHES`.
+    joint_damping
+        Viscous friction ``b`` of each joint [N·m·s/rad], in joint order
+        ``(hip₀, knee₀, hip₁, knee₁)`` (the legs in the URDF's joint order, as the recorded
+        torques): the joint gets ``u − b·q̇`` with ``u`` the motor torque and ``q̇`` its
+        rate. A property of the plant that the controller does not know; non-negative.
+    joint_armature
+        Rotor inertia reflected through the gear, ``gear² · J_rotor`` [kg·m²], of each
+        joint in the same order: added to the diagonal of the plant's joint-space mass
+        matrix (Pinocchio's ``model.armature``), so it enters the swing dynamics, the
+        impact map and the push solve, and the kinetic energy. Non-negative.
+
+    All zero (the default), the plant is the URDF's and the run is the same bit for bit as
+    without these fields.
     """
 
     tolerance: float = 1e-10  # [-] rtol = atol on Z
@@ -68,6 +89,9 @@ class SimulationOptions:
     max_torso_angle: float = math.radians(45.0)  # [rad]
     torque_policy: str = "fail"
     integrator: str = "dop853"
+    pushes: tuple[tuple[float, ...], ...] = ()  # [(s, N·s, N·s)]
+    joint_damping: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # [N·m·s/rad]
+    joint_armature: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # [kg·m²]
 
     def __post_init__(self) -> None:
         positive = {
@@ -79,35 +103,48 @@ class SimulationOptions:
             "max_torso_angle": "[rad]",
         }
         for name, unit in positive.items():
-            _check_positive(name, getattr(self, name), unit)
-        _check_finite("min_step_length", self.min_step_length, "[m]")
+            self._set(name, require_number(getattr(self, name), _field(name), unit, positive=True))
+        self._set(
+            "min_step_length",
+            require_number(self.min_step_length, _field("min_step_length"), "[m]"),
+        )
         if self.min_step_length < 0:
-            raise SimulationInputError(
-                f"SimulationOptions.min_step_length={self.min_step_length!r}: must be "
-                "non-negative [m] (the swing foot must touch down ahead of the stance foot)"
+            raise ParameterError(
+                _field("min_step_length"),
+                self.min_step_length,
+                "must be non-negative [m] (the swing foot must touch down ahead of the stance "
+                "foot)",
             )
         if self.tolerance < 1e-14:
-            raise SimulationInputError(
-                f"SimulationOptions.tolerance={self.tolerance!r}: below 1e-14 the integrator "
-                "cannot meet it in double precision; use 1e-14 or more"
+            raise ParameterError(
+                _field("tolerance"),
+                self.tolerance,
+                "below 1e-14 the integrator cannot meet it in double precision; use 1e-14 or "
+                "more",
             )
         if self.max_torso_angle >= math.pi / 2:
-            raise SimulationInputError(
-                f"SimulationOptions.max_torso_angle={self.max_torso_angle!r}: must be below π/2 rad"
+            raise ParameterError(
+                _field("max_torso_angle"), self.max_torso_angle, "must be below π/2 rad"
             )
-        if self.torque_policy not in TORQUE_POLICIES:
-            raise SimulationInputError(
-                f"SimulationOptions.torque_policy={self.torque_policy!r}: must be one of "
-                f"{TORQUE_POLICIES}"
-            )
-        if self.integrator not in INTEGRATORS:
-            raise SimulationInputError(
-                f"SimulationOptions.integrator={self.integrator!r}: must be one of {INTEGRATORS}"
-            )
+        self._set("pushes", check_pushes(self.pushes))
+        for name, unit in (("joint_damping", "[N·m·s/rad]"), ("joint_armature", "[kg·m²]")):
+            checked = require_numbers(getattr(self, name), _field(name), 4, unit, nonnegative=True)
+            self._set(name, checked)
+        for name, choices in (("torque_policy", TORQUE_POLICIES), ("integrator", INTEGRATORS)):
+            if not isinstance(getattr(self, name), str) or getattr(self, name) not in choices:
+                raise ParameterError(_field(name), getattr(self, name), f"must be one of {choices}")
+
+    def _set(self, name: str, value: Any) -> None:
+        """Store a checked field in its canonical type (the dataclass is frozen)."""
+        object.__setattr__(self, name, value)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain ``dict`` of the fields (JSON-serialisable)."""
-        return asdict(self)
+        """Plain ``dict`` of the fields (JSON-serialisable: the pushes as lists)."""
+        values = asdict(self)
+        values["pushes"] = [list(p) for p in self.pushes]
+        for name in ("joint_damping", "joint_armature"):
+            values[name] = list(values[name])
+        return values
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> SimulationOptions:
@@ -115,14 +152,6 @@ class SimulationOptions:
         return cls(**values)
 
 
-def _check_finite(name: str, value: Any, unit: str) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SimulationInputError(
-            f"SimulationOptions.{name}={value!r}: must be a finite number {unit}"
-        )
-
-
-def _check_positive(name: str, value: Any, unit: str) -> None:
-    _check_finite(name, value, unit)
-    if value <= 0:
-        raise SimulationInputError(f"SimulationOptions.{name}={value!r}: must be positive {unit}")
+def _field(name: str) -> str:
+    """The name of a field in error messages: ``SimulationOptions.tolerance``."""
+    return f"SimulationOptions.{name}"

@@ -16,6 +16,7 @@ from rabbit_pin.app.analysis import (
     Case,
     InlineExecutor,
     Setup,
+    default_cases,
     mismatch_sweep,
     open_executor,
     read_table,
@@ -47,19 +48,37 @@ def test_dask_local_cluster_gives_the_local_pool_table_bit_for_bit(tmp_path: Pat
         dask = run_sweep(_sweep(), tmp_path / "dask.csv", client.get_executor(pure=False),
                          progress=False)
     inline = run_sweep(_sweep(), tmp_path / "inline.csv", InlineExecutor(), progress=False)
-    assert local.ran == dask.ran == 3
+    assert local.ran == dask.ran == inline.ran == 3
     assert all(r["walks"] == "true" for r in local.rows)
-    for a, b in [*zip(local.rows, dask.rows, strict=True), *zip(local.rows, inline.rows,
-                                                                strict=True)]:
-        assert a.keys() == b.keys()
-        for k in a:
-            try:
-                assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-9, abs=1e-9), k
-            except ValueError:
-                assert a[k] == b[k]
-    if _sorted_text(tmp_path / "local.csv") != _sorted_text(tmp_path / "dask.csv"):
-        pytest.xfail("in a process that has imported dask.distributed the walks differ from a "
-                     "fresh worker's in the last digits (about 1e-13); see docs/analysis.md")
+    # one BLAS thread everywhere (rabbit_pin pins it, also when numpy came first):
+    # the same sums in the same order, so the same digits
+    text = _sorted_text(tmp_path / "local.csv")
+    assert _sorted_text(tmp_path / "dask.csv") == text
+    assert _sorted_text(tmp_path / "inline.csv") == text
+
+
+@pytest.mark.parametrize(
+    ("first", "env", "threads"),
+    [("", {}, 1), ("numpy", {}, 1), ("dask.distributed", {}, 1),
+     ("numpy", {"OPENBLAS_NUM_THREADS": "2"}, 2)],
+)
+def test_blas_runs_on_one_thread_whatever_was_imported_first(first, env, threads) -> None:
+    """The cause of the old Dask difference: dask.distributed imports numpy before rabbit_pin,
+    whose BLAS then ran on every core (threaded sums: 1e-13 on a walk's mean speed)."""
+    pytest.importorskip("threadpoolctl")
+    if first == "dask.distributed":
+        pytest.importorskip("dask.distributed")
+    code = (f"import {first}\n" if first else "") + (
+        "import rabbit_pin, threadpoolctl\n"
+        "print(max(i['num_threads'] for i in threadpoolctl.threadpool_info()"
+        " if i['user_api'] == 'blas'))"
+    )
+    clean = {k: v for k, v in os.environ.items() if k not in
+             ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**clean, **env}, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert int(done.stdout) == threads
 
 
 def test_resume_skips_the_finished_jobs(tmp_path: Path) -> None:
@@ -102,7 +121,8 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
     assert child.returncode == 130, err.decode()[-2000:]
     assert b"--resume" in err and b"Traceback" not in err
     partial = read_table(table)
-    assert 2 <= len(partial) < 13
+    total = len(default_cases())
+    assert 2 <= len(partial) < total
     before = table.read_text()
     done = subprocess.run(
         [sys.executable, "-m", "rabbit_pin.app.cli", *args, "--resume"], cwd=tmp_path,
@@ -110,11 +130,11 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
     )
     assert done.returncode == 0, done.stderr.decode()[-2000:]
     out = done.stdout.decode()
-    assert f"{13 - len(partial)} jobs run, {len(partial)} taken from the table" in out
+    assert f"{total - len(partial)} jobs run, {len(partial)} taken from the table" in out
     after = table.read_text()
     assert after.startswith(before)  # the finished rows are kept as they were
     rows = read_table(table)
-    assert len(rows) == 13 and len({r["case"] for r in rows}) == 13
+    assert len(rows) == total and len({r["case"] for r in rows}) == total
 
 
 @pytest.mark.parametrize(

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rabbit_pin.exceptions import RobotMismatchError
-from rabbit_pin.model import Biped, load_biped
-from rabbit_pin.robots import robot_with_sha256
+from rabbit_pin.model import Biped
 from rabbit_pin.sim import WalkResult, load_result
 from rabbit_pin.sim.result import load_record_robot
 
@@ -20,8 +21,11 @@ from ._base import (
     writable,
 )
 
+if TYPE_CHECKING:
+    from rabbit_pin.viewer.trajectory import WalkTrajectory
 
-def show(biped: Biped, result: WalkResult, args: argparse.Namespace) -> None:
+
+def show(biped: Biped, result: WalkTrajectory, args: argparse.Namespace) -> None:
     """Export and/or play ``result`` as ``args.html`` / ``args.view`` ask.
 
     The live viewer plays until Ctrl-C and then returns (its API); for the command line
@@ -51,10 +55,9 @@ def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
     """The robot of a record, loaded as the options say, and refused if it is another one.
 
     With ``--robot``, ``--lock`` or ``--feet`` the robot is loaded as they say and must have
-    the recorded SHA-256. Without them, a named robot whose URDF has the recorded SHA-256
-    and that needs locks or feet (Bolt) is loaded with them; otherwise
-    :func:`~rabbit_pin.sim.result.load_record_robot` finds it (``--urdf``, the recorded
-    path, or a shipped URDF).
+    the recorded SHA-256. Without them :func:`~rabbit_pin.sim.result.load_record_robot`
+    finds it (``--urdf``, the recorded path, or a shipped URDF) and loads it as the record
+    says it was (its locked joints and feet: Bolt needs no options).
 
     Raises
     ------
@@ -75,13 +78,7 @@ def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
                 f"{recorded[:12]}…)",
             )
         return biped
-    spec = robot_with_sha256(recorded) if args.urdf is None else None
-    if spec is not None and (spec.locked or spec.feet is not None):
-        return spec.load(package_dirs=args.package_dirs)
-    biped = load_record_robot(result, args.urdf)
-    if args.package_dirs:
-        biped = load_biped(biped.urdf, package_dirs=args.package_dirs)
-    return biped
+    return load_record_robot(result, args.urdf, package_dirs=args.package_dirs or ())
 
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
@@ -96,16 +93,37 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     add_view_options(p)
 
 
+def drawable(result: WalkResult, nq: int) -> WalkTrajectory:
+    """The part of ``result`` that can be drawn: all of it, or up to its last finite state.
+
+    A walk that failed as ``"non-finite"`` ends with samples that are not finite; they are
+    cut, with a note on stderr (:func:`rabbit_pin.viewer.trajectory.finite_prefix`).
+    """
+    from rabbit_pin.viewer.trajectory import finite_prefix
+
+    shown, cut = finite_prefix(result, nq)
+    if cut:
+        print(
+            f"note: the last {cut} sample(s) of the record are not finite (the walk failed: "
+            f"{result.failure.kind if result.failure else 'no failure recorded'}); showing "
+            f"it up to t = {shown.time[-1]:.6g} s",
+            file=sys.stderr,
+        )
+        return shown
+    return result
+
+
 def _run(args: argparse.Namespace) -> int:
     result = load_result(args.result)
     if args.html is None and not args.view:
         args.view = True
-    check_view_options(args, float(result.time[-1] - result.time[0]))
+    shown = drawable(result, 7)
+    check_view_options(args, float(shown.time[-1] - shown.time[0]))
     if args.html is not None:
         writable(args.html, "HTML")
     biped = record_robot(result, args)
     check_drawable(biped, args)
-    show(biped, result, args)
+    show(biped, shown, args)
     return 0
 
 
