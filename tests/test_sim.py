@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from rabbit_pin import BipedDynamics, labeling, load_biped, pinned_configuration
-from rabbit_pin.conventions import Z_RELABEL, paper_coordinates, z_from_state
+from rabbit_pin.conventions import paper_coordinates, z_from_state
 from rabbit_pin.exceptions import ResultFileError
 from rabbit_pin.sim import (
     CubicPosture,
@@ -71,12 +72,16 @@ def run_step(biped, tolerance=1e-10, hold=False, max_steps=1, stance=0, controll
     )
 
 
+#: Records keep torques in joint order (hip₀, knee₀, hip₁, knee₁) with the URDF's signs;
+#: Xc order is (hip_st, hip_sw, knee_st, knee_sw) about +y (docs/conventions.md). RABBIT's
+#: four joints turn about +y (urdf/rabbit.urdf), so Xc is a choice of columns.
+XC_COLUMNS = {0: [0, 2, 1, 3], 1: [2, 0, 3, 1]}
+
+
 def xc_torque(biped, torque, stance):
-    """Recorded joint-order torques (T, 4) back to Xc order (hip_st, hip_sw, knee_st, knee_sw)."""
-    lab = labeling(biped, stance)
-    tau = np.zeros((len(torque), biped.nv))
-    tau[:, PinnedSwingModel(biped).joint_v_index] = torque
-    return lab.sign[1:] * tau[:, lab.v_index[1:]]
+    """Recorded joint-order torques (T, 4) in Xc order, written out from the conventions."""
+    assert all(leg.hip_sign == leg.knee_sign == 1 for leg in biped.legs)  # RABBIT: +y axes
+    return np.asarray(torque)[:, XC_COLUMNS[stance]]
 
 
 @pytest.fixture(scope="module")
@@ -157,6 +162,17 @@ def test_passive_stance_foot_does_not_drift(passive, dyn):
     assert np.max(np.abs(vels)) <= 1e-12
 
 
+def _hip_heights(biped, qs):
+    """Height of the hip joint (leg 0's; both share the point) by forward kinematics."""
+    model = biped.model
+    data = model.createData()
+    out = []
+    for q in qs:
+        pin.forwardKinematics(model, data, q)
+        out.append(data.oMi[biped.legs[0].hip_joint].translation[2])
+    return np.array(out)
+
+
 def test_passive_near_upright_pose_scuffs(biped, dyn):
     """Why PASSIVE_Z folds the swing knee: from near upright the passive swing foot scuffs."""
     q0, v0 = pinned_initial_state(biped, NEAR_UPRIGHT_Z, stance=0)
@@ -166,7 +182,7 @@ def test_passive_near_upright_pose_scuffs(biped, dyn):
     assert f is not None and f.kind == "scuff", f
     print(f"near upright: scuff at t = {f.time:.4f} s: {f.message}")
     assert 0.15 < f.time < 0.25
-    assert np.min(res.paper_q[:, 6]) > 0.6 * biped.leg_length  # not fallen yet
+    assert np.min(_hip_heights(biped, res.q)) > 0.6 * biped.leg_length  # not fallen yet
     energy = np.array([dyn.total_energy(q, v) for q, v in zip(res.q, res.v, strict=True)])
     assert np.max(np.abs(energy - energy[0])) / abs(energy[0]) <= 1e-8
 
@@ -178,8 +194,8 @@ def test_passive_robot_falls(passive, biped, dyn):
     assert 0.3 < f.time < 3.0
     assert f.message.startswith("hip height 0.48000000")
     assert "fell to the fall threshold" in f.message
-    # The hip is at the threshold at the event.
-    hip = passive.paper_q[-1, 6]
+    # The hip is at the threshold at the event (measured by Pinocchio's kinematics).
+    hip = _hip_heights(biped, passive.q[-1:])[0]
     assert hip == pytest.approx(0.6 * biped.leg_length, abs=1e-9)
     # λn ≥ 0 throughout, so the centre of mass falls no faster than in free fall.
     com_z = np.array([dyn.com(q)[0][1] for q in passive.q])
@@ -284,8 +300,13 @@ def test_stance_1_mirrors_stance_0(stepped, stepped_1):
 
 def test_impact_relabels(stepped, biped):
     s = stepped.steps[0]
-    expected = Z_RELABEL @ z_from_state(biped, s.q_pre, s.v_post, s.stance_leg)
-    np.testing.assert_array_equal(s.z_post_impact, expected)
+    assert s.stance_leg == 0
+    # Z⁺ written out from q and v⁺ (docs/conventions.md): leg 1 is the new stance leg, so
+    # Z = (θ, hip₁, hip₀, knee₁, knee₀, and their rates); RABBIT's axes are all +y
+    q, v = s.q_pre, s.v_post
+    order = [2, 5, 3, 6, 4]  # θ, hip_st = hip₁, hip_sw = hip₀, knee_st = knee₁, knee_sw
+    np.testing.assert_allclose(s.z_post_impact, np.concatenate([q[order], v[order]]),
+                               rtol=0, atol=1e-15)
     # Pre and post samples at the same time; the stance leg flips there.
     t_td = stepped.touchdowns[0, 0]
     (i,) = np.nonzero(stepped.time == t_td)[0][:1]

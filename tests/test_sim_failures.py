@@ -6,9 +6,10 @@ import dataclasses
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
-from rabbit_pin import BipedDynamics, labeling, load_biped
+from rabbit_pin import BipedDynamics, load_biped
 from rabbit_pin.exceptions import (
     ControllerOutputError,
     ParameterError,
@@ -218,6 +219,16 @@ def test_infeasible_impact_old_stance_foot_does_not_lift_off(biped):
     assert "friction-cone condition" not in f.message
     assert res.n_steps == 0 and not res.steps[0].ended_by_impact
     assert abs(res.swing_height[-1]) <= 1e-12  # at the touchdown
+    # the -4.4 measured by Pinocchio alone: the impulse on leg 1's foot (its (z, x) rows,
+    # no restitution) and the old stance foot's vertical velocity after it
+    model, data = biped.model, biped.model.createData()
+    q, v_minus = res.q[-1], res.v[-1]
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    J = pin.computeFrameJacobian(model, data, q, biped.legs[1].foot_frame, lwa)[[2, 0]]
+    v_plus = pin.impulseDynamics(model, data, q, v_minus, J, 0.0).copy()
+    pin.forwardKinematics(model, data, q, v_plus)
+    z_dot = pin.getFrameVelocity(model, data, biped.legs[0].foot_frame, lwa).linear[2]
+    assert f"ż⁺ = {z_dot:.3e} m/s < 0" in f.message, (z_dot, f.message)
 
 
 class KneeTorque(Scripted):
@@ -319,12 +330,11 @@ def test_torque_limit_saturate(biped, stand):
 
 
 def xc_torques(biped, res):
-    """Recorded torques in Xc order (stance leg 0 throughout)."""
-    a, b = biped.legs
-    tau = np.zeros((len(res.time), biped.nv))
-    tau[:, [a.hip_v, a.knee_v, b.hip_v, b.knee_v]] = res.torque
-    lab = labeling(biped, 0)
-    return lab.sign[1:] * tau[:, lab.v_index[1:]]
+    """Recorded torques in Xc order, stance leg 0 throughout: joint order (hip₀, knee₀,
+    hip₁, knee₁) to (hip_st, hip_sw, knee_st, knee_sw), RABBIT's axes all +y
+    (docs/conventions.md, written out rather than converted by the code under test)."""
+    assert all(leg.hip_sign == leg.knee_sign == 1 for leg in biped.legs)
+    return np.asarray(res.torque)[:, [0, 2, 1, 3]]
 
 
 def test_non_finite_state(biped):
