@@ -492,6 +492,12 @@ class ChemoriController:
         """Input–output linearisation: ``u`` with ``Ẍc = command`` exactly, within the limits."""
         lab = self._labels[stance]
         z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        return self.torque_z(t, z, stance, command)
+
+    def torque_z(
+        self, t: float, z: np.ndarray, stance: int, command: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`torque` at the controller state ``Z`` (eq. 41) of the stance leg ``stance``."""
         u = self.chains[stance].torques(z, command)
         lim = self.limits[stance].effort
         if (np.abs(u) > lim).any():

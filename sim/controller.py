@@ -18,6 +18,12 @@ need not import ``sim``):
     Continuous torque law, evaluated wherever the integrator needs it. ``u`` has shape
     (4,), in Xc order ``(hip_st, hip_sw, knee_st, knee_sw)``, about +y [N·m]
     (see :mod:`rabbit_pin.conventions`).
+
+Optionally, ``torque_z(t, z, stance, command) -> u``: the same law given the state as the
+controller's ``Z`` (eq. 41, in the stance leg's labels), which is what the simulator
+integrates during a swing phase. A controller that has it saves the conversion to
+``(q, v)`` and back at every evaluation; it must return exactly what ``torque`` returns
+for the same state.
 """
 
 from __future__ import annotations

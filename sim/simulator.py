@@ -289,7 +289,16 @@ class _Run:
         def law(t: float, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
             return ctrl.torque(t, q, v, stance, command)
 
-        self.swing.set_torque_law(law, type(ctrl).__name__, saturate=not self.fail_on_torque)
+        z_law = None
+        torque_z = getattr(ctrl, "torque_z", None)
+        if callable(torque_z):
+            sw = self.swing
+
+            def z_law(t: float, z: np.ndarray) -> np.ndarray:
+                return torque_z(t, z, sw.stance, command)
+
+        self.swing.set_torque_law(law, type(ctrl).__name__, saturate=not self.fail_on_torque,
+                                  z_law=z_law)
 
     def _next_push(self) -> float:
         """Time of the next push not applied yet [s] (``inf`` when there is none)."""

@@ -63,6 +63,8 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 #: Signature of the torque law the workspace calls: ``(t, q, v, stance) -> u``.
 TorqueLaw = Callable[[float, np.ndarray, np.ndarray, int], np.ndarray]
+#: ``(t, Z) -> u``: the law on the controller state (eq. 41) of the current stance leg.
+ZTorqueLaw = Callable[[float, np.ndarray], np.ndarray]
 
 
 #: :meth:`PinnedSwingModel.rhs` raises after this many non-finite evaluations in a row
@@ -141,6 +143,7 @@ class PinnedSwingModel:
         self.stance = -1
         self.foot_x = 0.0
         self._law: TorqueLaw | None = None
+        self._z_law: ZTorqueLaw | None = None
         self._law_name = "controller"
         self._key_t = math.nan
         self._key_z = b""
@@ -187,9 +190,15 @@ class PinnedSwingModel:
         self.limits = self._limit_by_v[lab.v_index[1:]]
         self._key_t = math.nan
 
-    def set_torque_law(self, law: TorqueLaw, name: str, saturate: bool) -> None:
-        """Install the torque law for the next evaluations (one controller sample)."""
+    def set_torque_law(self, law: TorqueLaw, name: str, saturate: bool,
+                       z_law: ZTorqueLaw | None = None) -> None:
+        """Install the torque law for the next evaluations (one controller sample).
+
+        ``z_law(t, Z)``, when given, is the same law on the integrated state ``Z`` (it is
+        called instead of ``law``, which needs ``(q, v)`` built from ``Z``).
+        """
         self._law = law
+        self._z_law = z_law
         self._law_name = name
         self.saturate = saturate
         self._key_t = math.nan
@@ -242,7 +251,11 @@ class PinnedSwingModel:
         law = self._law
         assert law is not None, "set_torque_law() must be called before evaluate()"
         self.evaluations += 1
-        u = np.asarray(law(t, q.copy(), v.copy(), self.stance), dtype=float)
+        z_law = self._z_law
+        if z_law is not None:
+            u = np.asarray(z_law(t, z.copy()), dtype=float)
+        else:
+            u = np.asarray(law(t, q.copy(), v.copy(), self.stance), dtype=float)
         if u.shape != (4,):
             raise ControllerOutputError(
                 f"{self._law_name}.torque() at t = {t:.6g} s returned shape {u.shape}; "

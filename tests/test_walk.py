@@ -125,3 +125,35 @@ def test_step_zero_is_smooth(default_walk):
             run = run + 1 if flip else 0
             longest = max(longest, run)
         assert longest < 3, (j, U[:, j])
+
+
+def test_the_fast_torque_path_changes_nothing(biped):
+    """The simulator calls ``torque_z`` (the law on the integrated Z) when a controller has
+    it; hiding it (only the protocol's ``torque(q, v)``) gives the same record, bit for bit."""
+    from rabbit_pin.controller import ChemoriController
+    from rabbit_pin.scenario import standing_start
+    from rabbit_pin.sim import simulate
+
+    gait = GaitParameters()
+
+    class ProtocolOnly:
+        def __init__(self, inner):
+            self.inner, self.sample_time = inner, inner.sample_time
+
+        def start_step(self, *args):
+            return self.inner.start_step(*args)
+
+        def update(self, *args):
+            return self.inner.update(*args)
+
+        def torque(self, *args):
+            return self.inner.torque(*args)
+
+    records = []
+    for wrap in (lambda c: c, ProtocolOnly):
+        ctl = ChemoriController(biped, gait)
+        _, q0, v0, stance = standing_start(ctl.dyn, gait)
+        records.append(simulate(biped, wrap(ctl), q0, v0, stance, 2.0, max_steps=1))
+    fast, slow = records
+    for name in ("time", "q", "v", "torque", "contact_force"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
