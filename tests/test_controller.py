@@ -285,3 +285,57 @@ def test_the_next_qp_penalises_the_change_from_the_input_applied(started):
     seen.clear()
     ctl.update(1, ctl.gait.sample_time, q0, v0, stance)  # the state only enters the prediction
     assert seen and all(np.array_equal(v, v_k) for v in seen)
+
+
+def test_the_qp_tracks_the_reference_at_the_instants_it_predicts(biped):
+    """At a mid-step sample k, the linear term of the QP is (54)'s against the reference
+    at the instants Z_{k+1} … Z_N it predicts: positions of the cubic (21) at
+    t_{k+1} … t_N and, for every hold, the mean reference acceleration over it, evaluated
+    here from the reference itself (not from the controller's tables)."""
+    gait = GaitParameters()
+    ctl = ChemoriController(biped, gait)
+    _, q0, v0, stance = standing_start(ctl.dyn, gait)
+    ctl.start_step(0, 0.0, q0, v0, stance)
+    plan = ctl._plan
+    tau, N, k = gait.sample_time, ctl.N, 9
+    n = N - k
+    plan.v_before = np.array([0.1, -0.2, 0.3, -0.4])  # an input applied before sample k
+    index = ctl._cost_index(k, plan)
+    rng = np.random.default_rng(1)
+    free = rng.standard_normal(10 * n)
+    got = ctl._linear_cost(k, index, free, plan)
+    t = np.arange(k, N + 1) * tau
+    target = np.zeros((n, 10))
+    target[:, 1:NZ1] = plan.reference.position(t[1:])
+    target[-1] = ctl.final_state.z
+    v_ref = np.diff(plan.reference.velocity(t), axis=0) / tau  # mean over each hold
+    expected = ctl.cost.linear_term(index, free, target.reshape(-1), v_ref.reshape(-1),
+                                    plan.v_before)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_later_rows_are_linearised_at_the_predicted_state_of_their_instant(started):
+    """The rows of instant i (start or end of a hold) are linearised at the predicted Z_i
+    (the linear model (20) with the torso residual, along the plan): after the step's first
+    plan for every instant, and after sample 0 for the instants it refreshes."""
+    ctl, q0, v0, stance = started
+    plan = ctl._plan
+    z = z_from_state(ctl.biped, q0, v0, stance)
+    N = ctl.N
+
+    def predicted(k, V, residual):
+        index = ctl._cost_index(k, plan)
+        x = ctl.cost.segments[index].gather(V)
+        Z = (ctl.transitions.free(k, z) + ctl.prediction.residual.forced(k, residual[k:])
+             + (ctl.cost.sensitivity[index] @ x).reshape(N - k, 10))
+        return Z  # row i − k − 1 is Z_i
+
+    # the first plan has no torso residual yet: the linear model (20) alone
+    np.testing.assert_allclose(plan.instants.z[1:], predicted(0, plan.V, np.zeros(N)),
+                               rtol=0, atol=1e-12)
+    V_before, residual = plan.V.copy(), plan.residual.copy()
+    ctl.update(0, 0.0, q0, v0, stance)
+    Z = predicted(0, V_before, residual)  # what sample 0 linearised along
+    refreshed = [1, 2]  # the next instant and the first of the rolling ones
+    np.testing.assert_allclose(plan.instants.z[refreshed], Z[[i - 1 for i in refreshed]],
+                               rtol=0, atol=1e-12)
