@@ -13,8 +13,9 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   sample instant. Every row is linearised along the predicted trajectory with the exact
   derivatives of :class:`~rabbit_pin.pinned.PinnedChain` (no finite differences): the
   applied hold at every sample, around the input planned for it; the later sample
-  instants along the plan, the next one and one more in turn at every sample (all of
-  them in the last :data:`FULL_REFRESH` samples). After the solve, the rows of the
+  instants along the plan, the next one, one more in turn and every one the plan has left
+  by more than :data:`REFRESH_TOLERANCE` at every sample (all of them in the last
+  :data:`FULL_REFRESH` samples). After the solve, the rows of the
   applied hold that come within :data:`CHECK_MARGIN` of a bound are evaluated on the
   *nonlinear* model at the input found; the hold is re-linearised there while one misses
   by more than :data:`NONLINEAR_TOLERANCE`.
@@ -94,6 +95,9 @@ MAX_ROW_ROUNDS = 4
 #: With this many samples left, every later sample instant is re-linearised at every
 #: sample (the last holds decide how well ``Zf`` is met).
 FULL_REFRESH = 4
+#: A later sample instant is re-linearised when the plan's state or input there is farther
+#: from its linearisation point than (positions [rad], velocities [rad/s], inputs [rad/s²]).
+REFRESH_TOLERANCE = (1e-3, 1e-2, 1.0)
 #: A swing foot lower than this [m] and slower upwards than this [m/s] at the start of a
 #: step rests on the ground: the first input must lift it (its vertical acceleration ≥ 0).
 LIFT_HEIGHT = 1e-4
@@ -401,6 +405,23 @@ class ChemoriController:
         lm = self.linear_model
         return qdd1 - (lm.a * z[:, 0] - z[:, 1:NZ1] @ lm.L0 + v @ lm.L2 + lm.c0)
 
+    @staticmethod
+    def _stale(plan: _StepPlan, k: int, z: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The sample instants ``k+1 …`` whose linearisation point the plan has left.
+
+        ``z`` (n, 10) and ``v`` (n, 4) are the plan's states and inputs there; an instant is
+        stale when one of them is farther from its linearisation point than
+        :data:`REFRESH_TOLERANCE` (positions, velocities, inputs).
+        """
+        inst = plan.instants
+        sl = slice(k + 1, k + 1 + z.shape[0])
+        dz = np.abs(z - inst.z[sl])
+        far = (dz[:, :NZ1].max(axis=1) > REFRESH_TOLERANCE[0]) | (
+            dz[:, NZ1:].max(axis=1) > REFRESH_TOLERANCE[1]
+        )
+        far |= np.abs(v - inst.v[sl]).max(axis=1) > REFRESH_TOLERANCE[2]
+        return k + 1 + np.flatnonzero(far)
+
     def _refresh(
         self, plan: _StepPlan, index: np.ndarray, z: np.ndarray, v: np.ndarray
     ) -> None:
@@ -539,12 +560,14 @@ class ChemoriController:
         base = self.transitions.free(k, z).reshape(-1)
         z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
                   + self.cost.sensitivity[index] @ x_guess).reshape(n, _NX)
-        # the later instants to refresh: the next one and one in turn (all near the end)
+        # the later instants to refresh: the next one, one in turn, and every one whose
+        # linearisation point the plan has left (all near the end)
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
         else:
-            plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling < N else k + 2
-            fresh = np.array([k + 1, plan.rolling])
+            plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling + 1 < N else k + 2
+            stale = self._stale(plan, k, z_pred, np.vstack([V[1:], V[-1:]]))
+            fresh = np.union1d([k + 1, plan.rolling], stale)
         v_lin = V[0].copy()
         # one linearisation for the applied hold's points and the refreshed instants
         C = self.fractions.size
