@@ -9,8 +9,10 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
 
 * **The constraints hold along the whole hold, for the plant.** The hold about to be
   applied is checked at ``GaitParameters.collocation_points`` points (both ends
-  included); the later holds at their ends, with the input on either side of each
-  sample instant. Every row is linearised along the predicted trajectory with the exact
+  included), and so is the next hold (its interior points along the plan: a plan that
+  dipped below a bound inside it would leave the next sample an input jump to undo it);
+  the later holds at their ends, with the input on either side of each sample instant.
+  Every row is linearised along the predicted trajectory with the exact
   derivatives of :class:`~rabbit_pin.pinned.PinnedChain` (no finite differences): the
   applied hold at every sample, around the input planned for it; the later sample
   instants along the plan, the next one, one more in turn and every one the plan has left
@@ -210,11 +212,13 @@ class _StepPlan:
 
 @dataclass(frozen=True, eq=False)
 class _Rows:
-    """Every row the QP at one sample may hold (module docstring), in three sets.
+    """Every row the QP at one sample may hold (module docstring), in four sets.
 
     ``hold``: the applied hold's collocation points, ``Z = hold_z0 + Γ v_k``;
     ``start``/``end``: the sample instants ``Z_{k+j} = free_j + Ψ_j ṽ``, ``j = 1 … n``, with
-    the input of hold ``j`` (start, ``j ≤ n−1``) or of hold ``j−1`` (end, ``j ≥ 2``).
+    the input of hold ``j`` (start, ``j ≤ n−1``) or of hold ``j−1`` (end, ``j ≥ 2``);
+    ``ahead``: the interior collocation points of the next hold ``k+1``,
+    ``Z = ahead_z0 + ahead_S ṽ``, with its input.
     """
 
     hold: RowBlock
@@ -229,9 +233,14 @@ class _Rows:
     of_hold: np.ndarray  # (n,) the segment of each hold k … N−1
     hold_times: np.ndarray  # (C,) step time of the hold's points [s]
     later_times: np.ndarray  # (n,) step time of Z_{k+1} … Z_N [s]
+    ahead: RowBlock  # (A, R) interior points of hold k + 1 (A = 0 in the last hold)
+    ahead_z0: np.ndarray  # (A, 10)
+    ahead_S: np.ndarray  # (A, 10, 4s)
+    ahead_mask: np.ndarray  # (A, R)
+    ahead_times: np.ndarray  # (A,) [s]
 
-    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Row values of the three sets at ``x``: (C, R), (n, R) start, (n, R) end.
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Row values of the four sets at ``x``: (C, R), (n, R) start, (n, R) end, (A, R).
 
         Rows outside a set's mask hold meaningless values (ignored by the masks).
         """
@@ -249,16 +258,23 @@ class _Rows:
         vs = base.copy()
         if n > 1:
             vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])[:, :, 0]
-        return vh, vs, ve
+        ah = self.ahead
+        if not ah.a.shape[0]:
+            return vh, vs, ve, ah.a
+        za = self.ahead_z0 + self.ahead_S @ x
+        va = ah.a + (ah.Gz @ za[:, :, None])[:, :, 0] + ah.Gv @ V[1]
+        return vh, vs, ve, va
 
-    def masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.hold_mask, self.start_mask, self.end_mask
+    def masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return self.hold_mask, self.start_mask, self.end_mask, self.ahead_mask
 
-    def bounds(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        return (self.hold.lo, self.hold.hi), (self.later.lo, self.later.hi)
+    def bounds(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """``(lo, hi)`` of each of the four sets."""
+        later = (self.later.lo, self.later.hi)
+        return (self.hold.lo, self.hold.hi), later, later, (self.ahead.lo, self.ahead.hi)
 
     def linear_forms(
-        self, chosen: tuple[np.ndarray, np.ndarray, np.ndarray], m: int
+        self, chosen: tuple[np.ndarray, ...], m: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The chosen rows as ``value = const + G x``, with their layout index and time.
 
@@ -266,32 +282,37 @@ class _Rows:
         :data:`~rabbit_pin.rows.ROW_NAMES` (q,) and its time in the step [s] (q,).
         """
         blocks, consts, lows, highs, kinds, times = [], [], [], [], [], []
+
+        def add(block: RowBlock, p: np.ndarray, r: np.ndarray, G: np.ndarray, z0: np.ndarray,
+                t: np.ndarray) -> None:  # rows (p, r) of a set whose states are z0 + (·) x
+            blocks.append(G)
+            consts.append(block.a[p, r] + np.einsum("qk,qk->q", block.Gz[p, r], z0))
+            lows.append(block.lo[p, r])
+            highs.append(block.hi[p, r])
+            kinds.append(r)
+            times.append(t)
+
         p, r = np.nonzero(chosen[0])
         if p.size:
             h = self.hold
             G = np.zeros((p.size, m))
             G[:, :_NU] = np.einsum("qk,qku->qu", h.Gz[p, r], self.hold_gamma[p]) + h.Gv[p, r]
-            blocks.append(G)
-            consts.append(h.a[p, r] + np.einsum("qk,qk->q", h.Gz[p, r], self.hold_z0[p]))
-            lows.append(h.lo[p, r])
-            highs.append(h.hi[p, r])
-            kinds.append(r)
-            times.append(self.hold_times[p])
+            add(h, p, r, G, self.hold_z0[p], self.hold_times[p])
         lt = self.later
         for mask, shift in ((chosen[1], 1), (chosen[2], 0)):
             j, r = np.nonzero(mask)  # j: index of state j + 1
             if not j.size:
                 continue
-            gz = lt.Gz[j, r]
-            G = np.einsum("qk,qkn->qn", gz, self.S_v3[j])
+            G = np.einsum("qk,qkn->qn", lt.Gz[j, r], self.S_v3[j])
             cols = _NU * self.of_hold[j + shift][:, None] + np.arange(_NU)
             G[np.arange(j.size)[:, None], cols] += lt.Gv[j, r]
-            blocks.append(G)
-            consts.append(lt.a[j, r] + np.einsum("qk,qk->q", gz, self.free3[j]))
-            lows.append(lt.lo[j, r])
-            highs.append(lt.hi[j, r])
-            kinds.append(r)
-            times.append(self.later_times[j])
+            add(lt, j, r, G, self.free3[j], self.later_times[j])
+        p, r = np.nonzero(chosen[3])
+        if p.size:
+            ah = self.ahead
+            G = np.einsum("qk,qkn->qn", ah.Gz[p, r], self.ahead_S[p])
+            G[:, _NU * self.of_hold[1] + np.arange(_NU)] += ah.Gv[p, r]
+            add(ah, p, r, G, self.ahead_z0[p], self.ahead_times[p])
         if not blocks:
             empty = np.zeros(0)
             return np.zeros((0, m)), empty, empty, empty, np.zeros(0, dtype=int), empty
@@ -299,9 +320,9 @@ class _Rows:
         return (np.vstack(blocks), cat(consts), cat(lows), cat(highs), cat(kinds), cat(times))
 
     def matrix(
-        self, chosen: tuple[np.ndarray, np.ndarray, np.ndarray], m: int
+        self, chosen: tuple[np.ndarray, ...], m: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``G``, ``h_l``, ``h_u`` of the chosen rows of the three sets."""
+        """``G``, ``h_l``, ``h_u`` of the chosen rows of the four sets."""
         G, const, lo, hi, _, _ = self.linear_forms(chosen, m)
         return G, lo - const, hi - const
 
@@ -421,6 +442,27 @@ class ChemoriController:
         )
         far |= np.abs(v - inst.v[sl]).max(axis=1) > REFRESH_TOLERANCE[2]
         return k + 1 + np.flatnonzero(far)
+
+    def _ahead_points(
+        self, k: int, z_pred: np.ndarray, V: np.ndarray, plan: _StepPlan
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The interior collocation points of hold ``k+1`` along the plan: states, inputs, times.
+
+        ``z_pred`` (n, 10) and ``V`` (n, 4) are the plan's states ``Z_{k+1} …`` and inputs
+        ``v_k …``. The next hold is constrained inside as the applied one is, so that the
+        plan does not leave to the next sample a dip below a bound between two instants
+        (a clearance or a friction row), which only a jump of the next input could undo.
+        None in the last hold.
+        """
+        pr = self.prediction
+        A = self.fractions.size - 2 if V.shape[0] >= 2 else 0
+        if A <= 0:
+            return np.zeros((0, _NX)), np.zeros((0, _NU)), np.zeros(0)
+        inner = slice(1, 1 + A)
+        z_in = (pr.hold_phi[inner] @ z_pred[0] + pr.hold_gamma[inner] @ V[1]
+                + pr.hold_drift[inner] + pr.hold_residual[inner] * plan.residual[k + 1])
+        t = (k + 1 + self.fractions[inner]) * self.gait.sample_time
+        return z_in, _repeat(V[1], A), t
 
     def _refresh(
         self, plan: _StepPlan, index: np.ndarray, z: np.ndarray, v: np.ndarray
@@ -573,16 +615,20 @@ class ChemoriController:
         C = self.fractions.size
         z_hold = pr.hold_states(z, v_lin, plan.residual[k])
         t_hold = (k + self.fractions) * g.sample_time
+        z_ahead, v_ahead, t_ahead = self._ahead_points(k, z_pred, V, plan)
+        CA = C + t_ahead.size
         pts, foot_x = self._points(
             self.chains[plan.stance],
-            np.vstack([z_hold, z_pred[fresh - k - 1]]),
-            np.vstack([np.broadcast_to(v_lin, (C, _NU)), V[np.minimum(fresh - k, n - 1)]]),
-            np.concatenate([t_hold, fresh * g.sample_time]),
+            np.vstack([z_hold, z_ahead, z_pred[fresh - k - 1]]),
+            np.vstack([np.broadcast_to(v_lin, (C, _NU)), v_ahead,
+                       V[np.minimum(fresh - k, n - 1)]]),
+            np.concatenate([t_hold, t_ahead, fresh * g.sample_time]),
         )
         block = self.rows[plan.stance].block(pts)
-        self._store(plan, fresh, _part(block, slice(C, None)), _take(pts, slice(C, None)),
-                    foot_x[C:])
+        self._store(plan, fresh, _part(block, slice(CA, None)), _take(pts, slice(CA, None)),
+                    foot_x[CA:])
         hold_pts, hold_block = _take(pts, slice(0, C)), _part(block, slice(0, C))
+        ahead = _part(block, slice(C, CA))
         best: tuple[float, np.ndarray] | None = None
         radius: np.ndarray | None = None
         for attempt in range(MAX_PASSES):
@@ -592,7 +638,7 @@ class ChemoriController:
                 hold_pts, _ = self._points(self.chains[plan.stance], z_hold,
                                            _repeat(v_lin, C), t_hold)
                 hold_block = self.rows[plan.stance].block(hold_pts)
-            rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan)
+            rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan, ahead)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
             trust = None if radius is None else (v_lin - radius, v_lin + radius)
             solved = self._solve_rows(k, index, c, rows, x_guess, plan, trust, soften)
@@ -641,7 +687,10 @@ class ChemoriController:
         hold_pts, _ = self._points(self.chains[plan.stance], z_hold, _repeat(v0, C),
                                    (k + self.fractions) * g.sample_time)
         hold_block = self.rows[plan.stance].block(hold_pts)
-        return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan)
+        z_ahead, v_ahead, t_ahead = self._ahead_points(k, z_pred.reshape(n, _NX), V, plan)
+        ahead_pts, _ = self._points(self.chains[plan.stance], z_ahead, v_ahead, t_ahead)
+        ahead = self.rows[plan.stance].block(ahead_pts)
+        return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan, ahead)
 
     def row_linearisation(
         self, k: int, z: np.ndarray, plan: _StepPlan
@@ -710,8 +759,13 @@ class ChemoriController:
         hold_pts: PointData,
         hold: RowBlock,
         plan: _StepPlan,
+        ahead: RowBlock,
     ) -> _Rows:
-        """The row sets at sample ``k``, the applied hold linearised at ``v_lin``."""
+        """The row sets at sample ``k``, the applied hold linearised at ``v_lin``.
+
+        ``ahead``: the rows at the interior collocation points of hold ``k+1``
+        (:meth:`_ahead_points`), linearised along the plan.
+        """
         g, N, n = self.gait, self.N, self.N - k
         pr = self.prediction
         C = self.fractions.size
@@ -742,13 +796,24 @@ class ChemoriController:
         hold_mask, start_mask, end_mask = self._masks(n)
         hold_mask = hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
         finite = np.isfinite(later.lo) | np.isfinite(later.hi)
+        S_v3 = self.cost.sensitivity[index].reshape(n, _NX, -1)
+        of_hold = self.cost.segments[index].of_hold
+        A = ahead.a.shape[0]
+        inner = slice(1, 1 + A)  # the interior collocation points of a hold
+        ahead_z0 = (pr.hold_phi[inner] @ free3[0] + pr.hold_drift[inner]
+                    + pr.hold_residual[inner] * (plan.residual[k + 1] if A else 0.0))
+        ahead_S = pr.hold_phi[inner] @ S_v3[0]
+        if A:
+            ahead_S[:, :, _NU * of_hold[1] + np.arange(_NU)] += pr.hold_gamma[inner]
         return _Rows(
             hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
             later=later, start_mask=start_mask & finite, end_mask=end_mask & finite,
-            free3=free3, S_v3=self.cost.sensitivity[index].reshape(n, _NX, -1),
-            of_hold=self.cost.segments[index].of_hold,
-            hold_times=(k + self.fractions) * g.sample_time,
-            later_times=np.arange(k + 1, N + 1) * g.sample_time,
+            free3=free3, S_v3=S_v3, of_hold=of_hold,
+            hold_times=np.minimum((k + self.fractions) * g.sample_time, g.step_time),
+            later_times=np.minimum(np.arange(k + 1, N + 1) * g.sample_time, g.step_time),
+            ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S,
+            ahead_mask=np.isfinite(ahead.lo) | np.isfinite(ahead.hi),
+            ahead_times=(k + 1 + self.fractions[inner]) * g.sample_time,
         )
 
     def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -789,7 +854,7 @@ class ChemoriController:
         plan: _StepPlan,
         trust: tuple[np.ndarray, np.ndarray] | None = None,
         soften: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...]] | None:
         """Solve with the rows that can bind, adding any the solution breaks.
 
         ``trust``: bounds ``(lo, hi)`` on ``v_k`` (a trust region), or ``None``;
@@ -798,8 +863,7 @@ class ChemoriController:
         """
         m = rows.S_v3.shape[2]
         masks = rows.masks()
-        (hlo, hhi), (llo, lhi) = rows.bounds()
-        bounds = ((hlo, hhi), (llo, lhi), (llo, lhi))
+        bounds = rows.bounds()
         values = rows.values(x_guess)
         chosen = tuple(
             mk & (np.minimum(val - lo, hi - val) < SCREEN_MARGIN)
