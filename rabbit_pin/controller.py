@@ -665,11 +665,13 @@ class ChemoriController:
         row[0, :_NU] = plan.lift[1:] / self.biped.gravity
         return row, -float(plan.lift[0]) / self.biped.gravity
 
-    def _rows_along(self, k: int, z: np.ndarray, x: np.ndarray, plan: _StepPlan) -> _Rows:
+    def _rows_along(self, k: int, z: np.ndarray, x: np.ndarray, plan: _StepPlan,
+                    ahead: bool = True) -> _Rows:
         """The rows of sample ``k`` with every instant re-linearised along the plan ``x``.
 
         ``x`` holds the segment inputs of sample ``k`` (its :class:`~rabbit_pin.horizon.
         Segments`); the plan's instants and torso residuals are left along ``x``.
+        ``ahead=False``: without the next hold's interior points (an empty ``ahead`` set).
         """
         N, pr, g = self.N, self.prediction, self.gait
         n = N - k
@@ -687,26 +689,31 @@ class ChemoriController:
         hold_pts, _ = self._points(self.chains[plan.stance], z_hold, _repeat(v0, C),
                                    (k + self.fractions) * g.sample_time)
         hold_block = self.rows[plan.stance].block(hold_pts)
-        z_ahead, v_ahead, t_ahead = self._ahead_points(k, z_pred.reshape(n, _NX), V, plan)
+        # without the next hold, _ahead_points gives none
+        z_ahead, v_ahead, t_ahead = self._ahead_points(k, z_pred.reshape(n, _NX),
+                                                       V if ahead else V[:1], plan)
         ahead_pts, _ = self._points(self.chains[plan.stance], z_ahead, v_ahead, t_ahead)
-        ahead = self.rows[plan.stance].block(ahead_pts)
-        return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan, ahead)
+        return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan,
+                          self.rows[plan.stance].block(ahead_pts))
 
     def row_linearisation(
         self, k: int, z: np.ndarray, plan: _StepPlan
     ) -> Callable[[np.ndarray], Linearised]:
         """``x ↦`` the rows of sample ``k`` and the ten terminal conditions, exact at ``x``.
 
-        For :mod:`rabbit_pin.slp`: no peak forms; every row of every point set
-        (:meth:`_rows_along`), the swing-foot lift row at a standing start (layout index
-        :data:`LIFT_ROW`), and ``Z_N(x) = Zf`` with the prediction's torso residuals of the
-        first linearisation, so that the conditions are linear in ``x`` (the QP that
-        follows corrects them as every sample does).
+        For :mod:`rabbit_pin.slp`: no peak forms; the rows of the applied hold's collocation
+        points and of the later sample instants (:meth:`_rows_along`; not the next hold's
+        interior points, which would single hold ``k+1`` out among the later holds of an
+        open-loop plan: the class :mod:`rabbit_pin.effort` minimises over), the swing-foot
+        lift row at a standing start (layout index :data:`LIFT_ROW`), and ``Z_N(x) = Zf``
+        with the prediction's torso residuals of the first linearisation, so that the
+        conditions are linear in ``x`` (the QP that follows corrects them as every sample
+        does).
         """
         terminal: list[np.ndarray] = []
 
         def linearise(x: np.ndarray) -> Linearised:
-            rows = self._rows_along(k, z, x, plan)
+            rows = self._rows_along(k, z, x, plan, ahead=False)
             if not terminal:
                 terminal.append(self.final_state.z - rows.free3[-1])
             G, const, lo, hi, kind, time = rows.linear_forms(rows.masks(), x.size)
