@@ -111,7 +111,7 @@ def test_eigenvalues_do_not_depend_on_the_difference_step(analysis):
 
 def test_newton_converges_from_a_step_of_the_transient(biped, gait_walk, analysis):
     gait = GaitParameters()
-    early = gait_walk.result.steps[1]
+    early = gait_walk.result.steps[0]  # the walk's first impact: 5e-5 from the cycle
     z0, stance = early.z_post_impact, 1 - early.stance_leg
     step_map = StepMap(biped, gait, simulation_options(gait), stance=stance)
     z, out, residuals = find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)

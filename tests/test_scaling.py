@@ -135,10 +135,11 @@ def test_info_and_the_summary_say_what_was_derived(capsys, tmp_path) -> None:
     assert source["base"] == "derived" and source["given"] == ["speed"]
     assert "step_time" in source["derived"] and "speed" not in source["derived"]
     assert source["leg_length"] == pytest.approx(0.4)
-    # the paper's literal gait on Bolt's 0.4 m legs (it slips with the current controller;
-    # exit status 1 is a failed walk, its summary is written all the same)
-    assert main(["walk", "--robot", "bolt", "--steps", "1", "--gait", "paper", "--json",
-                 str(js)]) in (0, 1)
+    # the paper's literal gait on Bolt's 0.4 m legs, walked without the reach check (which
+    # refuses it: its step is 0.40 of Bolt's leg); exit status 1 would be a failed walk,
+    # whose summary is written all the same
+    assert main(["walk", "--robot", "bolt", "--steps", "1", "--gait", "paper",
+                 "--no-reach-check", "--json", str(js)]) in (0, 1)
     summary = json.loads(js.read_text())
     assert summary["gait"]["speed"] == 0.132 and summary["gait"]["source"]["base"] == "paper"
     assert "the paper's values" in capsys.readouterr().out

@@ -80,17 +80,21 @@ def test_other_gaits_walk(biped, speed, step_time):
     assert w.summary["steps"][-1]["cycle_error"] < 1e-6
 
 
-def test_literal_paper_reading_fails_as_it_should(biped):
-    """Post-impact speed forced to the mean speed (the literal (43)): not a walk. From rest
-    it completes the first step and fails in the second (measured: an impact impulse
-    outside the friction cone, |λt|/λn = 7.5, t = 2.42 s)."""
-    w = walk(biped, GaitParameters(post_impact_speed=0.132), steps=4)
-    assert w.summary["status"] != "ok"
-    assert w.summary["failure"]["kind"] in {
-        "fall", "scuff", "stance-lift-off", "slip", "torque-limit", "infeasible-impact"
-    }
-    assert len(w.summary["steps"]) < 4
-    assert w.summary["failure"]["step"] <= 1, w.summary["failure"]
+def test_literal_paper_reading_walks_only_at_the_robot_s_limits(biped, default_walk):
+    """Post-impact speed forced to the mean speed (the literal (43)). Since the later
+    instants are re-linearised along the plan it walks (it used to fail at the second
+    impact, |λt|/λn = 7.5 at t = 2.42 s), but only at the robot's limits: in every step
+    more than 90 % of the torque limit (measured 138-140 N·m, six times the derived gait's
+    22 N·m) and the friction ratio at its bound αμ0 (0.4802, against 0.15)."""
+    gait = GaitParameters(post_impact_speed=0.132)
+    w = walk(biped, gait, steps=4)
+    steps = w.summary["steps"]
+    assert len(steps) == 4
+    derived = max(st["max_abs_torque"] for st in default_walk.summary["steps"])
+    for st in steps:
+        assert st["max_abs_torque"] > 0.9 * float(biped.effort_limits.min()), st
+        assert st["max_abs_torque"] > 5.0 * derived, st
+        assert st["max_friction_ratio"] > gait.alpha * gait.mu0 - 1e-3, st
 
 
 def test_other_biped_walks_without_code_changes(any_biped):
