@@ -23,6 +23,7 @@ from rabbit_pin.scaling import DerivedGait, derive_gait
 from rabbit_pin.scenario import standing_start
 from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
 from rabbit_pin.sim.result import MAX_RECORD_SAMPLES
+from rabbit_pin.symmetry import leg_symmetry
 from rabbit_pin.validation import require_biped, require_gait, require_instance, require_int
 
 #: Number of final steps over which the mean speed is measured.
@@ -218,22 +219,31 @@ def summarize(
     ``gait.source`` says how the gait was made: the fields derived from the robot's size
     and those given (``source``, a :class:`~rabbit_pin.scaling.DerivedGait`), or
     ``{"derived": [], "given": "all"}`` for a gait passed as ``GaitParameters``.
+
+    A step's ``cycle_error`` is the norm of the change of its post-impact state over the
+    gait's period: one step when the legs are the same in the sagittal plane, two when they
+    differ (:func:`rabbit_pin.symmetry.leg_symmetry`; ``cycle`` says which, and why);
+    ``step_error`` is always the change since the step before.
     """
     dyn = controller.dyn
+    symmetry = leg_symmetry(biped)
+    period = symmetry.period
     steps = []
-    prev: np.ndarray | None = None
+    posts: list[np.ndarray] = []
     for s in result.steps:
         if not s.ended_by_impact:
             continue
         assert s.z_post_impact is not None and s.v_post is not None and s.q_pre is not None
-        err: float | None = None if prev is None else float(np.linalg.norm(s.z_post_impact - prev))
-        prev = s.z_post_impact
+        posts.append(s.z_post_impact)
+        change = [None if len(posts) <= p else float(np.linalg.norm(posts[-1] - posts[-1 - p]))
+                  for p in (period, 1)]
         hip_v = dyn.hip_jacobian(s.q_pre) @ s.v_post
         steps.append(
             {
                 "index": s.index,
                 "duration": s.duration,
-                "cycle_error": err,
+                "cycle_error": change[0],
+                "step_error": change[1],
                 "max_abs_torque": _num(s.max_abs_torque),
                 "min_normal_force": _num(s.min_normal_force),
                 "max_friction_ratio": _num(s.max_friction_ratio),
@@ -298,6 +308,12 @@ def summarize(
             "torque_saturations": stats.saturations,
             "coast_samples": stats.coasts,
         },
+        "cycle": {
+            "period": period,
+            "leg_asymmetry": symmetry.asymmetry,
+            "largest_leg_difference": symmetry.largest,
+            "tolerance": symmetry.tolerance,
+        },
         "steps": steps,
         "mean_speed": mean_speed,
         "simulated_time": float(result.time[-1]) if result.time.size else 0.0,
@@ -318,6 +334,16 @@ def _reach_lines(reach: dict[str, Any] | None) -> list[str]:
 
     return [f"within reach: least peaks found over the controller's inputs, first step "
             f"{one(reach['first_step'])}; a cycle step {one(reach['cycle_step'])}"]
+
+
+def _cycle_lines(cycle: dict[str, Any] | None) -> list[str]:
+    """What the cycle error is measured over, when it is not one step."""
+    if not cycle or cycle["period"] == 1:
+        return []
+    return [f"cycle err over {cycle['period']} steps: the legs differ in the sagittal plane "
+            f"(relative {cycle['leg_asymmetry']:.2g} > {cycle['tolerance']:.0e}; "
+            f"{cycle['largest_leg_difference']}), so the gait repeats every "
+            f"{cycle['period']} steps"]
 
 
 def format_table(summary: dict[str, Any]) -> str:
@@ -343,6 +369,7 @@ def format_table(summary: dict[str, Any]) -> str:
         f"sample time {gait['sample_time']:.4f} s, v_p {gait['impact_velocity']:.4f} m/s, "
         f"torso rate {math.degrees(gait['initial_torso_rate']):.2f} deg/s",
         *_reach_lines(summary.get("reach")),
+        *_cycle_lines(summary.get("cycle")),
         f"{'step':>4} {'duration':>9} {'cycle err':>10} {'max|u|':>8} {'min λn':>8} "
         f"{'max|λt|/λn':>10} {'min clear':>10}",
         f"{'':>4} {'[s]':>9} {'[-]':>10} {'[N m]':>8} {'[N]':>8} {'[-]':>10} {'[m]':>10}",

@@ -8,9 +8,10 @@ import pytest
 
 from rabbit_pin.app.cli import main
 
-KEYS = {"status", "failure", "robot", "gait", "steps", "mean_speed", "simulated_time",
-        "wall_time"}
-STEP_KEYS = {"index", "duration", "cycle_error", "max_abs_torque", "min_normal_force",
+KEYS = {"status", "failure", "robot", "gait", "cycle", "steps", "mean_speed",
+        "simulated_time", "wall_time"}
+STEP_KEYS = {"index", "duration", "cycle_error", "step_error", "max_abs_torque",
+             "min_normal_force",
              "max_friction_ratio", "min_swing_clearance", "hip_velocity_after_impact",
              "torso_rate_after_impact"}
 
@@ -30,6 +31,8 @@ def test_walk_writes_json_plots_record_and_html(tmp_path, capsys):
             "post_impact_speed"} <= summary["gait"].keys()
     assert len(summary["steps"]) == 2 and STEP_KEYS <= summary["steps"][0].keys()
     assert summary["steps"][0]["cycle_error"] is None
+    assert summary["cycle"]["period"] == 1  # RABBIT's legs are copies
+    assert summary["steps"][1]["cycle_error"] == summary["steps"][1]["step_error"]
     assert len(list((tmp_path / "plots").glob("fig*.png"))) == 5
     assert html.stat().st_size > 1000
     html2 = tmp_path / "again.html"

@@ -7,8 +7,8 @@ states it, one test per part, so that an expected failure marks only the part th
 
 * no failure of any kind in 10 steps (no fall, scuff, slip, lift-off, infeasible impact,
   torque limit, clipped torque, non-finite state or time-out);
-* the cycle error (norm of the change of the post-impact state between consecutive
-  steps) below 1e-6 from step 5 on;
+* the cycle error (norm of the change of the post-impact state over the gait's period:
+  one step, two for Bolt, whose legs differ) below 1e-6 from step 5 on;
 * the mean speed within 2 % of the derived speed.
 """
 
@@ -29,20 +29,6 @@ from rabbit_pin.scaling import derive_gait
 pytestmark = pytest.mark.slow
 
 ROBOTS = ("bolt", "heron", "rabbit_x0.5", "rabbit_x1.5")
-
-BOLT_CYCLE = pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "measured on the current controller: Bolt walks its 10 steps (no failure, mean "
-        "speed 0.0928 m/s, -0.6 % of the derived 0.0933 m/s) but its cycle error stalls at "
-        "1.11e-4 from step 4 on. Bolt's two legs are not mirror-identical in the sagittal "
-        "plane (upper-leg COM x = +1.377e-5 m on FL, -1.377e-5 m on FR in bolt.urdf), so "
-        "its gait repeats every two steps: the stride error (step k against k-2) falls to "
-        "4.9e-9 by step 9. With the legs made identical the step error falls by 0.128 a "
-        "step, 2.2e-6 at step 5 (RABBIT's falls by 0.01). See docs/robots.md"
-    ),
-)
-
 
 def _cli_walk(name: str, folder: Path) -> dict[str, Any]:
     js = folder / f"{name}.json"
@@ -86,13 +72,30 @@ def test_walks_ten_steps_with_no_failure(walks, robot_folder, name) -> None:
         assert (robot_folder / "bolt.html").stat().st_size > 10_000  # meshes found
 
 
-@pytest.mark.parametrize(
-    "name", [pytest.param(n, marks=BOLT_CYCLE) if n == "bolt" else n for n in ROBOTS]
-)
+@pytest.mark.parametrize("name", ROBOTS)
 def test_cycle_error_is_below_1e_6_by_step_5(walks, name) -> None:
     errors = [st["cycle_error"] for st in walks[name]["steps"]]
-    assert len(errors) == 10 and errors[0] is None
+    period = walks[name]["cycle"]["period"]
+    assert len(errors) == 10 and errors[:period] == [None] * period
     assert max(errors[5:]) < 1e-6, errors
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_cycle_error_is_taken_over_the_gait_s_period(walks, name) -> None:
+    """Bolt's upper legs differ (COM x = ±1.377e-5 m): its gait repeats every two steps, the
+    change over one step stalls at about 1.6 x its asymmetry 6.9e-5, and the summary says
+    so; the other robots' legs are copies and their cycle is one step."""
+    s = walks[name]
+    steps = s["steps"]
+    if name == "bolt":
+        assert s["cycle"]["period"] == 2
+        assert s["cycle"]["leg_asymmetry"] == pytest.approx(6.885e-5, rel=1e-6)
+        assert "femur centre of mass x" in s["cycle"]["largest_leg_difference"]
+        stalled = [st["step_error"] for st in steps[5:]]
+        assert min(stalled) > 1.0 * s["cycle"]["leg_asymmetry"], stalled
+    else:
+        assert s["cycle"]["period"] == 1 and s["cycle"]["leg_asymmetry"] == 0.0
+        assert all(st["step_error"] == st["cycle_error"] for st in steps)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
