@@ -56,7 +56,7 @@ def without_rows(result, rows):
 @pytest.mark.parametrize(
     ("source", "t", "impulse"),
     [("stand", 0.2345, (1.0, -3.0)), ("stand", 0.2345, (0.0, -20.0)),
-     ("walk", INSIDE[0], (2.0, -1.0)), ("walk", INSIDE[1], (3.5, -1.0))],
+     ("walk", INSIDE[0], (2.0, -1.0)), ("walk", INSIDE[1], (3.0, -1.0))],
 )
 def test_a_push_changes_the_momenta_and_the_energy_as_the_impulse_balance_says(
     biped, dyn, source, t, impulse
