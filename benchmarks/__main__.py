@@ -13,7 +13,9 @@ run. It prints a table and writes JSON (``--json``, default ``benchmarks/results
 
 * **walk**: the default 10-step walk through ``rabbit_pin.app.walk`` (in a fresh
   subprocess per repeat, after a 1-step warm-up) and through the ``rabbit-pin walk``
-  command (wall time of the process, cold start included): real-time factors; the
+  command (wall time of the process, cold start included; as a user runs it, with the
+  check before walking that the gait is in reach, and with ``--no-reach-check``, the
+  walk alone): real-time factors; the
   simulator's share (``simulate``'s time minus the controller's ``update`` and
   ``torque``); evaluations of the right-hand side and torque law per simulated second;
   the integrator's restarts; ``update`` median and p99 and the torque law per call (the
@@ -66,6 +68,9 @@ WALK_FIGURES = (
     ("walk_wall", "walk via rabbit_pin.app.walk: wall time", "s", 1.0),
     ("cli_real_time_factor", "`rabbit-pin walk` command: real-time factor", "×", 1.0),
     ("cli_wall", "`rabbit-pin walk` command: wall time", "s", 1.0),
+    ("cli_walk_real_time_factor", "`rabbit-pin walk --no-reach-check`: real-time factor",
+     "×", 1.0),
+    ("cli_walk_wall", "`rabbit-pin walk --no-reach-check`: wall time", "s", 1.0),
     ("simulator_share", "simulator's share (walk minus update and torque)", "s", 1.0),
     ("rhs_us", "right-hand side, one evaluation (no torque law)", "µs", 1.0),
     ("forward_dynamics_us", "bare pinocchio.forwardDynamics (floor)", "µs", 1.0),
@@ -114,17 +119,18 @@ def run_probe(python: str, cfg: Config, cwd: Path) -> dict[str, Any]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def run_cli(cli: list[str], cfg: Config, cwd: Path) -> dict[str, Any]:
-    """Wall time of ``rabbit-pin walk --steps N`` as a process, and its simulated time."""
+def run_cli(cli: list[str], cfg: Config, cwd: Path, *extra: str,
+            prefix: str = "cli") -> dict[str, Any]:
+    """Wall time of ``rabbit-pin walk --steps N [extra]`` as a process, and its simulated time."""
     summary = cwd / "cli-walk.json"
-    cmd = [*cli, "walk", "--steps", str(cfg.steps), "--json", str(summary)]
+    cmd = [*cli, "walk", "--steps", str(cfg.steps), "--json", str(summary), *extra]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
     simulated = float(json.loads(summary.read_text())["simulated_time"])
-    return {"cli_wall": wall, "cli_real_time_factor": simulated / wall}
+    return {f"{prefix}_wall": wall, f"{prefix}_real_time_factor": simulated / wall}
 
 
 def current_cli() -> list[str]:
@@ -180,6 +186,8 @@ def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> d
             print(f"repeat {r + 1}/{cfg.repeats}: walk (current)", flush=True)
             row = run_probe(sys.executable, cfg, cwd)
             row.update(run_cli(current_cli(), cfg, cwd))
+            # the walk alone: without the check, before walking, that the gait is in reach
+            row.update(run_cli(current_cli(), cfg, cwd, "--no-reach-check", prefix="cli_walk"))
             runs["current"].append(row)
             if baseline is not None:
                 python, cli, _ = baseline

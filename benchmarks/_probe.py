@@ -69,7 +69,11 @@ def measure_walk(steps: int) -> dict[str, Any]:
     def init(self: Any, *args: Any, **kwargs: Any) -> None:
         original_init(self, *args, **kwargs)
         self.update = _timed(times["update"], self.update)
-        self.torque = _timed(times["torque"], self.torque)
+        # the simulator calls torque_z (the law on Z) when a controller has it, else torque
+        if hasattr(self, "torque_z"):
+            self.torque_z = _timed(times["torque"], self.torque_z)
+        else:
+            self.torque = _timed(times["torque"], self.torque)
         # the whole QP (54) solve (PIQP and the exact step), and PIQP's own calls; a
         # baseline without _solve_problem called the workspace's solve for the QP itself
         if hasattr(self, "_solve_problem"):

@@ -89,7 +89,6 @@ class PeakEffort:
         gait
             The gait whose bounds apply (``μ0``, ``α`` and the torque margin).
         """
-        usable = 1.0 - gait.torque_margin
         torque = (f"the least peak torque found over the controller's inputs is "
                   f"{100 * self.torque_fraction:.1f}% of the effort limit "
                   f"(at t = {self.torque_time:.3f} s)")
@@ -104,9 +103,14 @@ class PeakEffort:
             return "; ".join(parts)
         if self.torque_unmet and self.friction_unmet:
             return f"no input found meets {self.torque_unmet}"
-        if self.torque_unmet:  # friction within reach, but not within the controller's bound
-            return f"{friction} > alpha*mu0 = {gait.alpha * gait.mu0:g}"
-        if self.friction_unmet:
+        # one search met every row it holds: the other failed only through the rows the
+        # first one bounds (the friction rows at αμ0, or the torques less their margin)
+        am = gait.alpha * gait.mu0
+        if self.torque_unmet and np.isfinite(self.friction_ratio) and self.friction_ratio > am:
+            return f"{friction} > alpha*mu0 = {am:g}"
+        usable = 1.0 - gait.torque_margin
+        if (self.friction_unmet and np.isfinite(self.torque_fraction)
+                and self.torque_fraction > usable):
             return f"{torque}, more than the {100 * usable:.0f}% the controller may use"
         return ""
 

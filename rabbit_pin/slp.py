@@ -32,8 +32,10 @@ import scipy.sparse
 
 #: Exact-penalty weight of a violated row or condition (rows are scaled to order one) [-].
 PENALTY = 100.0
-#: A row or condition counts as met within this violation (scaled units) [-].
-FEASIBILITY = 1e-6
+#: A row or condition counts as met within this violation, in the rows' scaled units
+#: (``m g`` for forces: 1e-4 is 0.03 N for RABBIT; the controller's friction guarantee is
+#: ``|λt|/λn ≤ αμ0 + 1e-3``, ten times wider at the smallest normal force) [-].
+FEASIBILITY = 1e-4
 #: Accept a step when the merit falls by this fraction of the LP's prediction [-].
 _ACCEPT = 0.1
 #: Converged, by default, when the LP predicts less than this decrease of the merit
