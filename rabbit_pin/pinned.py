@@ -45,8 +45,10 @@ Derivatives
 :meth:`PinnedChain.linearize` returns the exact Jacobians of ``y = (q̈1, λn, λt, u)`` with
 respect to ``Z`` and ``v``: the implicit function theorem on the torso row, with
 ``computeRNEADerivatives`` for ``∂τ`` and ``computeCentroidalDynamicsDerivatives`` for
-``∂λ``. No finite differences. ``tests/test_pinned.py`` checks them against central
-differences and the whole chain against the floating-base KKT solve of
+``∂λ``. No finite differences. :meth:`PinnedChain.linearize_points`, the controller's
+batch, gets both from one ``computeRNEADerivatives`` of the chain mounted on two held
+sliders (world z and x), whose forces are ``λ``. ``tests/test_pinned.py`` checks them
+against central differences and the whole chain against the floating-base KKT solve of
 :meth:`rabbit_pin.dynamics.BipedDynamics.pinned_inverse_dynamics`.
 """
 
@@ -181,13 +183,41 @@ class PinnedChain:
         assert np.array_equal(self._T0, np.eye(NZ1)[0])  # linearize_points relies on it
         self._T1 = self._T[:, 1:].copy()
         self._TT = np.kron(np.eye(2), self._T)  # (θ, θ̇) = TT Z
-        # y from the rows (τ (5), λn, λt) of linearize_points: u = T1ᵀ τ; q̈1 set apart
-        W = np.zeros((N_OUTPUTS, 7))
-        W[LAM_N, 5] = W[LAM_T, 6] = 1.0
-        W[TORQUES, :5] = self._T1.T
-        self._W = W
+        self._build_reaction_model()
         self._a = np.zeros(NZ1)
         self._y = np.zeros(N_OUTPUTS)
+
+    def _build_reaction_model(self) -> None:
+        """The chain on two massless sliders (world z, then x): their forces are ``λ``.
+
+        With the sliders held (zero position, velocity and acceleration) the chain moves
+        as :attr:`model` does, and RNEA's forces on the sliders are the force of the ground
+        on the stance foot, ``(λn, λt)``, gravity included. One
+        ``computeRNEADerivatives`` of this model (``nq = 7``) then gives the derivatives of
+        ``τ`` and of ``λ`` together (:meth:`linearize_points`), in place of RNEA's and the
+        centroidal dynamics' derivatives of :attr:`model`.
+        """
+        chain = self.model
+        model = pin.Model()
+        model.name = f"{chain.name}-on-sliders"
+        model.gravity = chain.gravity
+        slider_z = model.addJoint(0, pin.JointModelPZ(), pin.SE3.Identity(), "ground_z")
+        slider_x = model.addJoint(slider_z, pin.JointModelPX(), pin.SE3.Identity(), "ground_x")
+        offset = slider_x  # joint j of the chain is joint j + offset here
+        for j in range(1, chain.njoints):
+            parent = slider_x if chain.parents[j] == 0 else chain.parents[j] + offset
+            jid = model.addJoint(parent, chain.joints[j], chain.jointPlacements[j], chain.names[j])
+            model.appendBodyToJoint(jid, chain.inertias[j], pin.SE3.Identity())
+        foot = chain.frames[self.swing_foot_frame]
+        self._r_foot = model.addFrame(pin.Frame("swing_foot", foot.parentJoint + offset, 0,
+                                                foot.placement, pin.FrameType.OP_FRAME))
+        self._r_model, self._r_data = model, model.createData()
+        self._r_offset = offset
+        # y from the reaction model's rows (λn, λt, τ (5)): u = T1ᵀ τ; q̈1 set apart
+        W = np.zeros((N_OUTPUTS, offset + NZ1))
+        W[LAM_N, 0] = W[LAM_T, 1] = 1.0
+        W[TORQUES, offset:] = self._T1.T
+        self._Wr = W
 
     # --- the input–output linearisation --------------------------------------------------
     def _solve(self, z: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -282,52 +312,53 @@ class PinnedChain:
         height_z1 : numpy.ndarray
             Gradient of the swing-foot height in ``Z1`` (P, 5).
         """
-        model, data = self.model, self.data
+        model, data, R = self._r_model, self._r_data, self._r_offset
         T, T1 = self._T, self._T1
         P = z.shape[0]
-        theta = z[:, :NZ1] @ T.T
-        theta_dot = z[:, NZ1:] @ T.T
-        acc = v @ T1.T  # θ̈ without the torso's share; T[:, 0] = e_0 adds q̈1 to acc[:, 0]
-        # per point, the 5 rows of τ and the 2 of (λn, λt) = ḣ's world (z, x): their
-        # derivatives in θ, θ̇ (K, Kd) and θ̈ (A: M and ∂ḣ/∂θ̈), and their values
-        K = np.empty((P, 7, 2 * NZ1))
-        A = np.empty((P, 7, NZ1))
-        f = np.empty((P, 7))
+        n = R + NZ1
+        # the sliders held at rest: (q, q̇, q̈) = (0, θ; 0, θ̇; 0, θ̈), θ̈ without the torso's
+        # share (T[:, 0] = e_0 adds q̈1 to the first joint of the chain)
+        q = np.zeros((P, n))
+        q[:, R:] = z[:, :NZ1] @ T.T
+        qd = np.zeros((P, n))
+        qd[:, R:] = z[:, NZ1:] @ T.T
+        qdd = np.zeros((P, n))
+        qdd[:, R:] = v @ T1.T
+        # per point: ∂(λn, λt, τ)/∂(q, q̇) and the mass matrix ∂/∂q̈, and their values
+        Kq = np.empty((P, n, n))
+        Kv = np.empty((P, n, n))
+        M = np.empty((P, n, n))
+        f = np.empty((P, n))
         qdd1 = np.empty(P)
         foot = np.empty((P, 3))
-        foot_jz = np.empty((P, NZ1))
-        fid = self.swing_foot_frame
-        rnea, crba = pin.rnea, pin.crba
-        rnea_d, cent_d = pin.computeRNEADerivatives, pin.computeCentroidalDynamicsDerivatives
+        foot_jz = np.empty((P, n))
+        fid = self._r_foot
+        rnea, crba, rnea_d = pin.rnea, pin.crba, pin.computeRNEADerivatives
         jac, place = pin.computeFrameJacobian, pin.updateFramePlacement
-        for i, (th, thd, a) in enumerate(zip(theta, theta_dot, acc, strict=True)):
-            q1 = -rnea(model, data, th, thd, a)[0] / crba(model, data, th)[0, 0]
+        for i in range(P):
+            qi, qdi, ai = q[i], qd[i], qdd[i]
+            q1 = -rnea(model, data, qi, qdi, ai)[R] / crba(model, data, qi)[R, R]
             qdd1[i] = q1
-            a[0] += q1
-            Ki, Ai = K[i], A[i]
-            Ki[:5, :5], Ki[:5, 5:], Ai[:5] = rnea_d(model, data, th, thd, a)
-            f[i, :5] = data.tau
-            _, hq, hv, ha = cent_d(model, data, th, thd, a)
-            Ki[5:, :5], Ki[5:, 5:], Ai[5:] = hq[2::-2], hv[2::-2], ha[2::-2]  # rows z, x
-            f[i, 5:] = data.dhg.linear[2::-2]
-            foot_jz[i] = jac(model, data, th, fid, _LWA)[2]
+            ai[R] += q1
+            Kq[i], Kv[i], M[i] = rnea_d(model, data, qi, qdi, ai)
+            f[i] = data.tau
+            foot_jz[i] = jac(model, data, qi, fid, _LWA)[2]
             foot[i] = place(model, data, fid).translation
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
-        Kz = K @ self._TT  # (P, 7, 10)
-        Kv = A @ T1  # (P, 7, 4)
-        A0 = A[:, :, 0]  # (P, 7): ∂/∂q̈1
-        den = A0[:, 0]
-        qz = -Kz[:, 0] / den[:, None]
-        qv = -Kv[:, 0] / den[:, None]
-        W = self._W
+        Kz = np.concatenate([Kq[:, :, R:], Kv[:, :, R:]], axis=2) @ self._TT  # (P, 7, 10)
+        Kvv = M[:, :, R:] @ T1  # (P, 7, 4)
+        A0 = M[:, :, R]  # (P, 7): ∂/∂q̈1
+        den = A0[:, R]
+        qz = -Kz[:, R] / den[:, None]
+        qv = -Kvv[:, R] / den[:, None]
+        W = self._Wr
         y_z = W @ (Kz + A0[:, :, None] * qz[:, None, :])
-        y_v = W @ (Kv + A0[:, :, None] * qv[:, None, :])
+        y_v = W @ (Kvv + A0[:, :, None] * qv[:, None, :])
         y_z[:, QDD1], y_v[:, QDD1] = qz, qv
         y = f @ W.T
         y[:, QDD1] = qdd1
-        y[:, LAM_N] += self.mass * self.gravity
-        return y, y_z, y_v, foot[:, 0:3:2], foot_jz @ T
+        return y, y_z, y_v, foot[:, 0:3:2], foot_jz[:, R:] @ T
 
     # --- kinematics ----------------------------------------------------------------------
     def swing_foot(self, z1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

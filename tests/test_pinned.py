@@ -91,8 +91,10 @@ def test_outputs_are_exactly_affine_in_v(biped):
 
 
 @pytest.mark.parametrize("stance", STANCES)
-def test_batched_linearisation_equals_the_single_one(biped, stance):
-    chain = PinnedChain(biped, stance)
+def test_batched_linearisation_equals_the_single_one(every_biped, stance):
+    # the batch takes λ from a second model (the chain on two sliders), the single one
+    # from the centroidal dynamics of the chain: two computations, every robot
+    chain = PinnedChain(every_biped, stance)
     rng = np.random.default_rng(7)
     zs = 0.3 * rng.standard_normal((6, 2 * NZ1))
     vs = rng.standard_normal((6, 4))
