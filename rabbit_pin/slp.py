@@ -180,25 +180,48 @@ def minimise_peak(
     return SLPResult(at=cur, linear_programs=lps, converged=converged)
 
 
-def _lp_step(cur: Linearised, radius: float) -> tuple[np.ndarray, float] | None:
-    """The LP's step ``d`` and its predicted merit (``None`` if HiGHS fails)."""
-    p, m = cur.J.shape[0], cur.x.size
-    up, down = np.flatnonzero(np.isfinite(cur.hi)), np.flatnonzero(np.isfinite(cur.lo))
-    q, e = cur.g.size, cur.b.size
+def _lp_step(cur: Linearised, radius: float, reduce: bool = True,
+             ) -> tuple[np.ndarray, float] | None:
+    """The LP's step ``d`` and its predicted merit (``None`` if HiGHS fails).
+
+    The LP is first reduced, exactly: over the trust box ``|d|∞ ≤ Δ`` a row moves by at
+    most ``|G_i|·Δ·1``, so a bound it cannot reach is dropped (with the row's slack when
+    neither bound can be reached), and a peak form whose largest ``|f_j + J_j d|`` over the
+    box is below the smallest possible peak, ``max_k (|f_k| − |J_k|·Δ·1)``, never sets
+    ``t`` and is dropped. The reduced LP has the same solutions (``reduce=False``: the
+    whole LP, for the test that says so).
+    """
+    m = cur.x.size
+    box = np.full(m, radius)
+    f, J = cur.f, cur.J
+    if f.size and reduce:
+        spread = np.abs(J) @ box
+        keep = np.abs(f) + spread > np.max(np.abs(f) - spread)
+        f, J = f[keep], J[keep]
+    p = f.size
+    reach = np.abs(cur.G) @ box
+    with np.errstate(invalid="ignore"):
+        up_ok = np.isfinite(cur.hi) & ((cur.g + reach > cur.hi) | (not reduce))
+        down_ok = np.isfinite(cur.lo) & ((cur.g - reach < cur.lo) | (not reduce))
+    rows = np.flatnonzero(up_ok | down_ok)  # the rows that keep a slack
+    slot = np.zeros(cur.g.size, dtype=int)
+    slot[rows] = np.arange(rows.size)
+    up, down = np.flatnonzero(up_ok), np.flatnonzero(down_ok)
+    q, e = rows.size, cur.b.size
     # variables y = (d (m), t, s (q), r⁺ (e), r⁻ (e)): a slack per row, used by either
     # side, and the conditions A (x + d) − b = r⁺ − r⁻ (exact when they can be met); the
     # slack blocks are sparse, so is the matrix HiGHS gets
     sp = scipy.sparse
     ones = sp.csr_matrix(-np.ones((p, 1)))
     A_ub = sp.vstack([
-        sp.hstack([sp.csr_matrix(cur.J), ones, sp.csr_matrix((p, q + 2 * e))]),
-        sp.hstack([sp.csr_matrix(-cur.J), ones, sp.csr_matrix((p, q + 2 * e))]),
+        sp.hstack([sp.csr_matrix(J), ones, sp.csr_matrix((p, q + 2 * e))]),
+        sp.hstack([sp.csr_matrix(-J), ones, sp.csr_matrix((p, q + 2 * e))]),
         sp.hstack([sp.csr_matrix(cur.G[up]), sp.csr_matrix((up.size, 1)),
-                   -_select(up, q), sp.csr_matrix((up.size, 2 * e))]),
+                   -_select(slot[up], q), sp.csr_matrix((up.size, 2 * e))]),
         sp.hstack([sp.csr_matrix(-cur.G[down]), sp.csr_matrix((down.size, 1)),
-                   -_select(down, q), sp.csr_matrix((down.size, 2 * e))]),
+                   -_select(slot[down], q), sp.csr_matrix((down.size, 2 * e))]),
     ], format="csr")
-    b_ub = np.concatenate([-cur.f, cur.f, (cur.hi - cur.g)[up], (cur.g - cur.lo)[down]])
+    b_ub = np.concatenate([-f, f, (cur.hi - cur.g)[up], (cur.g - cur.lo)[down]])
     eye = sp.identity(e, format="csr")
     A_eq = sp.hstack([sp.csr_matrix(cur.A), sp.csr_matrix((e, 1 + q)), -eye, eye],
                      format="csr")
@@ -209,6 +232,7 @@ def _lp_step(cur: Linearised, radius: float) -> tuple[np.ndarray, float] | None:
                                     bounds=bounds, method="highs")
     if result.status != 0:
         return None
+    # the slacks of the rows dropped are 0 at every point of the box: the merit is the LP's
     return np.asarray(result.x[:m]), float(result.fun)
 
 

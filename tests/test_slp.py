@@ -100,3 +100,34 @@ def test_the_trust_region_shrinks_where_the_linearisation_overpromises():
                            tolerance=1e-12)
     assert result.at.violation().max() <= FEASIBILITY
     assert abs(result.at.peak()[0] - (2.0 - 1.0 / np.sqrt(2.0))) < 1e-6
+
+
+def test_the_reduced_lp_has_the_whole_lps_optimum():
+    """Rows that cannot reach a bound within the trust box, and peak forms that cannot set
+    the peak there, are dropped from each LP: the optimum must be the whole LP's, on seeded
+    random problems with radii from small (most rows dropped) to large (none)."""
+    from rabbit_pin.slp import _lp_step
+
+    rng = np.random.default_rng(11)
+    dropped = 0
+    for trial in range(40):
+        m, p, q = 6, 8, 12
+        x = rng.standard_normal(m)
+        G = rng.standard_normal((q, m))
+        g = G @ x + rng.standard_normal(q)
+        width = rng.uniform(0.1, 3.0, q)
+        lo, hi = g - rng.uniform(-0.2, 1.0, q) * width, g + rng.uniform(-0.2, 1.0, q) * width
+        lo[rng.random(q) < 0.3] = -np.inf
+        hi[rng.random(q) < 0.3] = np.inf
+        cur = Linearised(f=rng.standard_normal(p) * rng.uniform(0.1, 3.0, p),
+                         J=rng.standard_normal((p, m)), f_time=np.zeros(p), g=g, G=G,
+                         lo=lo, hi=hi, kind=np.zeros(q, dtype=int), time=np.zeros(q),
+                         A=rng.standard_normal((1, m)), b=rng.standard_normal(1), x=x)
+        radius = 10.0 ** rng.uniform(-3, 0.5)
+        whole, reduced = _lp_step(cur, radius, reduce=False), _lp_step(cur, radius)
+        assert whole is not None and reduced is not None
+        assert abs(whole[1] - reduced[1]) <= 1e-9 * (1.0 + abs(whole[1])), trial
+        assert np.abs(reduced[0]).max() <= radius * (1 + 1e-12)
+        reach = np.abs(G) @ np.full(m, radius)
+        dropped += int(((g + reach <= hi) & (g - reach >= lo)).sum())
+    assert dropped > 0  # the reduction did drop rows
