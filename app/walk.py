@@ -191,7 +191,7 @@ def check_reach(biped: Biped, gait: GaitParameters) -> Reach:
     """
     biped = require_biped(biped)
     gait = require_gait(gait)
-    reach = gait_reach(ChemoriController(biped, gait))
+    reach = gait_reach(ChemoriController(biped, gait), stop_beyond=gait)
     why = reach.binding(gait)
     if why:
         raise InfeasibleGaitError("the gait is beyond the robot", why)

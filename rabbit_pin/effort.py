@@ -229,17 +229,20 @@ class Reach:
     first_step
         From the standing start (:func:`rabbit_pin.scenario.standing_start`) to ``Zf``.
     cycle_step
-        From the post-impact state of ``Zf`` (relabeled) to ``Zf``: every step of the cycle.
+        From the post-impact state of ``Zf`` (relabeled) to ``Zf``: every step of the cycle;
+        ``None`` when not searched (the first step already beyond the robot).
     """
 
     first_step: PeakEffort
-    cycle_step: PeakEffort
+    cycle_step: PeakEffort | None
 
     def binding(self, gait: GaitParameters) -> str:
         """Why the gait is beyond the robot, with the numbers, or ``""`` when it is not."""
         parts = []
         for name, effort in (("the first step from rest", self.first_step),
                              ("a step of the cycle", self.cycle_step)):
+            if effort is None:
+                continue
             why = effort.binding(gait)
             if why:
                 parts.append(f"{name}: {why}")
@@ -258,17 +261,24 @@ class Reach:
                 "torque_unmet": e.torque_unmet, "friction_unmet": e.friction_unmet,
             }
             for name, e in (("first_step", self.first_step), ("cycle_step", self.cycle_step))
+            if e is not None
         }
 
 
-def gait_reach(controller: ChemoriController) -> Reach:
+def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None = None,
+               ) -> Reach:
     """:class:`Reach` of the controller's gait on its robot (about 2 s for RABBIT).
 
+    ``stop_beyond``: a gait whose limits the first step is judged by
+    (:meth:`PeakEffort.binding`); when the first step is already beyond them, the cycle's
+    step is not searched (``Reach.cycle_step`` is ``None``): a refusal needs one reason.
     The controller's plan is replaced; start a step before walking with it.
     """
     ctl = controller
     _, q0, v0, stance = standing_start(ctl.dyn, ctl.gait)
     first = least_peak_effort(ctl, q0, v0, stance, step=0)
+    if stop_beyond is not None and first.binding(stop_beyond):
+        return Reach(first_step=first, cycle_step=None)
     # the cycle's step starts at the post-impact state of Zf, the new stance leg 1 − stance
     qc, vc = state_from_z(ctl.biped, ctl.dyn.data, ctl.final_state.z_post, 1 - stance, 0.0)
     cycle = least_peak_effort(ctl, qc, vc, 1 - stance, step=1)

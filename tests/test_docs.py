@@ -101,3 +101,19 @@ def test_the_robots_page_quotes_the_codes_torso_models() -> None:
         for pattern in patterns:
             assert pattern.format(a=lin.a, ap=a_abs) in text, (name, pattern)
     assert "1.254 kg in all" in text and f"{load_robot('bolt').total_mass:.3f}" == "1.254"
+
+
+def test_the_readme_quotes_the_codes_bounds() -> None:
+    """The bounds the README lists are the constants the code checks."""
+    from rabbit_pin.app.walk import MAX_STEPS, MAX_WALK_DURATION
+    from rabbit_pin.controller import MEMORY_BUDGET
+    from rabbit_pin.gait import MAX_SAMPLES_PER_STEP
+    from rabbit_pin.model import MAX_URDF_BYTES
+    from rabbit_pin.viewer.frames import MAX_FRAMES
+
+    text = " ".join((REPO / "README.md").read_text(encoding="utf-8").split())
+    assert f"at most {MAX_SAMPLES_PER_STEP} controller samples per step" in text
+    assert f"against a {MEMORY_BUDGET // 2**30} GiB budget" in text
+    assert f"{MAX_STEPS} steps and {MAX_WALK_DURATION:.0f} s" in text
+    assert f"{MAX_FRAMES:,}".replace(",", " ") + " animation frames" in text
+    assert f"a URDF of {MAX_URDF_BYTES // 2**20} MiB" in text

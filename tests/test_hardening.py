@@ -231,6 +231,11 @@ def test_a_record_naming_another_robot_draws_its_own(saved_walk, tmp_path: Path)
     )
     biped = load_record_robot(load_result(record))
     assert biped.name == "rabbit" and biped.urdf == RABBIT
+    page = tmp_path / "f.html"
+    done = run_cli("view", str(record), "--html", str(page), cwd=tmp_path)
+    done.assert_bounded()
+    assert done.returncode == 0 and page.is_file(), done.stderr
+    assert "rabbit" in page.read_text(encoding="utf-8").lower()
 
 
 def test_a_changed_urdf_is_refused(own_robot, own_record, tmp_path) -> None:
@@ -332,6 +337,7 @@ def test_a_doctype_in_a_comment_is_not_a_declaration(tmp_path: Path) -> None:
     ))
     assert load_biped(path).name == "rabbit"
     done = run_cli("info", "--urdf", str(path), cwd=tmp_path)
+    done.assert_bounded()
     assert done.returncode == 0 and done.stderr == "", done.stderr
 
 
@@ -405,10 +411,9 @@ def test_a_negative_torso_rate_reaches_the_walk(tmp_path: Path) -> None:
     """-1e3 deg/s tips the robot over at once: the reach check refuses the gait (exit 2,
     one line); without it the walk runs and fails (exit 1)."""
     done = run_cli("walk", "--steps", "1", "--torso-rate", "-1e3", cwd=tmp_path)
-    # not input the parser can refuse at once: the check solves LPs and softened QPs
-    # (about 5 s here), so only the time-out bounds it
-    assert not done.timed_out and done.returncode == 2 and done.stdout == ""
-    assert len(done.error_lines) == 1
+    # not input the parser can refuse at once: the check solves LPs (about 3.5 s here: the
+    # cycle's step is not searched once the first is beyond the robot)
+    done.assert_one_error_line()
     assert "the gait is beyond the robot (the first step from rest" in done.error_lines[0]
     done = run_cli("walk", "--steps", "1", "--torso-rate", "-1e3", "--no-reach-check",
                    cwd=tmp_path)
@@ -472,8 +477,46 @@ def test_wrong_types_are_typed_errors(biped, saved_walk, call, name: str) -> Non
 @pytest.mark.parametrize("args", [("x", None), (None, {"speed": 0.1})], ids=["str", "dict"])
 def test_the_controller_refuses_wrong_types(biped, args) -> None:
     robot, gait = args
-    with pytest.raises(ParameterTypeError):
+    with pytest.raises(ParameterTypeError) as info:
         _controller(biped if robot is None else robot, GaitParameters() if gait is None else gait)
+    # the message names the argument, what it wants and what it got
+    name, wants, got = ("biped", "must be a Biped", "got str") if robot else (
+        "gait", "must be a GaitParameters", "got dict")
+    assert str(info.value).startswith(f"{name}=") and wants in str(info.value)
+    assert str(info.value).endswith(got)
+
+
+def test_the_controller_estimates_its_memory_before_it_allocates(biped, monkeypatch) -> None:
+    """The estimate of HorizonCost.estimated_bytes is what the controller's matrices take
+    (measured by tracemalloc over the construction, within 25 % for N = 24 and 96), and a
+    budget below it refuses the gait before anything is allocated."""
+    import tracemalloc
+
+    import rabbit_pin.controller as controller_module
+    from rabbit_pin.exceptions import ParameterError
+    from rabbit_pin.horizon import HorizonCost
+
+    for gait in (GaitParameters(), GaitParameters(sample_time=0.0125)):
+        estimate = HorizonCost.estimated_bytes(gait)
+        tracemalloc.start()
+        try:
+            made = _controller(biped, gait)
+            used, _ = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+        assert made.N == gait.samples_per_step
+        assert 0.75 * estimate <= used <= 1.25 * estimate, (gait.samples_per_step, used, estimate)
+        del made
+    gait = GaitParameters()
+    monkeypatch.setattr(controller_module, "MEMORY_BUDGET", HorizonCost.estimated_bytes(gait) - 1)
+    tracemalloc.start()
+    try:
+        with pytest.raises(ParameterError, match="budget of .* use fewer samples per step"):
+            _controller(biped, gait)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 0.01 * HorizonCost.estimated_bytes(gait)  # refused before allocating
 
 
 def test_numbers_of_every_kind_but_bool() -> None:
