@@ -145,6 +145,67 @@ def load_robot(
     return robot_spec(name).load(locked=locked, feet=feet, package_dirs=package_dirs)
 
 
+@dataclass(frozen=True)
+class RobotChoice:
+    """Which robot to load and how, in a hashable, picklable form.
+
+    What ``--robot``, ``--urdf``, ``--lock``, ``--feet`` and ``--package-dir`` say.
+
+    Attributes
+    ----------
+    robot
+        A built-in robot's name (:func:`robots`), or ``None``.
+    urdf
+        Path of a URDF, or ``None`` (with ``robot`` also ``None``: the built-in RABBIT).
+    locked
+        Joints to lock, ``(name, value)`` [rad]; with ``robot`` they add to its own.
+    feet
+        Names of the two foot frames, or ``None`` (the robot's own, or found by structure).
+    package_dirs
+        Folders in which ``package://`` mesh names resolve.
+
+    Raises
+    ------
+    ParameterError
+        Both ``robot`` and ``urdf`` are given.
+    """
+
+    robot: str | None = None
+    urdf: str | None = None
+    locked: tuple[tuple[str, float], ...] = ()
+    feet: tuple[str, str] | None = None
+    package_dirs: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.robot is not None and self.urdf is not None:
+            raise ParameterError("--robot", self.robot, "give a URDF or --robot, not both")
+
+    def load(self) -> Biped:
+        """Load the robot (:func:`load_robot` or :func:`~rabbit_pin.model.load_biped`).
+
+        Raises
+        ------
+        RabbitPinError
+            An unknown name, or what the loader raises.
+        """
+        locked = dict(self.locked) or None
+        if self.robot is not None:
+            return load_robot(self.robot, locked=locked, feet=self.feet,
+                              package_dirs=self.package_dirs)
+        return load_biped(self.urdf, locked=locked, feet=self.feet,
+                          package_dirs=self.package_dirs)
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready fields."""
+        return {
+            "robot": self.robot,
+            "urdf": self.urdf,
+            "locked": dict(self.locked),
+            "feet": None if self.feet is None else list(self.feet),
+            "package_dirs": list(self.package_dirs),
+        }
+
+
 def robot_with_sha256(sha256: str) -> RobotSpec | None:
     """The named robot whose URDF file has this SHA-256 (what walk records carry), if any."""
     for spec in robots().values():

@@ -12,6 +12,7 @@ The Python API (the command line ``rabbit-pin analyze`` is a thin shell over it)
     print(a.spectral_radius, a.residual)
 
     setup = Setup()                                 # built-in RABBIT, the paper's gait
+    # Setup(RobotChoice(robot="bolt")): Bolt, its derived gait, period 2
     z, stance, _ = periodic_state(setup.biped(), setup.gait, setup.simulation_options())
     with open_executor(workers=2) as ex:            # or open_executor(dask="local")
         report = run_sweep(basin_sweep(setup, z, stance), "basin.csv", ex)
@@ -37,9 +38,9 @@ from .manifold import COMPONENTS, PostImpactChart, component_direction, impact_m
 from .mismatch import Case, case_options, default_cases, mismatch_sweep, perturbed_plant
 from .push import largest_push, push_sweep, push_velocity, simulate_push
 from .ranges import Range, parse_named_range, parse_range
-from .setup import Setup
+from .setup import Setup, gait_period
 from .speeds import cost_of_transport, speeds_sweep
-from .stepmap import StepMap, StepOutcome, walk_from
+from .stepmap import StepMap, StepOutcome, cycle_error, walk_from
 from .sweep import Sweep, SweepReport, run_sweep
 from .table import ResultTable, read_table
 
@@ -66,8 +67,10 @@ __all__ = [
     "component_direction",
     "converged_fraction",
     "cost_of_transport",
+    "cycle_error",
     "default_cases",
     "find_fixed_point",
+    "gait_period",
     "impact_map_rank",
     "jacobian",
     "largest_push",

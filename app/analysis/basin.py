@@ -5,7 +5,10 @@ components (:data:`~.manifold.COMPONENTS`; by default ``torso`` × ``torso_rate`
 alone turned, legs still), projected back onto the post-impact manifold, walks
 ``steps`` steps under a fresh controller (started mid-walk, at step index 1), and records
 whether it *converges*: no failure, and the last post-impact state within ``tolerance``
-of ``Z*`` (max norm). The starts are a grid (every pair of the two ranges) or ``samples``
+(max norm) of the point of the periodic gait it should be at: ``Z*`` itself when the
+gait repeats every step, and for a gait of period ``p`` (legs that differ,
+:attr:`~.setup.Setup.period`) the cycle's post-impact state ``(steps mod p)`` steps after
+``Z*`` (:func:`cycle_states`). The starts are a grid (every pair of the two ranges) or ``samples``
 seeded uniform draws inside the ranges.
 """
 
@@ -17,13 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
 from rabbit_pin.validation import require_int, require_number
 
 from .manifold import COMPONENTS, PostImpactChart
 from .ranges import Range
 from .setup import Setup
-from .stepmap import walk_from
+from .stepmap import StepMap, walk_from
 from .sweep import Sweep
 
 #: Default components and ranges [rad, rad/s].
@@ -38,7 +41,11 @@ RESULT_COLUMNS = ("converged", "steps_walked", "failure", "failure_step", "dista
 
 @dataclass(frozen=True)
 class BasinContext:
-    """What every basin job needs (picklable)."""
+    """What every basin job needs (picklable).
+
+    ``cycle`` holds the post-impact states of the period's steps from ``Z*``, ``Z*`` first
+    (:func:`cycle_states`).
+    """
 
     setup: Setup
     fixed_point: tuple[float, ...]
@@ -46,6 +53,30 @@ class BasinContext:
     components: tuple[str, str]
     steps: int
     tolerance: float
+    cycle: tuple[tuple[float, ...], ...] = ()
+
+
+def cycle_states(setup: Setup, fixed_point: np.ndarray, stance: int) -> tuple[np.ndarray, ...]:
+    """The post-impact states of the periodic gait, one per step of its period, ``Z*`` first.
+
+    ``(Z*, P(Z*), …)`` with ``P`` one step (:attr:`~.setup.Setup.period` states); just
+    ``(Z*,)`` when the gait repeats every step.
+
+    Raises
+    ------
+    InfeasibleGaitError
+        A step of the period from ``Z*`` fails.
+    """
+    z = np.asarray(fixed_point, dtype=float)
+    period = setup.period
+    if period == 1:
+        return (z,)
+    out = StepMap(setup.biped(), setup.gait, setup.simulation_options(), stance=stance,
+                  period=period)(z)
+    if out.z is None:
+        kind = out.failure.kind if out.failure is not None else "no touchdown"
+        raise InfeasibleGaitError("a periodic gait", f"a step of the cycle fails ({kind})")
+    return (z, *(np.asarray(step.z) for step in out.steps[:-1]))
 
 
 def run_start(context: BasinContext, params: Mapping[str, Any]) -> dict[str, Any]:
@@ -61,8 +92,10 @@ def run_start(context: BasinContext, params: Mapping[str, Any]) -> dict[str, Any
     result = walk_from(biped, ChemoriController(biped, setup.gait), z, context.stance,
                        context.steps, setup.simulation_options())
     walked = int(result.touchdowns.shape[0])
+    cycle = context.cycle or (context.fixed_point,)
+    target = np.array(cycle[walked % len(cycle)])  # where the cycle is after `walked` steps
     last = result.steps[-1].z_post_impact if walked else None
-    distance = float(np.max(np.abs(last - z_star))) if last is not None else float("nan")
+    distance = float(np.max(np.abs(last - target))) if last is not None else float("nan")
     failure = result.failure
     return {
         "converged": failure is None and walked == context.steps
@@ -127,11 +160,12 @@ def basin_sweep(
         grid = list(zip(rng.uniform(ra.start, ra.stop, samples),
                         rng.uniform(rb.start, rb.stop, samples), strict=True))
     jobs = [{"sample": i, a: float(u), b: float(v)} for i, (u, v) in enumerate(grid)]
-    context = BasinContext(setup, tuple(float(c) for c in fixed_point), int(stance), (a, b),
-                           steps, tolerance)
+    cycle = tuple(tuple(float(c) for c in z) for z in cycle_states(setup, fixed_point, stance))
+    context = BasinContext(setup, cycle[0], int(stance), (a, b), steps, tolerance, cycle)
     definition = {
         "setup": setup.describe(),
         "fixed_point": list(context.fixed_point),
+        "period": len(cycle),
         "x": [a, str(ra)],
         "y": [b, str(rb)],
         "samples": samples,

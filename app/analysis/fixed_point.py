@@ -17,6 +17,13 @@ reports how far their eigenvalues differ (:attr:`GaitAnalysis.eigenvalue_change`
 
 The eigenvalues of ``DP`` on ``S⁺`` (dimension 9, :func:`~.manifold.impact_map_rank`) are
 those of the Poincaré map of the gait; they do not depend on the chart.
+
+``P`` is the gait's *return map*: the map of ``p`` steps back to the same stance leg,
+``p`` the period of the gait (:func:`~.setup.gait_period`, the walk's
+:func:`rabbit_pin.symmetry.leg_symmetry`): one step for identical legs (RABBIT), two for
+legs that differ (Bolt, ``P₂ = P(stance 1) ∘ P(stance 0)``). Its fixed point is a point of
+the period-``p`` cycle, its eigenvalues are the cycle's Floquet multipliers; the step time
+and speed are averaged over the ``p`` steps.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from rabbit_pin.sim import SimulationOptions
 from rabbit_pin.validation import require_biped, require_gait, require_number
 
 from .manifold import PostImpactChart, impact_map_rank
+from .setup import gait_period
 from .stepmap import StepMap, StepOutcome
 
 #: Default difference steps of the Jacobian [rad, rad/s]: the second is ten times the first.
@@ -93,7 +101,7 @@ class GaitAnalysis:
     fixed_point
         ``Z*`` (10,), post-impact, in the new stance leg's labels [rad, rad/s].
     residual
-        ``‖P(Z*) − Z*‖∞`` [rad, rad/s].
+        ``‖P(Z*) − Z*‖∞`` [rad, rad/s], ``P`` the return map (``period`` steps).
     difference_steps
         The two steps ``h`` of the Jacobians.
     jacobians
@@ -111,15 +119,23 @@ class GaitAnalysis:
     chart_free, chart_dependent
         The chart: which entries of ``Z`` are its coordinates and which one is solved.
     step_time
-        Duration of the periodic step [s].
+        Duration of the periodic step [s], averaged over the period.
     step_length
-        Its length [m].
+        Its length [m], averaged over the period.
     mean_speed
         ``step_length / step_time`` [m/s].
     newton
         ``‖P(Z) − Z‖∞`` at each Newton iterate, from the first guess on.
     evaluations
-        Number of step-map evaluations used.
+        Number of evaluations of the return map (each of ``period`` steps).
+    noise
+        The noise floor of the return map, when measured.
+    period
+        Steps of the return map: the gait's period (module docstring).
+    stance
+        True index of the stance leg ``Z*`` is the post-impact state of.
+    step_times
+        Duration of each of the ``period`` steps from ``Z*`` [s].
     """
 
     fixed_point: np.ndarray
@@ -139,6 +155,9 @@ class GaitAnalysis:
     newton: tuple[float, ...]
     evaluations: int
     noise: NoiseFloor | None = field(default=None)
+    period: int = 1
+    stance: int = 0
+    step_times: tuple[float, ...] = ()
 
     @property
     def stable(self) -> bool:
@@ -152,6 +171,8 @@ class GaitAnalysis:
             return [{"real": float(v.real), "imag": float(v.imag)} for v in values]
 
         return {
+            "period": self.period,
+            "stance": self.stance,
             "fixed_point": self.fixed_point.tolist(),
             "residual": self.residual,
             "eigenvalues": eig(self.eigenvalues[0]),
@@ -159,6 +180,7 @@ class GaitAnalysis:
             "step_time": self.step_time,
             "mean_speed": self.mean_speed,
             "step_length": self.step_length,
+            "step_times": list(self.step_times),
             "difference_steps": list(self.difference_steps),
             "eigenvalues_second_step": eig(self.eigenvalues[1]),
             "eigenvalue_change": self.eigenvalue_change,
@@ -424,14 +446,16 @@ def analyze_gait(
         z0, stance = first_guess(biped, gait)
     else:
         z0 = np.asarray(initial, dtype=float)
-    step_map = StepMap(biped, gait, opts, stance=stance)
+    period = gait_period(biped)
+    step_map = StepMap(biped, gait, opts, stance=stance, period=period)
     chart = PostImpactChart(biped, stance, z0)
     z, out, residuals = find_fixed_point(step_map, chart, z0, h1, executor=executor)
     assert out.z is not None and out.z_pre is not None
     J1 = jacobian(step_map, chart, z, h1, executor)
     J2 = jacobian(step_map, chart, z, h2, executor)
     e1, e2, change = match_eigenvalues(np.linalg.eigvals(J1), np.linalg.eigvals(J2))
-    rank, sv = impact_map_rank(biped, out.z_pre, stance, gait.mu0)
+    # the touchdown that ends the period: the last step's, with the other leg in stance
+    rank, sv = impact_map_rank(biped, out.z_pre, (stance + period - 1) % 2, gait.mu0)
     floor = noise_floor(step_map, chart, z, executor=executor) if noise else None
     return GaitAnalysis(
         fixed_point=z,
@@ -445,12 +469,15 @@ def analyze_gait(
         impact_singular_values=sv,
         chart_free=tuple(int(i) for i in chart.free),
         chart_dependent=chart.dependent,
-        step_time=out.duration,
-        step_length=out.step_length,
+        step_time=out.duration / period,
+        step_length=out.step_length / period,
         mean_speed=out.step_length / out.duration,
         newton=tuple(residuals),
         evaluations=step_map.evaluations,
         noise=floor,
+        period=period,
+        stance=int(stance),
+        step_times=tuple(float(s.duration) for s in out.steps),
     )
 
 
@@ -459,12 +486,15 @@ def periodic_state(
 ) -> tuple[np.ndarray, int, StepOutcome]:
     """The fixed point alone (no eigenvalues): ``Z*``, its stance leg and ``P(Z*)``.
 
+    ``P`` is the return map (module docstring): ``P(Z*).steps`` are the period's steps
+    from ``Z*``, and their post-impact states the other points of the cycle.
+
     Raises
     ------
     InfeasibleGaitError
         No periodic gait is found.
     """
     z0, stance = first_guess(biped, gait)
-    step_map = StepMap(biped, gait, options, stance=stance)
+    step_map = StepMap(biped, gait, options, stance=stance, period=gait_period(biped))
     z, out, _ = find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)
     return z, stance, out

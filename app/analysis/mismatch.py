@@ -26,7 +26,8 @@ others change a copy of the model (:func:`perturbed_plant`).
 
 Each case walks ``steps`` steps from rest (the plant's own standing pose) and records
 whether it walked them all, what failed first and when, the mean speed, the last cycle
-error and the peak torque.
+error (the change of the post-impact state over the gait's period,
+:func:`~.stepmap.cycle_error`: one step, or two when the legs differ) and the peak torque.
 """
 
 from __future__ import annotations
@@ -36,14 +37,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 import pinocchio as pin
 
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import SimulationOptions
 
-from .setup import Setup
+from .setup import Setup, gait_period
+from .stepmap import cycle_error
 from .sweep import Sweep
 
 #: Reflected rotor inertia of RABBIT's actuators: gear ratio and rotor inertia [kg·m²].
@@ -196,7 +197,7 @@ def run_case(context: MismatchContext, params: Mapping[str, Any]) -> dict[str, A
         k = min(MEAN_SPEED_STEPS, walked - 1)
         speed = float((td[-1, 2] - td[-1 - k, 2]) / (td[-1, 0] - td[-1 - k, 0]))
     posts = [s.z_post_impact for s in result.steps if s.z_post_impact is not None]
-    cycle = float(np.max(np.abs(posts[-1] - posts[-2]))) if len(posts) >= 2 else None
+    cycle = cycle_error(posts, gait_period(nominal, plant))
     failure = result.failure
     return {
         "walks": failure is None and walked == context.steps,

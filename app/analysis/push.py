@@ -2,7 +2,9 @@ r"""Pushes: the largest horizontal impulse on the torso that the gait survives.
 
 A push is an impulse ``p`` [N·s] along x (forward for ``p > 0``) at the torso's centre of
 mass, at a phase ``φ`` of the first step from the fixed point ``Z*``: at the time
-``φ · T*`` of that step (``T*`` the periodic step time), anywhere in a controller interval.
+``φ · T*`` of that step (``T*`` its duration in the periodic gait: with legs that differ the
+two steps of the cycle last a little differently, and ``Z*`` starts the one with its stance
+leg), anywhere in a controller interval.
 The simulator applies it (``SimulationOptions(pushes=((t, p),))``,
 :mod:`rabbit_pin.sim.pushes`): the velocity changes at once, with the stance foot held by
 the ground's impulse ``Λ``,
@@ -160,7 +162,8 @@ def push_sweep(
     setup
         Robot, gait, options.
     fixed_point, stance, step_time
-        ``Z*``, its stance leg and the periodic step time [s].
+        ``Z*``, its stance leg and the duration of the periodic gait's step from ``Z*`` [s]
+        (``periodic_state(...)[2].steps[0].duration``).
     phases
         Phases of the step in ``(0, 1)``.
     max_impulse, tolerance

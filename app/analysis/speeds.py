@@ -3,7 +3,9 @@ r"""Speed and step-time maps: which gaits of the controller walk, and at what co
 One job per cell of a grid of mean speed × step time. Each cell walks ``steps`` steps from
 rest (:func:`rabbit_pin.app.walk`) with the setup's gait at that speed and step time, and
 records whether it walked them all or the failure kind, the peak torque and peak friction
-ratio over the walk, the mechanical cost of transport over the last steps,
+ratio over the walk, the last cycle error (the change of the post-impact state over the
+gait's period, :func:`~.stepmap.cycle_error`), the mechanical cost of transport over the
+last steps,
 
 .. math:: \mathrm{CoT} = \frac{\int \sum_i |u_i\,\dot q_i|\,dt}{m\,g\,d},
 
@@ -29,13 +31,14 @@ from rabbit_pin.validation import require_int
 
 from .ranges import Range
 from .setup import Setup
+from .stepmap import cycle_error
 from .sweep import Sweep
 
 DEFAULT_SPEEDS = Range(0.05, 0.40, 8, "speeds")
 DEFAULT_STEP_TIMES = Range(0.6, 1.6, 6, "step_times")
 DEFAULT_STEPS = 10
 RESULT_COLUMNS = ("walks", "failure", "failure_step", "mean_speed", "max_abs_torque",
-                  "max_friction_ratio", "cost_of_transport", "spectral_radius")
+                  "max_friction_ratio", "cycle_error", "cost_of_transport", "spectral_radius")
 
 
 def cost_of_transport(result: WalkResult, mass: float, gravity: float, steps: int) -> float:
@@ -87,6 +90,7 @@ def run_cell(context: SpeedsContext, params: Mapping[str, Any]) -> dict[str, Any
         except RabbitPinError:
             radius = None
     ratios = [s.max_friction_ratio for s in steps if np.isfinite(s.max_friction_ratio)]
+    posts = [s.z_post_impact for s in steps if s.z_post_impact is not None]
     return {
         "walks": w.succeeded,
         "failure": failure.get("kind", ""),
@@ -94,6 +98,7 @@ def run_cell(context: SpeedsContext, params: Mapping[str, Any]) -> dict[str, Any
         "mean_speed": summary["mean_speed"],
         "max_abs_torque": max((s.max_abs_torque for s in steps), default=None),
         "max_friction_ratio": max(ratios, default=None),
+        "cycle_error": cycle_error(posts, context.setup.period),
         "cost_of_transport": cost_of_transport(w.result, biped.total_mass, biped.gravity,
                                                MEAN_SPEED_STEPS),
         "spectral_radius": radius,

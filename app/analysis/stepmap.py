@@ -12,11 +12,16 @@ The plant and the controller's model are separate (:attr:`StepMap.plant`,
 may be a perturbed copy (:mod:`.mismatch`).
 
 With identical legs (RABBIT, the shipped examples) the map does not depend on which leg
-is in stance, and its fixed point is a period-one gait.
+is in stance, and its fixed point is a period-one gait. When the legs differ (Bolt's are not
+exact mirror images, :mod:`rabbit_pin.symmetry`) the two steps of a stride are two maps and
+the gait repeats every two steps: the return map is ``P₂ = P(stance 1) ∘ P(stance 0)``.
+``StepMap(..., period=p)`` is that map, ``p`` steps with alternating stance legs, each
+under its own fresh controller, back to the stance leg it started on.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +30,7 @@ from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import Failure, SimulationOptions, WalkResult, pinned_initial_state, simulate
+from rabbit_pin.validation import require_int
 
 from .adapters import MidWalkController
 
@@ -49,6 +55,9 @@ class StepOutcome:
         The simulator's failure record, or ``None``.
     z_pre
         The pre-impact state (10,) in the old stance leg's labels, or ``None``.
+    parts
+        For a map of several steps (``StepMap(period=p)``), the outcome of each step in
+        order (up to the one that failed); empty for one step.
     """
 
     z: np.ndarray | None
@@ -56,11 +65,28 @@ class StepOutcome:
     step_length: float
     failure: Failure | None
     z_pre: np.ndarray | None = None
+    parts: tuple[StepOutcome, ...] = ()
 
     @property
     def ok(self) -> bool:
         """The step ended in a feasible touchdown."""
         return self.z is not None
+
+    @property
+    def steps(self) -> tuple[StepOutcome, ...]:
+        """The single steps: :attr:`parts`, or this outcome alone."""
+        return self.parts if self.parts else (self,)
+
+
+def cycle_error(states: Sequence[np.ndarray], period: int) -> float | None:
+    """``‖Z_n − Z_{n−p}‖∞`` of the last of consecutive post-impact states, ``p = period``.
+
+    The change over the gait's period (:attr:`~.setup.Setup.period`): it falls to zero when
+    a walk converges to its cycle, also when the legs differ. ``None`` with too few states.
+    """
+    if len(states) <= period:
+        return None
+    return float(np.max(np.abs(np.asarray(states[-1]) - np.asarray(states[-1 - period]))))
 
 
 def walk_from(
@@ -103,7 +129,7 @@ def walk_from(
 
 
 class StepMap:
-    """``P``: one closed-loop step from a post-impact state (module docstring).
+    """``P``: one closed-loop step from a post-impact state, or ``period`` of them.
 
     Parameters
     ----------
@@ -116,7 +142,10 @@ class StepMap:
     plant
         The simulated robot; ``model`` by default.
     stance
-        True index of the stance leg of the step (0 or 1).
+        True index of the stance leg of the (first) step (0 or 1).
+    period
+        Steps per evaluation (module docstring): 1, or 2, the period of a gait whose legs
+        differ (:attr:`~.setup.Setup.period`), for its return map.
     """
 
     def __init__(
@@ -126,12 +155,14 @@ class StepMap:
         options: SimulationOptions,
         plant: Biped | None = None,
         stance: int = 0,
+        period: int = 1,
     ) -> None:
         self.model = model
         self.gait = gait
         self.options = options
         self.plant = model if plant is None else plant
         self.stance = int(stance)
+        self.period = require_int(period, "period", minimum=1, maximum=2)
         #: Number of evaluations so far.
         self.evaluations = 0
 
@@ -140,9 +171,25 @@ class StepMap:
         return ChemoriController(self.model, self.gait)
 
     def __call__(self, z: np.ndarray) -> StepOutcome:
-        """Simulate one step from ``z`` (10,) and return the outcome."""
+        """Simulate :attr:`period` steps from ``z`` (10,) and return the outcome."""
         self.evaluations += 1
-        result = walk_from(self.plant, self.controller(), z, self.stance, 1, self.options)
+        if self.period == 1:
+            return self._step(z, self.stance)
+        parts: list[StepOutcome] = []
+        for k in range(self.period):
+            out = self._step(z, (self.stance + k) % 2)
+            parts.append(out)
+            if out.z is None:
+                break
+            z = out.z
+        last = parts[-1]
+        duration = float(sum(p.duration for p in parts))
+        length = float(sum(p.step_length for p in parts))
+        return StepOutcome(last.z, duration, length, last.failure, last.z_pre, tuple(parts))
+
+    def _step(self, z: np.ndarray, stance: int) -> StepOutcome:
+        """One step from ``z`` with ``stance`` in stance."""
+        result = walk_from(self.plant, self.controller(), z, stance, 1, self.options)
         if result.failure is not None or not result.steps or result.touchdowns.shape[0] < 1:
             duration = result.steps[-1].duration if result.steps else 0.0
             return StepOutcome(None, float(duration), float("nan"), result.failure)
@@ -160,4 +207,4 @@ class StepMap:
         return out.z if out.z is not None else np.full(z.shape, np.nan)
 
 
-__all__ = ["TIME_FACTOR", "StepMap", "StepOutcome", "walk_from"]
+__all__ = ["TIME_FACTOR", "StepMap", "StepOutcome", "cycle_error", "walk_from"]

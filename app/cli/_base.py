@@ -13,6 +13,8 @@ from rabbit_pin.exceptions import ParameterError, ResultFileError
 
 if TYPE_CHECKING:
     from rabbit_pin.model import Biped
+    from rabbit_pin.robots import RobotChoice
+    from rabbit_pin.scaling import DerivedGait
 
 PROG = "rabbit-pin"
 #: Exit status of a usage error or of any RabbitPinError.
@@ -154,6 +156,36 @@ def robot_options(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def robot_choice(args: argparse.Namespace, *, resolve: bool = False) -> RobotChoice:
+    """The robot the options name (:func:`add_robot_arguments`), not yet loaded.
+
+    Parameters
+    ----------
+    args
+        The parsed options.
+    resolve
+        Make the URDF path absolute (for work that other processes do).
+
+    Raises
+    ------
+    ParameterError
+        Both ``--urdf`` and ``--robot``, or a malformed ``--lock`` / ``--feet``.
+    """
+    from rabbit_pin.robots import RobotChoice
+
+    options = robot_options(args)
+    urdf = None
+    if args.urdf is not None:
+        urdf = str(args.urdf.expanduser().resolve() if resolve else args.urdf)
+    return RobotChoice(
+        robot=args.robot,
+        urdf=urdf,
+        locked=tuple((options["locked"] or {}).items()),
+        feet=options["feet"],
+        package_dirs=tuple(str(d) for d in options["package_dirs"]),
+    )
+
+
 def load_robot_from(args: argparse.Namespace) -> Biped:
     """Load the robot the options name (:func:`add_robot_arguments`).
 
@@ -164,15 +196,70 @@ def load_robot_from(args: argparse.Namespace) -> Biped:
     RabbitPinError
         What the loader raises.
     """
-    from rabbit_pin.model import load_biped
-    from rabbit_pin.robots import load_robot
+    return robot_choice(args).load()
 
-    options = robot_options(args)
-    if args.robot is not None:
-        if args.urdf is not None:
-            raise ParameterError("--robot", args.robot, "give a URDF or --robot, not both")
-        return load_robot(args.robot, **options)
-    return load_biped(args.urdf, **options)
+
+def add_gait_arguments(p: argparse.ArgumentParser) -> None:
+    """The gait options of ``walk`` and ``analyze``: ``--gait derived|paper`` and overrides.
+
+    :func:`gait_from` turns them into the gait (:func:`rabbit_pin.scaling.derive_gait`).
+    """
+    from rabbit_pin.gait import GaitParameters
+
+    p.add_argument(
+        "--gait",
+        choices=("derived", "paper"),
+        default="derived",
+        help="derived: the paper's gait scaled to the robot's leg length (default; for "
+        "RABBIT the paper's values); paper: the paper's literal values (0.132 m/s, 1.2 s, "
+        "0.05 s, -0.07 m/s, 6 deg/s). The options below override either.",
+    )
+    d = GaitParameters()  # RABBIT's derived gait is the paper's section V exactly
+    scaled = "default: scaled to the robot;"
+    p.add_argument("--speed", type=float, default=None,
+                   help=f"mean speed [m/s] ({scaled} {d.speed:g} for RABBIT)")
+    p.add_argument("--step-time", type=float, default=None,
+                   help=f"t_f [s] ({scaled} {d.step_time:g} for RABBIT)")
+    p.add_argument("--sample-time", type=float, default=None,
+                   help=f"tau [s] ({scaled} {d.sample_time:g} for RABBIT: "
+                   f"{d.samples_per_step} samples per step)")
+    p.add_argument("--impact-velocity", type=float, default=None,
+                   help=f"v_p < 0 [m/s] ({scaled} {d.impact_velocity:g} for RABBIT)")
+    p.add_argument(
+        "--torso-rate", type=float, default=None,
+        help=f"initial torso rate q1dot(0) [deg/s] ({scaled} "
+        f"{math.degrees(d.initial_torso_rate):g} for RABBIT)",
+    )
+    p.add_argument(
+        "--post-impact-speed",
+        type=float,
+        default=None,
+        metavar="V",
+        help="hip speed after impact [m/s]; default derived from the inverted pendulum",
+    )
+
+
+def gait_from(args: argparse.Namespace, biped: Biped) -> DerivedGait:
+    """The gait the options of :func:`add_gait_arguments` give for ``biped``.
+
+    Raises
+    ------
+    ParameterError
+        A value the gait refuses.
+    """
+    from rabbit_pin.scaling import derive_gait
+
+    torso_rate = None if args.torso_rate is None else math.radians(args.torso_rate)
+    return derive_gait(
+        biped,
+        paper=args.gait == "paper",
+        speed=args.speed,
+        step_time=args.step_time,
+        sample_time=args.sample_time,
+        impact_velocity=args.impact_velocity,
+        initial_torso_rate=torso_rate,
+        post_impact_speed=args.post_impact_speed,
+    )
 
 
 def add_view_options(p: argparse.ArgumentParser) -> None:

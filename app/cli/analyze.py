@@ -14,19 +14,22 @@ from pathlib import Path
 from typing import Any
 
 from rabbit_pin.exceptions import ResultFileError
-from rabbit_pin.gait import GaitParameters
 
-from ._base import Subcommand, add_urdf_argument, writable
+from ._base import (
+    Subcommand,
+    add_gait_arguments,
+    add_robot_arguments,
+    gait_from,
+    robot_choice,
+    writable,
+)
 
 DEFAULT_WORKERS = 2
 
 
 def _common(p: argparse.ArgumentParser, sweep: bool = True) -> None:
-    add_urdf_argument(p)
-    d = GaitParameters()
-    p.add_argument("--speed", type=float, default=d.speed, help="mean speed [m/s]")
-    p.add_argument("--step-time", type=float, default=d.step_time, help="t_f [s]")
-    p.add_argument("--sample-time", type=float, default=d.sample_time, help="tau [s]")
+    add_robot_arguments(p)
+    add_gait_arguments(p)
     p.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
                    help=f"local worker processes (default {DEFAULT_WORKERS}; 0: this process)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
@@ -92,13 +95,12 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
 
 # --- shared -------------------------------------------------------------------------------
 def _setup(args: argparse.Namespace) -> Any:
-    from ..analysis.setup import Setup
+    """The robot and gait the options name: the gait ``rabbit-pin walk`` would walk."""
+    from ..analysis.setup import Setup, load_cached
 
-    gait = GaitParameters(speed=args.speed, step_time=args.step_time,
-                          sample_time=args.sample_time)
-    setup = Setup(str(args.urdf.expanduser().resolve()) if args.urdf else None, gait)
-    setup.biped()  # a bad URDF is reported before any work
-    return setup
+    choice = robot_choice(args, resolve=True)
+    biped = load_cached(choice)  # a bad robot is reported before any work
+    return Setup(choice, gait_from(args, biped).gait)
 
 
 def _outputs(args: argparse.Namespace) -> tuple[Path, Path]:
@@ -166,6 +168,8 @@ def _gait(args: argparse.Namespace) -> int:
     with open_executor(args.workers, args.dask) as executor:
         a = analyze_gait(biped, setup.gait, difference_steps=tuple(args.difference_steps),
                          noise=args.noise, executor=executor)
+    steps = "1 step" if a.period == 1 else f"{a.period} steps (the legs differ)"
+    print(f"robot {biped.name}: return map of {steps}, from stance leg {a.stance}")
     print(f"fixed point Z* = {' '.join(f'{x:.9g}' for x in a.fixed_point)}")
     print(f"residual |P(Z*) - Z*| = {a.residual:.3e}   step time {a.step_time:.6f} s   "
           f"mean speed {a.mean_speed:.6f} m/s")
@@ -228,7 +232,7 @@ def _mismatch(args: argparse.Namespace) -> int:
     cases = default_cases(args.damping)
     _, report = _sweep(args, lambda: mismatch_sweep(setup, cases, args.steps), table)
     _print_rows(report.rows, ("case", "status", "walks", "steps_walked", "failure",
-                              "failure_step", "mean_speed", "max_abs_torque"))
+                              "failure_step", "mean_speed", "cycle_error", "max_abs_torque"))
     return 0
 
 
@@ -244,7 +248,8 @@ def _push(args: argparse.Namespace) -> int:
 
     def make() -> Any:
         z, stance, out = _fixed_point(setup)
-        return push_sweep(setup, z, stance, out.duration, phases, max_impulse=args.max_impulse,
+        return push_sweep(setup, z, stance, out.steps[0].duration, phases,
+                          max_impulse=args.max_impulse,
                           tolerance=args.tolerance, steps_after=args.steps_after)
 
     _, report = _sweep(args, make, table)
@@ -267,8 +272,8 @@ def _speeds(args: argparse.Namespace) -> int:
     sweep = speeds_sweep(setup, speeds, times, steps=args.steps, eigenvalues=args.eigenvalues)
     _, report = _sweep(args, lambda: sweep, table)
     _print_rows(report.rows, ("speed", "step_time", "status", "walks", "failure", "mean_speed",
-                              "max_abs_torque", "max_friction_ratio", "cost_of_transport",
-                              "spectral_radius"))
+                              "max_abs_torque", "max_friction_ratio", "cycle_error",
+                              "cost_of_transport", "spectral_radius"))
     print(f"wrote {speeds_png(report.rows, png)}")
     return 0
 
