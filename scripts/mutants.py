@@ -322,7 +322,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        "vis.set_animation(anim, play=True,", "vis.set_animation(anim, play=False,",
        VIEWER, "the exported page does not play on load"),
     # --- app/ -------------------------------------------------------------------------------------
-    _m("cli-torso-rate-unconverted", "app/cli/walk.py",
+    _m("cli-torso-rate-unconverted", "app/cli/_base.py",
        "else math.radians(args.torso_rate)", "else args.torso_rate",
        DEFAULTS, "--torso-rate in deg/s passed on as rad/s"),
     _m("cli-ctrl-c-status", "app/cli/_base.py",

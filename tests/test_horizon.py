@@ -102,7 +102,8 @@ def test_cost_is_the_explicit_sum_of_54(lm, tau, k, has_before):
         x1 = rng.standard_normal(m)
         lhs = qp(x1) - qp(x0)
         rhs = 0.5 * (explicit(x1) - explicit(x0))
-        assert lhs == pytest.approx(rhs, rel=1e-9, abs=1e-6 * abs(rhs)), (lhs, rhs)
+        # measured: at most 2.7e-13 relative (the cost differences are of order 1e3 … 1e7)
+        assert abs(lhs - rhs) <= 1e-9 * abs(rhs), (lhs, rhs)
     rhs = rng.standard_normal(m)
     np.testing.assert_allclose(cost.solve(index, rhs), np.linalg.solve(P, rhs), rtol=1e-6,
                                atol=1e-9 * np.abs(np.linalg.solve(P, rhs)).max())
