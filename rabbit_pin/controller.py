@@ -100,6 +100,7 @@ FULL_REFRESH = 4
 #: A later sample instant is re-linearised when the plan's state or input there is farther
 #: from its linearisation point than (positions [rad], velocities [rad/s], inputs [rad/s²]).
 REFRESH_TOLERANCE = (1e-3, 1e-2, 1.0)
+_REFRESH_Z = np.repeat(REFRESH_TOLERANCE[:2], NZ1)  # per entry of Z = (Z1, Z2)
 #: A swing foot lower than this [m] and slower upwards than this [m/s] at the start of a
 #: step rests on the ground: the first input must lift it (its vertical acceleration ≥ 0).
 LIFT_HEIGHT = 1e-4
@@ -436,11 +437,9 @@ class ChemoriController:
         """
         inst = plan.instants
         sl = slice(k + 1, k + 1 + z.shape[0])
-        dz = np.abs(z - inst.z[sl])
-        far = (dz[:, :NZ1].max(axis=1) > REFRESH_TOLERANCE[0]) | (
-            dz[:, NZ1:].max(axis=1) > REFRESH_TOLERANCE[1]
-        )
-        far |= np.abs(v - inst.v[sl]).max(axis=1) > REFRESH_TOLERANCE[2]
+        # each difference against its own tolerance, in one comparison
+        far = (np.abs(z - inst.z[sl]) > _REFRESH_Z).any(axis=1)
+        far |= (np.abs(v - inst.v[sl]) > REFRESH_TOLERANCE[2]).any(axis=1)
         return k + 1 + np.flatnonzero(far)
 
     def _ahead_points(
@@ -615,7 +614,7 @@ class ChemoriController:
         else:
             plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling + 1 < N else k + 2
             stale = self._stale(plan, k, z_pred, np.vstack([V[1:], V[-1:]]))
-            fresh = np.union1d([k + 1, plan.rolling], stale)
+            fresh = np.array(sorted({k + 1, plan.rolling, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
         # one linearisation for the applied hold's points and the refreshed instants
         C = self.fractions.size

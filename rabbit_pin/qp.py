@@ -32,6 +32,8 @@ from .exceptions import NoSolutionFound, ParameterError, ProblemError
 _SYMMETRY_RTOL = 1e-10
 #: LAPACK's general solve, without numpy.linalg's per-call overhead (small systems).
 _GESV = lapack.dgesv
+#: Smallest positive normal float (a floor for diagonals before a square root).
+_TINY = float(np.finfo(float).tiny)
 
 #: What each PIQP status means for the caller.
 _STATUS_DETAIL: dict[str, str] = {
@@ -782,13 +784,14 @@ def solve_through_dual(
     up = np.flatnonzero(np.isfinite(h_u))
     down = np.flatnonzero(np.isfinite(h_l))
     rows = np.concatenate([up, down])
-    sign = np.concatenate([np.ones(up.size), -np.ones(down.size)])
-    H = Q[np.ix_(rows, rows)] * np.outer(sign, sign)
+    sign = np.ones(rows.size)
+    sign[up.size :] = -1.0
+    H = Q[rows[:, None], rows] * np.outer(sign, sign)
     q = -sign * g0[rows] + np.concatenate([h_u[up], -h_l[down]])
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0
-    d = 1.0 / np.sqrt(np.maximum(np.diag(H), np.finfo(float).tiny))
+    d = 1.0 / np.sqrt(np.maximum(H.diagonal(), _TINY))
     dual = workspace.solve_nonnegative(H * np.outer(d, d), q * d)
     w = d * dual.x
     y = np.zeros(m)
