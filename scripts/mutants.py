@@ -433,6 +433,10 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "keep = np.abs(f) > np.max(np.abs(f) - spread)",
        SLP, "the LP drops peak forms that can still set the peak"),
     # --- sim/ ---------------------------------------------------------------------------------
+    _m("sim-torque-at-limit-fails", "sim/events.py",
+       "    return _limit_margin(swing, 1.0 + TORQUE_LIMIT_RTOL)",
+       "    return _limit_margin(swing, 1.0 - TORQUE_LIMIT_RTOL)",
+       SIM_FAILURES, "a torque exactly at its limit (clipped) fails the run: < for <="),
     _m("sim-torque-limit-event", "sim/simulator.py",
        'if i == events.index["torque-limit"]:', 'if i == events.index["torque-at-limit"]:',
        SIM_FAILURES, "a torque beyond its limit is recorded as one at the limit"),
