@@ -24,7 +24,7 @@ from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
 from rabbit_pin.validation import require_int, require_number
 
 from .manifold import COMPONENTS, PostImpactChart
-from .ranges import Range
+from .ranges import Range, require_cells
 from .setup import Setup
 from .stepmap import StepMap, walk_from
 from .sweep import Sweep
@@ -153,6 +153,7 @@ def basin_sweep(
     steps = require_int(steps, "steps", minimum=1, maximum=200)
     tolerance = require_number(tolerance, "tolerance", positive=True)
     if samples is None:
+        require_cells("x, y", ra, rb)
         grid = [(u, v) for v in rb.values() for u in ra.values()]
     else:
         samples = require_int(samples, "samples", minimum=1, maximum=100_000)

@@ -18,6 +18,23 @@ from rabbit_pin.validation import require_int, require_number
 
 #: Most values of one range.
 MAX_COUNT = 1000
+#: Most jobs of one sweep (a grid's cells, or seeded samples).
+MAX_JOBS = 100_000
+
+
+def require_cells(what: str, *ranges: Range) -> int:
+    """The number of cells of the grid of ``ranges``; at most :data:`MAX_JOBS`.
+
+    Raises
+    ------
+    ParameterError
+        More cells than :data:`MAX_JOBS` (each a walk: checked before any work).
+    """
+    cells = math.prod(r.count for r in ranges)
+    if cells > MAX_JOBS:
+        raise ParameterError(what, " x ".join(str(r.count) for r in ranges),
+                             f"a grid of {cells} cells; at most {MAX_JOBS} jobs per sweep")
+    return cells
 
 
 @dataclass(frozen=True)

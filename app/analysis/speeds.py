@@ -29,7 +29,7 @@ from rabbit_pin.gait import GaitParameters
 from rabbit_pin.sim import WalkResult
 from rabbit_pin.validation import require_int
 
-from .ranges import Range
+from .ranges import Range, require_cells
 from .setup import Setup
 from .stepmap import cycle_error
 from .sweep import Sweep
@@ -125,6 +125,7 @@ def speeds_sweep(
     from ..walk import check_walk
 
     steps = require_int(steps, "steps", minimum=2, maximum=1000)
+    require_cells("speeds, step_times", speeds, step_times)
     jobs = []
     for t in step_times.values():
         for v in speeds.values():

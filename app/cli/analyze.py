@@ -197,12 +197,14 @@ def _basin(args: argparse.Namespace) -> int:
     from ..analysis.basin import basin_sweep, converged_fraction
     from ..analysis.manifold import component_direction
     from ..analysis.plots import basin_png
-    from ..analysis.ranges import parse_named_range
+    from ..analysis.ranges import parse_named_range, require_cells
 
     _check_executor(args)
     x, y = parse_named_range(args.x, "--x"), parse_named_range(args.y, "--y")
     for name, _ in (x, y):
         component_direction(name)  # an unknown name is reported before any work
+    if args.samples is None:
+        require_cells("--x, --y", x[1], y[1])
     setup = _setup(args)
     table, png = _outputs(args)
 
@@ -261,12 +263,13 @@ def _push(args: argparse.Namespace) -> int:
 
 def _speeds(args: argparse.Namespace) -> int:
     from ..analysis.plots import speeds_png
-    from ..analysis.ranges import parse_range
+    from ..analysis.ranges import parse_range, require_cells
     from ..analysis.speeds import speeds_sweep
 
     _check_executor(args)
     speeds = parse_range(args.speeds, "--speeds")
     times = parse_range(args.step_times, "--step-times")
+    require_cells("--speeds, --step-times", speeds, times)
     setup = _setup(args)
     table, png = _outputs(args)
     sweep = speeds_sweep(setup, speeds, times, steps=args.steps, eigenvalues=args.eigenvalues)
