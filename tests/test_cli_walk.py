@@ -108,3 +108,16 @@ def test_the_reach_check_is_reported_and_can_be_skipped(tmp_path, capsys):
     assert main(["walk", "--steps", "1", "--no-reach-check", "--json", str(js)]) == 0
     assert "within reach" not in capsys.readouterr().out
     assert "reach" not in json.loads(js.read_text())
+
+
+def test_two_outputs_naming_one_file_are_refused_before_walking(tmp_path, capsys):
+    """``--save w.npz --html w.npz`` would leave HTML where the record should be."""
+    out = tmp_path / "w.npz"
+    rc = main(["walk", "--steps", "1", "--no-reach-check", "--save", str(out), "--json",
+               str(tmp_path / "w.json"), "--html", str(tmp_path / "." / "w.npz")])
+    captured = capsys.readouterr()
+    assert rc == 2 and captured.out == ""
+    err = captured.err.strip()
+    assert err.count("\n") == 0 and "two outputs name the same file" in err
+    assert "--save, --html" in err
+    assert not out.exists() and not (tmp_path / "w.json").exists()

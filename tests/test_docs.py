@@ -114,6 +114,6 @@ def test_the_readme_quotes_the_codes_bounds() -> None:
     text = " ".join((REPO / "README.md").read_text(encoding="utf-8").split())
     assert f"at most {MAX_SAMPLES_PER_STEP} controller samples per step" in text
     assert f"against a {MEMORY_BUDGET // 2**30} GiB budget" in text
-    assert f"{MAX_STEPS} steps and {MAX_WALK_DURATION:.0f} s" in text
+    assert f"{MAX_STEPS} steps and a time limit of {MAX_WALK_DURATION:.0f} s" in text
     assert f"{MAX_FRAMES:,}".replace(",", " ") + " animation frames" in text
     assert f"a URDF of {MAX_URDF_BYTES // 2**20} MiB" in text

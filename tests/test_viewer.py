@@ -616,7 +616,7 @@ def test_import_without_meshcat_and_clear_error(tmp_path: Path) -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path
     )
     assert proc.returncode == 0, proc.stderr
-    assert "ERR" in proc.stdout and "pip install rabbit-pin[viewer]" in proc.stdout
+    assert "ERR" in proc.stdout and "pip install 'rabbit-pin[viewer]'" in proc.stdout
 
 
 def test_library_does_not_import_viewer(tmp_path: Path) -> None:

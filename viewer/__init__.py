@@ -1,4 +1,4 @@
-"""Meshcat viewer of rabbit-pin walks (optional extra: ``pip install rabbit-pin[viewer]``).
+"""Meshcat viewer of rabbit-pin walks (optional extra: ``pip install 'rabbit-pin[viewer]'``).
 
 The viewer reads walk records (:class:`WalkTrajectory`) and never the other way round:
 nothing in ``rabbit_pin`` imports it. Importing this package does not import meshcat;

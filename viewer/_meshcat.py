@@ -6,7 +6,7 @@ from types import ModuleType
 
 from rabbit_pin.exceptions import ViewerError
 
-INSTALL_HINT = "pip install rabbit-pin[viewer]"
+INSTALL_HINT = "pip install 'rabbit-pin[viewer]' (from a clone: pip install '.[viewer]')"
 
 
 def import_meshcat() -> ModuleType:
@@ -29,6 +29,6 @@ def import_meshcat() -> ModuleType:
         import meshcat.servers.zmqserver  # noqa: F401
     except ImportError as exc:
         raise ViewerError(
-            f"the viewer needs meshcat ({exc}); install it with `{INSTALL_HINT}`"
+            f"the viewer needs meshcat ({exc}); install it with {INSTALL_HINT}"
         ) from None
     return meshcat

@@ -130,7 +130,8 @@ def open_executor(workers: int = 1, dask: str | None = None) -> Iterator[Executo
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise ClusterError(
-            "--dask needs dask.distributed: pip install 'rabbit-pin[analysis]'"
+            "--dask needs dask.distributed: pip install 'rabbit-pin[analysis]' (from a clone: "
+            "pip install '.[analysis]')"
         ) from None
     with contextlib.ExitStack() as stack:
         if address == "local":

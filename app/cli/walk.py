@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.exceptions import ParameterError, ResultFileError
 
 from ._base import (
     EXIT_WALK_FAILED,
@@ -49,10 +49,15 @@ def _run(args: argparse.Namespace) -> int:
     gait = source.gait
     steps, duration = check_walk(gait, args.steps, simulation_options(gait))
     check_view_options(args, duration)
-    outputs = ((args.json, "JSON summary"), (args.save, "walk record"), (args.html, "HTML"))
-    for path, what in outputs:
-        if path is not None:
-            writable(path, what)
+    outputs = ((args.json, "JSON summary", "--json"), (args.save, "walk record", "--save"),
+               (args.html, "HTML", "--html"))
+    given = [(path, what, flag) for path, what, flag in outputs if path is not None]
+    for i, (path, what, flag) in enumerate(given):
+        writable(path, what)
+        for other, _, other_flag in given[:i]:  # one would overwrite the other
+            if path.expanduser().resolve() == other.expanduser().resolve():
+                raise ParameterError(f"{other_flag}, {flag}", str(path),
+                                     "two outputs name the same file; give each its own")
     if args.plots is not None:
         try:
             args.plots.mkdir(parents=True, exist_ok=True)
