@@ -196,7 +196,7 @@ def _lp_step(cur: Linearised, radius: float, reduce: bool = True,
     f, J = cur.f, cur.J
     if f.size and reduce:
         spread = np.abs(J) @ box
-        keep = np.abs(f) + spread > np.max(np.abs(f) - spread)
+        keep = np.abs(f) + spread >= np.max(np.abs(f) - spread)  # keeps the one that sets it
         f, J = f[keep], J[keep]
     p = f.size
     reach = np.abs(cur.G) @ box

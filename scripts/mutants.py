@@ -429,8 +429,8 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "    reach = np.abs(cur.G) @ box", "    reach = 0.3 * np.abs(cur.G) @ box",
        SLP, "the LP drops rows that can still reach a bound within the trust box"),
     _m("slp-peak-drop-wrong", "rabbit_pin/slp.py",
-       "keep = np.abs(f) + spread > np.max(np.abs(f) - spread)",
-       "keep = np.abs(f) > np.max(np.abs(f) - spread)",
+       "keep = np.abs(f) + spread >= np.max(np.abs(f) - spread)",
+       "keep = np.abs(f) >= np.max(np.abs(f) - spread)",
        SLP, "the LP drops peak forms that can still set the peak"),
     # --- sim/ ---------------------------------------------------------------------------------
     _m("sim-torque-at-limit-fails", "sim/events.py",

@@ -119,8 +119,13 @@ def test_the_reduced_lp_has_the_whole_lps_optimum():
         lo, hi = g - rng.uniform(-0.2, 1.0, q) * width, g + rng.uniform(-0.2, 1.0, q) * width
         lo[rng.random(q) < 0.3] = -np.inf
         hi[rng.random(q) < 0.3] = np.inf
-        cur = Linearised(f=rng.standard_normal(p) * rng.uniform(0.1, 3.0, p),
-                         J=rng.standard_normal((p, m)), f_time=np.zeros(p), g=g, G=G,
+        J = rng.standard_normal((p, m))
+        if trial % 4 == 0:  # the largest peak form does not move with x (a zero row of J)
+            J[0] = 0.0
+        f = rng.standard_normal(p) * rng.uniform(0.1, 3.0, p)
+        if trial % 4 == 0:
+            f[0] = 1.0 + np.abs(f).max()
+        cur = Linearised(f=f, J=J, f_time=np.zeros(p), g=g, G=G,
                          lo=lo, hi=hi, kind=np.zeros(q, dtype=int), time=np.zeros(q),
                          A=rng.standard_normal((1, m)), b=rng.standard_normal(1), x=x)
         radius = 10.0 ** rng.uniform(-3, 0.5)
