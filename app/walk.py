@@ -23,7 +23,7 @@ from rabbit_pin.scaling import DerivedGait, derive_gait
 from rabbit_pin.scenario import standing_start
 from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
 from rabbit_pin.sim.result import MAX_RECORD_SAMPLES
-from rabbit_pin.symmetry import leg_symmetry
+from rabbit_pin.symmetry import cycle_error, leg_symmetry
 from rabbit_pin.validation import require_biped, require_gait, require_instance, require_int
 
 #: Number of final steps over which the mean speed is measured.
@@ -235,8 +235,7 @@ def summarize(
             continue
         assert s.z_post_impact is not None and s.v_post is not None and s.q_pre is not None
         posts.append(s.z_post_impact)
-        change = [None if len(posts) <= p else float(np.linalg.norm(posts[-1] - posts[-1 - p]))
-                  for p in (period, 1)]
+        change = [cycle_error(posts, p) for p in (period, 1)]
         hip_v = dyn.hip_jacobian(s.q_pre) @ s.v_post
         steps.append(
             {

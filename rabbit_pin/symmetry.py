@@ -34,7 +34,10 @@ another (RABBIT, HERON) differ by exactly 0.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from .model import Biped
 from .pinned import PinnedChain
@@ -121,4 +124,17 @@ def leg_symmetry(biped: Biped, tolerance: float = LEG_SYMMETRY_TOLERANCE) -> Leg
                        tolerance=float(tolerance))
 
 
-__all__ = ["LEG_SYMMETRY_TOLERANCE", "LegSymmetry", "leg_symmetry"]
+def cycle_error(states: Sequence[np.ndarray], period: int) -> float | None:
+    """The cycle error of the last of consecutive post-impact states: ``‖Z_n − Z_{n−p}‖₂``.
+
+    ``p`` is the gait's period (:attr:`LegSymmetry.period`): the change falls to zero when
+    a walk converges to its cycle, also when the legs differ. The one definition of the
+    walk's summary (``cycle_error``, and ``step_error`` with ``p = 1``) and of the
+    analyses' tables. ``None`` with ``p`` states or fewer.
+    """
+    if len(states) <= period:
+        return None
+    return float(np.linalg.norm(np.asarray(states[-1]) - np.asarray(states[-1 - period])))
+
+
+__all__ = ["LEG_SYMMETRY_TOLERANCE", "LegSymmetry", "cycle_error", "leg_symmetry"]

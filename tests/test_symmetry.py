@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from rabbit_pin.model import load_biped
@@ -47,3 +48,13 @@ def test_a_difference_below_the_tolerance_keeps_a_one_step_period(tmp_path, bipe
     s = leg_symmetry(_rabbit_with_right_femur_com_x(tmp_path, dx))
     assert 0.0 < s.asymmetry <= LEG_SYMMETRY_TOLERANCE
     assert s.period == 1
+
+
+def test_cycle_error_is_the_two_norm_of_the_change_over_the_period() -> None:
+    """One definition for the walk's summary and the analyses' tables (written out here)."""
+    from rabbit_pin.symmetry import cycle_error
+
+    states = [np.zeros(10), np.full(10, 3.0), np.r_[3.0, 4.0, np.zeros(8)]]
+    assert cycle_error(states, 1) == pytest.approx(np.sqrt(9.0 * 8 + 1.0 + 0.0))
+    assert cycle_error(states, 2) == pytest.approx(5.0)
+    assert cycle_error(states[:2], 2) is None and cycle_error([], 1) is None

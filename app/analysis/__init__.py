@@ -40,7 +40,7 @@ from .push import largest_push, push_sweep, push_velocity, simulate_push
 from .ranges import Range, parse_named_range, parse_range
 from .setup import Setup, gait_period
 from .speeds import cost_of_transport, speeds_sweep
-from .stepmap import StepMap, StepOutcome, cycle_error, walk_from
+from .stepmap import StepMap, StepOutcome, walk_from
 from .sweep import Sweep, SweepReport, run_sweep
 from .table import ResultTable, read_table
 
@@ -67,7 +67,6 @@ __all__ = [
     "component_direction",
     "converged_fraction",
     "cost_of_transport",
-    "cycle_error",
     "default_cases",
     "find_fixed_point",
     "gait_period",

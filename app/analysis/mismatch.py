@@ -27,7 +27,7 @@ others change a copy of the model (:func:`perturbed_plant`).
 Each case walks ``steps`` steps from rest (the plant's own standing pose) and records
 whether it walked them all, what failed first and when, the mean speed, the last cycle
 error (the change of the post-impact state over the gait's period,
-:func:`~.stepmap.cycle_error`: one step, or two when the legs differ) and the peak torque.
+:func:`rabbit_pin.symmetry.cycle_error`: one step, or two when the legs differ) and the peak torque.
 """
 
 from __future__ import annotations
@@ -42,9 +42,9 @@ import pinocchio as pin
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import SimulationOptions
+from rabbit_pin.symmetry import cycle_error
 
 from .setup import Setup, gait_period
-from .stepmap import cycle_error
 from .sweep import Sweep
 
 #: Reflected rotor inertia of RABBIT's actuators: gear ratio and rotor inertia [kg·m²].

@@ -4,7 +4,7 @@ One job per cell of a grid of mean speed × step time. Each cell walks ``steps``
 rest (:func:`rabbit_pin.app.walk`) with the setup's gait at that speed and step time, and
 records whether it walked them all or the failure kind, the peak torque and peak friction
 ratio over the walk, the last cycle error (the change of the post-impact state over the
-gait's period, :func:`~.stepmap.cycle_error`), the mechanical cost of transport over the
+gait's period, :func:`rabbit_pin.symmetry.cycle_error`), the mechanical cost of transport over the
 last steps,
 
 .. math:: \mathrm{CoT} = \frac{\int \sum_i |u_i\,\dot q_i|\,dt}{m\,g\,d},
@@ -27,11 +27,11 @@ import numpy as np
 from rabbit_pin.exceptions import RabbitPinError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.sim import WalkResult
+from rabbit_pin.symmetry import cycle_error
 from rabbit_pin.validation import require_int
 
 from .ranges import Range, require_cells
 from .setup import Setup
-from .stepmap import cycle_error
 from .sweep import Sweep
 
 DEFAULT_SPEEDS = Range(0.05, 0.40, 8, "speeds")

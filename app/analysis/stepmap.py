@@ -21,7 +21,6 @@ under its own fresh controller, back to the stance leg it started on.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,17 +75,6 @@ class StepOutcome:
     def steps(self) -> tuple[StepOutcome, ...]:
         """The single steps: :attr:`parts`, or this outcome alone."""
         return self.parts if self.parts else (self,)
-
-
-def cycle_error(states: Sequence[np.ndarray], period: int) -> float | None:
-    """``‖Z_n − Z_{n−p}‖∞`` of the last of consecutive post-impact states, ``p = period``.
-
-    The change over the gait's period (:attr:`~.setup.Setup.period`): it falls to zero when
-    a walk converges to its cycle, also when the legs differ. ``None`` with too few states.
-    """
-    if len(states) <= period:
-        return None
-    return float(np.max(np.abs(np.asarray(states[-1]) - np.asarray(states[-1 - period]))))
 
 
 def walk_from(
@@ -207,4 +195,4 @@ class StepMap:
         return out.z if out.z is not None else np.full(z.shape, np.nan)
 
 
-__all__ = ["TIME_FACTOR", "StepMap", "StepOutcome", "cycle_error", "walk_from"]
+__all__ = ["TIME_FACTOR", "StepMap", "StepOutcome", "walk_from"]
