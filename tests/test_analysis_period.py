@@ -149,3 +149,23 @@ def test_a_bad_robot_is_one_line_and_exit_2(tmp_path: Path, args: list[str],
                                             pattern: str) -> None:
     run_cli("analyze", *args, "--table" if args[0] != "gait" else "--json",
             str(tmp_path / "t.out"), cwd=tmp_path, timeout=20).assert_one_error_line(pattern)
+
+
+def test_difference_steps_that_disagree_are_reported(tmp_path: Path) -> None:
+    """HERON's step map is smooth at h = 1e-6 but not at 1e-5 (the dominant eigenvalue
+    −3.04e-2 against −1.58e-2): the command says so, and the JSON's ``eigenvalues_agree``
+    follows the change against EIGENVALUE_AGREEMENT; at 1e-7 and 1e-6 they agree."""
+    from rabbit_pin.app.analysis.fixed_point import EIGENVALUE_AGREEMENT
+
+    verdicts = {}
+    for steps in (("1e-6", "1e-5"), ("1e-7", "1e-6")):
+        out = tmp_path / f"heron_{steps[1]}.json"
+        r = run_cli("analyze", "gait", "--robot", "heron", "--workers", "2",
+                    "--difference-steps", *steps, "--json", str(out), cwd=tmp_path, timeout=120)
+        assert r.returncode == 0, r.stderr[-2000:]
+        doc = json.loads(out.read_text())
+        assert doc["eigenvalues_agree"] == (doc["eigenvalue_change"] <= EIGENVALUE_AGREEMENT)
+        assert ("warning: the two difference steps disagree" in r.stdout) != doc[
+            "eigenvalues_agree"]
+        verdicts[steps] = doc["eigenvalues_agree"]
+    assert verdicts == {("1e-6", "1e-5"): False, ("1e-7", "1e-6"): True}

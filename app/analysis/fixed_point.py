@@ -49,6 +49,9 @@ from .stepmap import StepMap, StepOutcome
 
 #: Default difference steps of the Jacobian [rad, rad/s]: the second is ten times the first.
 DIFFERENCE_STEPS = (1e-6, 1e-5)
+#: The eigenvalues at the two difference steps agree when they differ by at most this: else
+#: the step map is not smooth at the larger step, and the Jacobian is not to be trusted.
+EIGENVALUE_AGREEMENT = 1e-3
 #: Newton stops when ``‖P(Z) − Z‖∞`` is below this.
 NEWTON_TOLERANCE = 1e-11
 MAX_NEWTON_STEPS = 8
@@ -164,6 +167,11 @@ class GaitAnalysis:
         """The spectral radius is below 1: the gait is locally exponentially stable."""
         return self.spectral_radius < 1.0
 
+    @property
+    def eigenvalues_agree(self) -> bool:
+        """The two difference steps give the same eigenvalues (:data:`EIGENVALUE_AGREEMENT`)."""
+        return self.eigenvalue_change <= EIGENVALUE_AGREEMENT
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON document of ``rabbit-pin analyze gait``."""
 
@@ -184,6 +192,7 @@ class GaitAnalysis:
             "difference_steps": list(self.difference_steps),
             "eigenvalues_second_step": eig(self.eigenvalues[1]),
             "eigenvalue_change": self.eigenvalue_change,
+            "eigenvalues_agree": self.eigenvalues_agree,
             "manifold_dimension": self.manifold_dimension,
             "impact_singular_values": self.impact_singular_values.tolist(),
             "chart": {"free": list(self.chart_free), "dependent": self.chart_dependent},

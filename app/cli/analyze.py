@@ -158,7 +158,7 @@ def _print_rows(rows: list[dict[str, str]], columns: tuple[str, ...]) -> None:
 # --- the analyses -------------------------------------------------------------------------
 def _gait(args: argparse.Namespace) -> int:
     from ..analysis.executors import open_executor
-    from ..analysis.fixed_point import analyze_gait
+    from ..analysis.fixed_point import EIGENVALUE_AGREEMENT, analyze_gait
 
     _check_executor(args)
     if args.json is not None:
@@ -181,6 +181,10 @@ def _gait(args: argparse.Namespace) -> int:
         print(f"  {e1.real:+.6e} {e1.imag:+.6e}j   |λ| = {abs(e1):.6e}   |  "
               f"{e2.real:+.6e} {e2.imag:+.6e}j")
     print(f"largest eigenvalue change between the steps: {a.eigenvalue_change:.2e}")
+    if not a.eigenvalues_agree:
+        print(f"warning: the two difference steps disagree by more than "
+              f"{EIGENVALUE_AGREEMENT:g}: the step map is not smooth at h = {h2:g}; "
+              f"try smaller steps, e.g. --difference-steps {h1 / 10:g} {h1:g}")
     if a.noise is not None:
         print(f"noise floor of the step map: {a.noise.floor:.2e}")
     verdict = "stable" if a.stable else "UNSTABLE"
