@@ -239,92 +239,110 @@ class _Rows:
     ahead_S: np.ndarray  # (A, 10, 4s)
     ahead_mask: np.ndarray  # (A, R)
     ahead_times: np.ndarray  # (A,) [s]
+    # the four sets stacked (C + 2n + A, R), in the order of values(): bounds and masks
+    lo_all: np.ndarray
+    hi_all: np.ndarray
+    mask_all: np.ndarray
+
+    def values_all(self, x: np.ndarray) -> np.ndarray:
+        """Row values of the four sets at ``x``, stacked (C + 2n + A, R) as :meth:`values`."""
+        V = x.reshape(-1, _NU)[self.of_hold]  # the input of every hold
+        h, lt, ah = self.hold, self.later, self.ahead
+        C, n, A = h.a.shape[0], V.shape[0], ah.a.shape[0]
+        out = np.empty((C + 2 * n + A, N_ROWS))
+        zh = self.hold_z0 + self.hold_gamma @ V[0]
+        out[:C] = h.a + (h.Gz @ zh[:, :, None])[:, :, 0] + h.Gv @ V[0]
+        zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
+        base = lt.a + (lt.Gz @ zl[:, :, None])[:, :, 0]
+        # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
+        # instant starts none) and the end of hold i (input V[i]), as in linear_forms
+        GvV = (lt.Gv @ V[:, :, None])[:, :, 0]
+        vs = out[C : C + n]
+        vs[:] = base
+        if n > 1:
+            vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])[:, :, 0]
+        out[C + n : C + 2 * n] = base + GvV
+        if A:
+            za = self.ahead_z0 + self.ahead_S @ x
+            out[C + 2 * n :] = ah.a + (ah.Gz @ za[:, :, None])[:, :, 0] + ah.Gv @ V[1]
+        return out
+
+    def split(self, stacked: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The four sets' parts (views) of a stacked (C + 2n + A, R) array."""
+        C, n = self.hold.a.shape[0], self.later.a.shape[0]
+        return (stacked[:C], stacked[C : C + n], stacked[C + n : C + 2 * n],
+                stacked[C + 2 * n :])
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Row values of the four sets at ``x``: (C, R), (n, R) start, (n, R) end, (A, R).
 
         Rows outside a set's mask hold meaningless values (ignored by the masks).
         """
-        V = x.reshape(-1, _NU)[self.of_hold]  # the input of every hold
-        h, lt = self.hold, self.later
-        zh = self.hold_z0 + self.hold_gamma @ V[0]
-        vh = h.a + (h.Gz @ zh[:, :, None])[:, :, 0] + h.Gv @ V[0]
-        n = V.shape[0]
-        zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
-        base = lt.a + (lt.Gz @ zl[:, :, None])[:, :, 0]
-        # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
-        # instant starts none) and the end of hold i (input V[i]), as in linear_forms
-        GvV = (lt.Gv @ V[:, :, None])[:, :, 0]
-        ve = base + GvV
-        vs = base.copy()
-        if n > 1:
-            vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])[:, :, 0]
-        ah = self.ahead
-        if not ah.a.shape[0]:
-            return vh, vs, ve, ah.a
-        za = self.ahead_z0 + self.ahead_S @ x
-        va = ah.a + (ah.Gz @ za[:, :, None])[:, :, 0] + ah.Gv @ V[1]
-        return vh, vs, ve, va
+        return self.split(self.values_all(x))
 
     def masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return self.hold_mask, self.start_mask, self.end_mask, self.ahead_mask
-
-    def bounds(self) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
-        """``(lo, hi)`` of each of the four sets."""
-        later = (self.later.lo, self.later.hi)
-        return (self.hold.lo, self.hold.hi), later, later, (self.ahead.lo, self.ahead.hi)
 
     def linear_forms(
         self, chosen: tuple[np.ndarray, ...], m: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The chosen rows as ``value = const + G x``, with their layout index and time.
 
-        Returns ``G`` (q, m), ``const``, ``lo``, ``hi`` (q,), the row's index in
-        :data:`~rabbit_pin.rows.ROW_NAMES` (q,) and its time in the step [s] (q,).
+        ``chosen``: a mask of each of the four sets. Returns ``G`` (q, m), ``const``,
+        ``lo``, ``hi`` (q,), the row's index in :data:`~rabbit_pin.rows.ROW_NAMES` (q,) and
+        its time in the step [s] (q,).
         """
-        blocks, consts, lows, highs, kinds, times = [], [], [], [], [], []
+        stacked = np.concatenate(chosen)
+        G, const, lo, hi = self.forms(stacked, m)
+        p, r = np.nonzero(stacked)
+        times = np.concatenate((self.hold_times, self.later_times, self.later_times,
+                                self.ahead_times))
+        return G, const, lo, hi, r, times[p]
 
-        def add(block: RowBlock, p: np.ndarray, r: np.ndarray, G: np.ndarray, z0: np.ndarray,
-                t: np.ndarray) -> None:  # rows (p, r) of a set whose states are z0 + (·) x
-            blocks.append(G)
-            consts.append(block.a[p, r] + np.einsum("qk,qk->q", block.Gz[p, r], z0))
-            lows.append(block.lo[p, r])
-            highs.append(block.hi[p, r])
-            kinds.append(r)
-            times.append(t)
+    def forms(
+        self, chosen: np.ndarray, m: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``G`` (q, m), ``const``, ``lo``, ``hi`` (q,) of the rows ``chosen`` (stacked mask).
 
-        p, r = np.nonzero(chosen[0])
-        if p.size:
-            h = self.hold
-            G = np.zeros((p.size, m))
-            G[:, :_NU] = np.einsum("qk,qku->qu", h.Gz[p, r], self.hold_gamma[p]) + h.Gv[p, r]
-            add(h, p, r, G, self.hold_z0[p], self.hold_times[p])
-        lt = self.later
-        for mask, shift in ((chosen[1], 1), (chosen[2], 0)):
-            j, r = np.nonzero(mask)  # j: index of state j + 1
-            if not j.size:
+        The rows in the order of the stacked sets (:meth:`values_all`), each point's rows in
+        layout order.
+        """
+        p, r = np.nonzero(chosen)
+        q = p.size
+        G = np.zeros((q, m))
+        const = np.empty(q)
+        if not q:
+            return G, const, const, const
+        h, lt, ah = self.hold, self.later, self.ahead
+        C, n = h.a.shape[0], lt.a.shape[0]
+        cut = np.searchsorted(p, (C, C + n, C + 2 * n)).tolist()
+        if cut[0]:  # the applied hold: its states z0 + Γ v_k
+            pp, rr = p[: cut[0]], r[: cut[0]]
+            Gz = h.Gz[pp, rr]
+            G[: cut[0], :_NU] = np.einsum("qk,qku->qu", Gz, self.hold_gamma[pp]) + h.Gv[pp, rr]
+            const[: cut[0]] = h.a[pp, rr] + np.einsum("qk,qk->q", Gz, self.hold_z0[pp])
+        for lo_, hi_, first, shift in ((cut[0], cut[1], C, 1), (cut[1], cut[2], C + n, 0)):
+            if hi_ == lo_:  # the later instants, as the start (shift 1) or end of a hold
                 continue
-            G = np.einsum("qk,qkn->qn", lt.Gz[j, r], self.S_v3[j])
+            j, rr = p[lo_:hi_] - first, r[lo_:hi_]  # j: index of state j + 1
+            Gz = lt.Gz[j, rr]
+            part = G[lo_:hi_]
+            part[:] = np.einsum("qk,qkn->qn", Gz, self.S_v3[j])
             cols = _NU * self.of_hold[j + shift][:, None] + np.arange(_NU)
-            G[np.arange(j.size)[:, None], cols] += lt.Gv[j, r]
-            add(lt, j, r, G, self.free3[j], self.later_times[j])
-        p, r = np.nonzero(chosen[3])
-        if p.size:
-            ah = self.ahead
-            G = np.einsum("qk,qkn->qn", ah.Gz[p, r], self.ahead_S[p])
-            G[:, _NU * self.of_hold[1] + np.arange(_NU)] += ah.Gv[p, r]
-            add(ah, p, r, G, self.ahead_z0[p], self.ahead_times[p])
-        if not blocks:
-            empty = np.zeros(0)
-            return np.zeros((0, m)), empty, empty, empty, np.zeros(0, dtype=int), empty
-        cat = np.concatenate
-        return (np.vstack(blocks), cat(consts), cat(lows), cat(highs), cat(kinds), cat(times))
+            part[np.arange(j.size)[:, None], cols] += lt.Gv[j, rr]
+            const[lo_:hi_] = lt.a[j, rr] + np.einsum("qk,qk->q", Gz, self.free3[j])
+        if cut[2] < q:  # the next hold's interior points
+            pp, rr = p[cut[2] :] - (C + 2 * n), r[cut[2] :]
+            Gz = ah.Gz[pp, rr]
+            part = G[cut[2] :]
+            part[:] = np.einsum("qk,qkn->qn", Gz, self.ahead_S[pp])
+            part[:, _NU * self.of_hold[1] + np.arange(_NU)] += ah.Gv[pp, rr]
+            const[cut[2] :] = ah.a[pp, rr] + np.einsum("qk,qk->q", Gz, self.ahead_z0[pp])
+        return G, const, self.lo_all[p, r], self.hi_all[p, r]
 
-    def matrix(
-        self, chosen: tuple[np.ndarray, ...], m: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``G``, ``h_l``, ``h_u`` of the chosen rows of the four sets."""
-        G, const, lo, hi, _, _ = self.linear_forms(chosen, m)
+    def matrix(self, chosen: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``G``, ``h_l``, ``h_u`` of the rows ``chosen`` (stacked mask)."""
+        G, const, lo, hi = self.forms(chosen, m)
         return G, lo - const, hi - const
 
 
@@ -817,15 +835,21 @@ class ChemoriController:
         ahead_S = pr.hold_phi[inner] @ S_v3[0]
         if A:
             ahead_S[:, :, _NU * of_hold[1] + np.arange(_NU)] += pr.hold_gamma[inner]
+        start_mask = start_mask & finite
+        end_mask = end_mask & finite
+        ahead_mask = np.isfinite(ahead.lo) | np.isfinite(ahead.hi)
+        cat = np.concatenate
         return _Rows(
             hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
-            later=later, start_mask=start_mask & finite, end_mask=end_mask & finite,
+            later=later, start_mask=start_mask, end_mask=end_mask,
             free3=free3, S_v3=S_v3, of_hold=of_hold,
             hold_times=np.minimum((k + self.fractions) * g.sample_time, g.step_time),
             later_times=np.minimum(np.arange(k + 1, N + 1) * g.sample_time, g.step_time),
-            ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S,
-            ahead_mask=np.isfinite(ahead.lo) | np.isfinite(ahead.hi),
+            ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S, ahead_mask=ahead_mask,
             ahead_times=(k + 1 + self.fractions[inner]) * g.sample_time,
+            lo_all=cat((hold.lo, later.lo, later.lo, ahead.lo)),
+            hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),
+            mask_all=cat((hold_mask, start_mask, end_mask, ahead_mask)),
         )
 
     def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -874,13 +898,9 @@ class ChemoriController:
         solution and the row values there (:meth:`_Rows.values`), or ``None``.
         """
         m = rows.S_v3.shape[2]
-        masks = rows.masks()
-        bounds = rows.bounds()
-        values = rows.values(x_guess)
-        chosen = tuple(
-            mk & (np.minimum(val - lo, hi - val) < SCREEN_MARGIN)
-            for mk, val, (lo, hi) in zip(masks, values, bounds, strict=True)
-        )
+        mask, lo, hi = rows.mask_all, rows.lo_all, rows.hi_all
+        values = rows.values_all(x_guess)
+        chosen = mask & (np.minimum(values - lo, hi - values) < SCREEN_MARGIN)
         x: np.ndarray | None = None
         for _ in range(MAX_ROW_ROUNDS):
             G, h_l, h_u = rows.matrix(chosen, m)
@@ -899,24 +919,22 @@ class ChemoriController:
             x = self._solve_problem(k, problem, index, soften)
             if x is None:
                 return None
-            values = rows.values(x)
-            broken = tuple(
-                mk & ~ch & ((val < lo - ROW_TOLERANCE) | (val > hi + ROW_TOLERANCE))
-                for mk, ch, val, (lo, hi) in zip(masks, chosen, values, bounds, strict=True)
-            )
-            if not any(b.any() for b in broken):
+            values = rows.values_all(x)
+            broken = mask & ~chosen & ((values < lo - ROW_TOLERANCE)
+                                       | (values > hi + ROW_TOLERANCE))
+            if not broken.any():
                 break
             self.stats.row_rounds += 1
-            chosen = tuple(ch | b for ch, b in zip(chosen, broken, strict=True))
+            chosen = chosen | broken
         else:
             # every round broke more rows: the answer has left the region where the rows,
             # linearised along the plan, describe the robot; without softening, say so
             # (the caller re-plans), else keep the last answer
             if not soften:
                 return None
-        self.stats.rows += int(sum(ch.sum() for ch in chosen))
+        self.stats.rows += int(np.count_nonzero(chosen))
         assert x is not None
-        return x, values
+        return x, rows.split(values)
 
     def _solve_problem(
         self, k: int, problem: QuadraticProgram, index: int, soften: bool = True

@@ -411,6 +411,13 @@ def _status_name(status: Any) -> str:
     return str(name) if name is not None else str(status).split(".")[-1]
 
 
+#: PIQP's status names, looked up once (:meth:`QPWorkspace.solve_nonnegative`'s hot path).
+_STATUS_NAMES: dict[Any, str] = {
+    s: _status_name(s) for s in (getattr(piqp, n) for n in dir(piqp) if n.startswith("PIQP_"))
+    if isinstance(s, piqp.Status)
+}
+
+
 class QPWorkspace:
     """PIQP dense solvers, each set up once and then updated for problems of its size.
 
@@ -592,12 +599,11 @@ class QPWorkspace:
         elapsed = time.perf_counter() - start
         result = solver.result
         info = result.info
-        x = np.array(result.x, dtype=float)
         return QPSolution(
-            x=x, found=bool(status == piqp.PIQP_SOLVED), status=_status_name(status),
-            iterations=int(info.iter), primal_residual=float(info.primal_res),
-            dual_residual=float(info.dual_res),
-            objective=float(0.5 * x @ P @ x + c @ x), solve_time=elapsed,
+            x=np.array(result.x, dtype=float), found=status == piqp.PIQP_SOLVED,
+            status=_STATUS_NAMES.get(status) or _status_name(status),
+            iterations=info.iter, primal_residual=info.primal_res, dual_residual=info.dual_res,
+            objective=info.primal_obj, solve_time=elapsed,
         )
 
 
@@ -781,26 +787,26 @@ def solve_through_dual(
     Q = G @ Y
     Q = 0.5 * (Q + Q.T)
     g0 = G @ x_u
-    up = np.flatnonzero(np.isfinite(h_u))
-    down = np.flatnonzero(np.isfinite(h_l))
-    rows = np.concatenate([up, down])
+    fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
+    up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
+    nu = up.size
+    rows = np.concatenate((up, down))
     sign = np.ones(rows.size)
-    sign[up.size :] = -1.0
+    sign[nu:] = -1.0
     H = Q[rows[:, None], rows] * np.outer(sign, sign)
-    q = -sign * g0[rows] + np.concatenate([h_u[up], -h_l[down]])
+    q = -sign * g0[rows] + np.concatenate((h_u[up], -h_l[down]))
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0
     d = 1.0 / np.sqrt(np.maximum(H.diagonal(), _TINY))
     dual = workspace.solve_nonnegative(H * np.outer(d, d), q * d)
     w = d * dual.x
-    y = np.zeros(m)
-    np.add.at(y, rows, sign * w)
-    x = x_u - Y @ y
     z_u = np.zeros(m)
     z_l = np.zeros(m)
-    z_u[up] = w[: up.size]
-    z_l[down] = w[up.size :]
+    z_u[up] = w[:nu]
+    z_l[down] = w[nu:]
+    y = z_u - z_l  # y = y_u − y_l (a row may have both bounds)
+    x = x_u - Y @ y
     status = dual.status
     if status == "PIQP_DUAL_INFEASIBLE":  # the dual is unbounded: no x meets the rows
         status = "PIQP_PRIMAL_INFEASIBLE"
@@ -812,14 +818,14 @@ def solve_through_dual(
     if not dual.found:
         return solution, None
     g = g0 - Q @ y
-    upper = np.isfinite(h_u) & (z_u > h_u - g)
-    lower = np.isfinite(h_l) & (z_l > g - h_l) & ~upper
+    upper = fin_u & (z_u > h_u - g)
+    lower = fin_l & (z_l > g - h_l) & ~upper
     found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds)
     if found is None:
         return solution, None
     active, mu = found
     exact = x_u - Y[:, active] @ mu
-    return solution, exact if np.all(np.isfinite(exact)) else None
+    return solution, exact if np.isfinite(exact).all() else None
 
 
 def solve_qp(
