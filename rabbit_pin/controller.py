@@ -186,11 +186,13 @@ class _Instants:
         )
 
     def store(self, index: np.ndarray, block: RowBlock, pts: PointData, foot_x: np.ndarray,
-              ) -> None:
-        self.z[index], self.v[index], self.qdd1[index] = pts.z, pts.v, pts.y[:, QDD1]
-        self.foot_x[index] = foot_x
-        self.a[index], self.Gz[index], self.Gv[index] = block.a, block.Gz, block.Gv
-        self.lo[index], self.hi[index] = block.lo, block.hi
+              first: int = 0) -> None:
+        """The points ``first, first + 1, …`` of ``block`` and ``pts`` as the instants ``index``."""
+        f = slice(first, None)
+        self.z[index], self.v[index], self.qdd1[index] = pts.z[f], pts.v[f], pts.y[f, QDD1]
+        self.foot_x[index] = foot_x[f]
+        self.a[index], self.Gz[index], self.Gv[index] = block.a[f], block.Gz[f], block.Gv[f]
+        self.lo[index], self.hi[index] = block.lo[f], block.hi[f]
 
 
 @dataclass
@@ -209,6 +211,32 @@ class _StepPlan:
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
     rolling: int = 0
     replanned: bool = False  # the step's one re-plan by SLP is spent
+
+
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """The parts of the rows at one sample index that do not depend on the walk (cached).
+
+    ``S_v3`` (n, 10, 4s) and ``of_hold`` (n,) of the index's segments; the static masks of
+    :meth:`ChemoriController._masks`; the times of the applied hold's points (C,), of the
+    later instants (n,) and of the next hold's interior points (A,) [s]; and the next
+    hold's interior states ``ahead_phi Z_{k+1} + ahead_gamma v_{k+1} + ahead_drift +
+    ahead_residual r_{k+1}``, and ``ahead_S`` their sensitivity to the segment inputs ``x``.
+    """
+
+    S_v3: np.ndarray
+    of_hold: np.ndarray
+    hold_mask: np.ndarray
+    start_mask: np.ndarray
+    end_mask: np.ndarray
+    hold_times: np.ndarray
+    later_times: np.ndarray
+    ahead_phi: np.ndarray
+    ahead_drift: np.ndarray
+    ahead_residual: np.ndarray
+    ahead_gamma: np.ndarray
+    ahead_S: np.ndarray
+    ahead_times: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -414,6 +442,7 @@ class ChemoriController:
         self._clipped = False
         self._plan: _StepPlan | None = None
         self._mask_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._layouts: dict[tuple[int, int], _Layout] = {}
 
     # --- helpers ---------------------------------------------------------------------------
     def _clearance(self, t: np.ndarray, foot_x: np.ndarray) -> np.ndarray:
@@ -491,12 +520,16 @@ class ChemoriController:
         self._store(plan, index, self.rows[plan.stance].block(pts), pts, foot_x)
 
     def _store(self, plan: _StepPlan, index: np.ndarray, block: RowBlock, pts: PointData,
-               foot_x: np.ndarray) -> None:
-        """Keep the rows of the instants ``index`` and their torso residuals."""
-        plan.instants.store(index, block, pts, foot_x)
+               foot_x: np.ndarray, first: int = 0) -> None:
+        """Keep the rows of the instants ``index`` and their torso residuals.
+
+        The instants are the points ``first, first + 1, …`` of ``block``, ``pts`` and
+        ``foot_x``.
+        """
+        plan.instants.store(index, block, pts, foot_x, first)
         if self.gait.correct_prediction:
-            inner = index < self.N  # the instants that start a hold
-            plan.residual[index[inner]] = self._torso_residual(
+            inner = first + np.flatnonzero(index < self.N)  # the instants that start a hold
+            plan.residual[index[inner - first]] = self._torso_residual(
                 pts.z[inner], pts.v[inner], pts.y[inner, QDD1]
             )
 
@@ -634,22 +667,28 @@ class ChemoriController:
             stale = self._stale(plan, k, z_pred, np.vstack([V[1:], V[-1:]]))
             fresh = np.array(sorted({k + 1, plan.rolling, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
-        # one linearisation for the applied hold's points and the refreshed instants
-        C = self.fractions.size
-        z_hold = pr.hold_states(z, v_lin, plan.residual[k])
-        t_hold = (k + self.fractions) * g.sample_time
-        z_ahead, v_ahead, t_ahead = self._ahead_points(k, z_pred, V, plan)
-        CA = C + t_ahead.size
-        pts, foot_x = self._points(
-            self.chains[plan.stance],
-            np.vstack([z_hold, z_ahead, z_pred[fresh - k - 1]]),
-            np.vstack([np.broadcast_to(v_lin, (C, _NU)), v_ahead,
-                       V[np.minimum(fresh - k, n - 1)]]),
-            np.concatenate([t_hold, t_ahead, fresh * g.sample_time]),
-        )
+        # one linearisation for the applied hold's points, the next hold's interior points
+        # (_ahead_points) and the refreshed instants, in that order
+        lay = self._layout(k, index)
+        C, A = self.fractions.size, lay.ahead_S.shape[0]
+        CA = C + A
+        zs = np.empty((CA + fresh.size, _NX))
+        vs = np.empty((CA + fresh.size, _NU))
+        ts = np.empty(CA + fresh.size)
+        zs[:C] = pr.hold_states(z, v_lin, plan.residual[k])
+        vs[:C] = v_lin
+        ts[:C] = t_hold = (k + self.fractions) * g.sample_time
+        if A:
+            zs[C:CA] = (lay.ahead_phi @ z_pred[0] + lay.ahead_gamma @ V[1] + lay.ahead_drift
+                        + lay.ahead_residual * plan.residual[k + 1])
+            vs[C:CA] = V[1]
+            ts[C:CA] = lay.ahead_times
+        zs[CA:] = z_pred[fresh - k - 1]
+        vs[CA:] = V[np.minimum(fresh - k, n - 1)]
+        ts[CA:] = fresh * g.sample_time
+        pts, foot_x = self._points(self.chains[plan.stance], zs, vs, ts)
         block = self.rows[plan.stance].block(pts)
-        self._store(plan, fresh, _part(block, slice(CA, None)), _take(pts, slice(CA, None)),
-                    foot_x[CA:])
+        self._store(plan, fresh, block, pts, foot_x, CA)
         hold_pts, hold_block = _take(pts, slice(0, C)), _part(block, slice(0, C))
         ahead = _part(block, slice(C, CA))
         best: tuple[float, np.ndarray] | None = None
@@ -823,34 +862,62 @@ class ChemoriController:
         sl = slice(k + 1, N + 1)
         later = RowBlock(a=inst.a[sl], Gz=inst.Gz[sl], Gv=inst.Gv[sl], lo=inst.lo[sl],
                          hi=inst.hi[sl])
-        hold_mask, start_mask, end_mask = self._masks(n)
-        hold_mask = hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
+        lay = self._layout(k, index)
+        hold_mask = lay.hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
         finite = np.isfinite(later.lo) | np.isfinite(later.hi)
-        S_v3 = self.cost.sensitivity[index].reshape(n, _NX, -1)
-        of_hold = self.cost.segments[index].of_hold
         A = ahead.a.shape[0]
-        inner = slice(1, 1 + A)  # the interior collocation points of a hold
-        ahead_z0 = (pr.hold_phi[inner] @ free3[0] + pr.hold_drift[inner]
-                    + pr.hold_residual[inner] * (plan.residual[k + 1] if A else 0.0))
-        ahead_S = pr.hold_phi[inner] @ S_v3[0]
-        if A:
-            ahead_S[:, :, _NU * of_hold[1] + np.arange(_NU)] += pr.hold_gamma[inner]
-        start_mask = start_mask & finite
-        end_mask = end_mask & finite
+        if A:  # the interior collocation points of hold k + 1
+            ahead_z0 = (lay.ahead_phi @ free3[0] + lay.ahead_drift
+                        + lay.ahead_residual * plan.residual[k + 1])
+            ahead_S, ahead_times = lay.ahead_S, lay.ahead_times
+        else:
+            ahead_z0 = np.zeros((0, _NX))
+            ahead_S, ahead_times = lay.ahead_S[:0], lay.ahead_times[:0]
+        start_mask = lay.start_mask & finite
+        end_mask = lay.end_mask & finite
         ahead_mask = np.isfinite(ahead.lo) | np.isfinite(ahead.hi)
         cat = np.concatenate
         return _Rows(
             hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
             later=later, start_mask=start_mask, end_mask=end_mask,
-            free3=free3, S_v3=S_v3, of_hold=of_hold,
-            hold_times=np.minimum((k + self.fractions) * g.sample_time, g.step_time),
-            later_times=np.minimum(np.arange(k + 1, N + 1) * g.sample_time, g.step_time),
+            free3=free3, S_v3=lay.S_v3, of_hold=lay.of_hold,
+            hold_times=lay.hold_times, later_times=lay.later_times,
             ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S, ahead_mask=ahead_mask,
-            ahead_times=(k + 1 + self.fractions[inner]) * g.sample_time,
+            ahead_times=ahead_times,
             lo_all=cat((hold.lo, later.lo, later.lo, ahead.lo)),
             hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),
             mask_all=cat((hold_mask, start_mask, end_mask, ahead_mask)),
         )
+
+    def _layout(self, k: int, index: int) -> _Layout:
+        """What the rows of sample ``k`` (cost index ``index``) share with every walk."""
+        key = (k, index)
+        lay = self._layouts.get(key)
+        if lay is not None:
+            return lay
+        g, pr, N, n = self.gait, self.prediction, self.N, self.N - k
+        S_v3 = self.cost.sensitivity[index].reshape(n, _NX, -1)
+        of_hold = self.cost.segments[index].of_hold
+        A = self.fractions.size - 2 if n >= 2 else 0
+        inner = slice(1, 1 + A)  # the interior collocation points of a hold
+        ahead_S = pr.hold_phi[inner] @ S_v3[0]
+        if A:
+            ahead_S[:, :, _NU * of_hold[1] + np.arange(_NU)] += pr.hold_gamma[inner]
+        hold_mask, start_mask, end_mask = self._masks(n)
+        lay = _Layout(
+            S_v3=S_v3, of_hold=of_hold, hold_mask=hold_mask, start_mask=start_mask,
+            end_mask=end_mask,
+            hold_times=np.minimum((k + self.fractions) * g.sample_time, g.step_time),
+            later_times=np.minimum(np.arange(k + 1, N + 1) * g.sample_time, g.step_time),
+            ahead_phi=pr.hold_phi[inner], ahead_drift=pr.hold_drift[inner],
+            ahead_residual=pr.hold_residual[inner], ahead_gamma=pr.hold_gamma[inner],
+            ahead_S=ahead_S,
+            ahead_times=(k + 1 + self.fractions[inner]) * g.sample_time,
+        )
+        for value in vars(lay).values():
+            value.flags.writeable = False
+        self._layouts[key] = lay
+        return lay
 
     def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Which rows each point set has with ``n`` samples left (module docstring)."""

@@ -213,6 +213,15 @@ class PinnedChain:
                                                 foot.placement, pin.FrameType.OP_FRAME))
         self._r_model, self._r_data = model, model.createData()
         self._r_offset = offset
+        # Z ↦ the reaction model's coordinates (the sliders' rows zero): q = Z1 @ Tq etc.
+        n = offset + NZ1
+        self._Tq = np.zeros((NZ1, n))
+        self._Tq[:, offset:] = self._T.T
+        self._T1q = np.zeros((NZ1 - 1, n))
+        self._T1q[:, offset:] = self._T1.T
+        self._TTq = np.zeros((2 * n, 2 * NZ1))  # (q, q̇) side by side ↦ Z
+        self._TTq[:n, :NZ1] = self._Tq.T
+        self._TTq[n:, NZ1:] = self._Tq.T
         # y from the reaction model's rows (λn, λt, τ (5)): u = T1ᵀ τ; q̈1 set apart
         W = np.zeros((N_OUTPUTS, offset + NZ1))
         W[LAM_N, 0] = W[LAM_T, 1] = 1.0
@@ -313,20 +322,15 @@ class PinnedChain:
             Gradient of the swing-foot height in ``Z1`` (P, 5).
         """
         model, data, R = self._r_model, self._r_data, self._r_offset
-        T, T1 = self._T, self._T1
         P = z.shape[0]
         n = R + NZ1
         # the sliders held at rest: (q, q̇, q̈) = (0, θ; 0, θ̇; 0, θ̈), θ̈ without the torso's
         # share (T[:, 0] = e_0 adds q̈1 to the first joint of the chain)
-        q = np.zeros((P, n))
-        q[:, R:] = z[:, :NZ1] @ T.T
-        qd = np.zeros((P, n))
-        qd[:, R:] = z[:, NZ1:] @ T.T
-        qdd = np.zeros((P, n))
-        qdd[:, R:] = v @ T1.T
-        # per point: ∂(λn, λt, τ)/∂(q, q̇) and the mass matrix ∂/∂q̈, and their values
-        Kq = np.empty((P, n, n))
-        Kv = np.empty((P, n, n))
+        q = z[:, :NZ1] @ self._Tq
+        qd = z[:, NZ1:] @ self._Tq
+        qdd = v @ self._T1q
+        # per point: ∂(λn, λt, τ)/∂(q, q̇) side by side, the mass matrix ∂/∂q̈, and values
+        K = np.empty((P, n, 2 * n))
         M = np.empty((P, n, n))
         f = np.empty((P, n))
         qdd1 = np.empty(P)
@@ -334,31 +338,32 @@ class PinnedChain:
         foot_jz = np.empty((P, n))
         fid = self._r_foot
         rnea, crba, rnea_d = pin.rnea, pin.crba, pin.computeRNEADerivatives
-        jac, place = pin.computeFrameJacobian, pin.updateFramePlacement
+        jac, place = pin.getFrameJacobian, pin.updateFramePlacement
         for i in range(P):
-            qi, qdi, ai = q[i], qd[i], qdd[i]
+            qi, qdi, ai, Ki = q[i], qd[i], qdd[i], K[i]
             q1 = -rnea(model, data, qi, qdi, ai)[R] / crba(model, data, qi)[R, R]
             qdd1[i] = q1
             ai[R] += q1
-            Kq[i], Kv[i], M[i] = rnea_d(model, data, qi, qdi, ai)
+            Ki[:, :n], Ki[:, n:], M[i] = rnea_d(model, data, qi, qdi, ai)
             f[i] = data.tau
-            foot_jz[i] = jac(model, data, qi, fid, _LWA)[2]
+            # the joint Jacobians are those RNEA's derivatives have just computed at qi
+            foot_jz[i] = jac(model, data, fid, _LWA)[2]
             foot[i] = place(model, data, fid).translation
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
-        Kz = np.concatenate([Kq[:, :, R:], Kv[:, :, R:]], axis=2) @ self._TT  # (P, 7, 10)
-        Kvv = M[:, :, R:] @ T1  # (P, 7, 4)
+        Kz = K @ self._TTq  # (P, 7, 10)
+        Kvv = M @ self._T1q.T  # (P, 7, 4)
         A0 = M[:, :, R]  # (P, 7): ∂/∂q̈1
-        den = A0[:, R]
-        qz = -Kz[:, R] / den[:, None]
-        qv = -Kvv[:, R] / den[:, None]
+        den = A0[:, R, None]
+        qz = -Kz[:, R] / den
+        qv = -Kvv[:, R] / den
         W = self._Wr
         y_z = W @ (Kz + A0[:, :, None] * qz[:, None, :])
         y_v = W @ (Kvv + A0[:, :, None] * qv[:, None, :])
         y_z[:, QDD1], y_v[:, QDD1] = qz, qv
         y = f @ W.T
         y[:, QDD1] = qdd1
-        return y, y_z, y_v, foot[:, 0:3:2], foot_jz[:, R:] @ T
+        return y, y_z, y_v, foot[:, 0:3:2], foot_jz @ self._Tq.T
 
     # --- kinematics ----------------------------------------------------------------------
     def swing_foot(self, z1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
