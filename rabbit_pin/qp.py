@@ -705,28 +705,31 @@ def _active_set(
     """
     scale = 1.0 + np.maximum(np.abs(np.where(np.isfinite(h_l), h_l, 0.0)),
                              np.abs(np.where(np.isfinite(h_u), h_u, 0.0)))
+    above, below = h_u + tol * scale, h_l - tol * scale  # beyond these a row is broken
     gesv = _GESV
     for _ in range(max_rounds):
-        active = np.flatnonzero(upper | lower)
+        active = (upper | lower).nonzero()[0]
         if active.size:
-            bound = np.where(upper[active], h_u[active], h_l[active])
+            up_a = upper[active]
+            bound = np.where(up_a, h_u[active], h_l[active])
             Qa = Q[:, active]
             _, _, mu, info = gesv(Qa[active], g0[active] - bound)
             if info != 0:  # singular: dependent rows active together
                 return None
             g = g0 - Qa @ mu
-            mu_scale = 1.0 + float(np.abs(mu).max())
-            bad = np.where(upper[active], mu < -tol * mu_scale, mu > tol * mu_scale)
-            wrong = np.zeros(g0.size, dtype=bool)
-            wrong[active[bad]] = True
+            # an upper-active row needs μ ≥ 0, a lower-active one μ ≤ 0
+            signed = np.where(up_a, mu, -mu)
+            bad = signed < -tol * (1.0 + float(np.abs(mu).max()))
         else:
             mu = np.zeros(0)
             g = g0
-            wrong = np.zeros(g0.size, dtype=bool)
-        over = ~upper & (g > h_u + tol * scale)
-        under = ~lower & (g < h_l - tol * scale)
-        if not (wrong | over | under).any():
+            bad = np.zeros(0, dtype=bool)
+        over = ~upper & (g > above)
+        under = ~lower & (g < below)
+        if not (bad.any() or over.any() or under.any()):
             return active, mu
+        wrong = np.zeros(g0.size, dtype=bool)
+        wrong[active[bad]] = True
         upper = (upper & ~wrong) | over
         lower = (lower & ~wrong) | under
     return None
