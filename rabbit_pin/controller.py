@@ -283,7 +283,7 @@ class _Rows:
         zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
         base = lt.a + (lt.Gz @ zl[:, :, None])[:, :, 0]
         # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
-        # instant starts none) and the end of hold i (input V[i]), as in linear_forms
+        # instant starts none) and the end of hold i (input V[i]), as in forms
         GvV = (lt.Gv @ V[:, :, None])[:, :, 0]
         vs = out[C : C + n]
         vs[:] = base
@@ -866,6 +866,7 @@ class ChemoriController:
         hold_mask = lay.hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
         finite = np.isfinite(later.lo) | np.isfinite(later.hi)
         A = ahead.a.shape[0]
+        assert A in (0, lay.ahead_S.shape[0]), "the next hold's points are the layout's"
         if A:  # the interior collocation points of hold k + 1
             ahead_z0 = (lay.ahead_phi @ free3[0] + lay.ahead_drift
                         + lay.ahead_residual * plan.residual[k + 1])

@@ -182,7 +182,6 @@ class PinnedChain:
         self._T0 = self._T[:, 0].copy()
         assert np.array_equal(self._T0, np.eye(NZ1)[0])  # linearize_points relies on it
         self._T1 = self._T[:, 1:].copy()
-        self._TT = np.kron(np.eye(2), self._T)  # (θ, θ̇) = TT Z
         self._build_reaction_model()
         self._a = np.zeros(NZ1)
         self._y = np.zeros(N_OUTPUTS)
@@ -213,7 +212,8 @@ class PinnedChain:
                                                 foot.placement, pin.FrameType.OP_FRAME))
         self._r_model, self._r_data = model, model.createData()
         self._r_offset = offset
-        # Z ↦ the reaction model's coordinates (the sliders' rows zero): q = Z1 @ Tq etc.
+        # Z ↦ the reaction model's coordinates: q = Z1 @ Tq, q̈ = v @ T1q (the sliders'
+        # columns zero); (∂/∂q, ∂/∂q̇) side by side @ TTq = ∂/∂Z (the sliders' rows zero)
         n = offset + NZ1
         self._Tq = np.zeros((NZ1, n))
         self._Tq[:, offset:] = self._T.T

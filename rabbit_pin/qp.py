@@ -599,11 +599,12 @@ class QPWorkspace:
         elapsed = time.perf_counter() - start
         result = solver.result
         info = result.info
+        x = np.array(result.x, dtype=float)
         return QPSolution(
-            x=np.array(result.x, dtype=float), found=status == piqp.PIQP_SOLVED,
+            x=x, found=status == piqp.PIQP_SOLVED,
             status=_STATUS_NAMES.get(status) or _status_name(status),
             iterations=info.iter, primal_residual=info.primal_res, dual_residual=info.dual_res,
-            objective=info.primal_obj, solve_time=elapsed,
+            objective=float(0.5 * x @ P @ x + c @ x), solve_time=elapsed,
         )
 
 
