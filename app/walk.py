@@ -60,6 +60,18 @@ def simulation_options(gait: GaitParameters, **overrides: Any) -> SimulationOpti
     return SimulationOptions(**kw)
 
 
+def last_steps_speed(touchdowns: np.ndarray) -> float | None:
+    """Mean speed over the last :data:`MEAN_SPEED_STEPS` steps [m/s] (``None`` below two).
+
+    ``touchdowns``: the simulator's rows ``(t, …, x, …)`` (:attr:`WalkResult.touchdowns`).
+    """
+    if touchdowns.shape[0] < 2:
+        return None
+    k = min(MEAN_SPEED_STEPS, touchdowns.shape[0] - 1)
+    t, x = touchdowns[:, 0], touchdowns[:, 2]
+    return float((x[-1] - x[-1 - k]) / (t[-1] - t[-1 - k]))
+
+
 def time_limit(gait: GaitParameters, steps: int) -> float:
     """Simulated time a walk of ``steps`` steps is given: ``steps · step_time · 1.5 + 1`` [s]."""
     return steps * gait.step_time * 1.5 + 1.0
@@ -251,11 +263,7 @@ def summarize(
                 "torso_rate_after_impact": float(s.v_post[2]),
             }
         )
-    td = result.touchdowns
-    mean_speed = None
-    if td.shape[0] >= 2:
-        k = min(MEAN_SPEED_STEPS, td.shape[0] - 1)
-        mean_speed = float((td[-1, 2] - td[-1 - k, 2]) / (td[-1, 0] - td[-1 - k, 0]))
+    mean_speed = last_steps_speed(result.touchdowns)
     failure = None if result.failure is None else result.failure.to_dict()
     if failure is not None:
         status = str(result.failure.kind) if result.failure is not None else "failed"

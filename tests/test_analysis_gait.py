@@ -16,7 +16,6 @@ from rabbit_pin.app.analysis import (
     find_fixed_point,
     largest_push,
 )
-from rabbit_pin.app.analysis.fixed_point import NEWTON_TOLERANCE
 from rabbit_pin.app.analysis.push import PushContext, survives
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
@@ -65,10 +64,15 @@ def test_the_step_map_is_smooth_down_to_its_noise_floor(analysis):
     np.testing.assert_allclose(first[1:] / first[:-1], lin[1:] / lin[:-1], rtol=0.1)
 
 
-def test_the_fixed_point_reproduces_itself(analysis):
+def test_the_fixed_point_reproduces_itself(biped, analysis):
     """‖P(Z*) − Z*‖∞ at the map's round-off: below its noise floor, measured 2e-13."""
     assert analysis.residual <= max(analysis.noise.floor, 1e-13) * 10
-    assert analysis.residual <= NEWTON_TOLERANCE
+    # the residual reported is that of a map evaluated afresh at Z* (fresh controller)
+    z = analysis.fixed_point
+    again = StepMap(biped, GaitParameters(), simulation_options(GaitParameters()),
+                    stance=analysis.stance)(z)
+    assert again.z is not None
+    assert np.max(np.abs(again.z - z)) == analysis.residual
     assert analysis.manifold_dimension == 9
     assert analysis.step_time == pytest.approx(1.2, abs=2e-3)
     assert analysis.mean_speed == pytest.approx(0.132, abs=1e-3)

@@ -68,7 +68,6 @@ def test_bolts_fixed_point_reproduces_itself_after_two_steps(bolt_setup: Setup,
                                                               bolt_gait: dict) -> None:
     """Two steps of one walk (one controller) from Z* come back to Z*; one step does not."""
     assert bolt_gait["period"] == 2
-    assert bolt_gait["residual"] <= NEWTON_TOLERANCE
     biped, gait = bolt_setup.biped(), bolt_setup.gait
     z, stance = np.array(bolt_gait["fixed_point"]), bolt_gait["stance"]
     result = walk_from(biped, ChemoriController(biped, gait), z, stance, 2,
@@ -106,8 +105,8 @@ def test_the_basin_compares_a_walk_with_the_cycles_point_of_its_phase(
     assert np.max(np.abs(cycle[1] - z)) > 1e3 * NEWTON_TOLERANCE
     states = tuple(tuple(float(c) for c in s) for s in cycle)
     for steps in (2, 3):
-        context = BasinContext(bolt_setup, states[0], stance, ("torso", "torso_rate"), steps,
-                               1e-6, states)
+        context = BasinContext(bolt_setup, states, stance, ("torso", "torso_rate"), steps,
+                               1e-6)
         row = run_start(context, {"sample": 0, "torso": 0.0, "torso_rate": 0.0})
         assert row["converged"] and row["distance"] <= 1e-9, (steps, row)
 

@@ -39,14 +39,13 @@ def _sorted_text(path: Path) -> list[str]:
 
 @pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_pool_table_bit_for_bit(tmp_path: Path) -> None:
-    distributed = pytest.importorskip("dask.distributed")
+    pytest.importorskip("dask.distributed")
     with open_executor(workers=1) as ex:
         local = run_sweep(_sweep(), tmp_path / "local.csv", ex, progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        dask = run_sweep(_sweep(), tmp_path / "dask.csv", client.get_executor(pure=False),
-                         progress=False)
+    # `--dask local`: a LocalCluster of worker processes, where dask.distributed is
+    # imported before rabbit_pin (the case the BLAS pinning is for)
+    with open_executor(workers=1, dask="local") as ex:
+        dask = run_sweep(_sweep(), tmp_path / "dask.csv", ex, progress=False)
     inline = run_sweep(_sweep(), tmp_path / "inline.csv", InlineExecutor(), progress=False)
     assert local.ran == dask.ran == inline.ran == 3
     assert all(r["walks"] == "true" for r in local.rows)
@@ -153,6 +152,7 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
         (["mismatch", "--dask", "tcp://127.0.0.1:99999"], "scheduler address"),
         (["mismatch", "--dask", "not an address"], "scheduler address"),
         (["mismatch", "--workers", "-1"], "workers"),
+        (["mismatch", "--png", "m.png"], "unrecognized arguments: --png"),  # draws none
         (["gait", "--difference-steps", "0", "1e-5"], "difference_steps"),
     ],
 )

@@ -20,9 +20,11 @@ from rabbit_pin.app.analysis import (
     parse_named_range,
     parse_range,
     perturbed_plant,
-    push_velocity,
     read_table,
 )
+from rabbit_pin.app.analysis.basin import start_outcome
+from rabbit_pin.app.analysis.executors import InlineExecutor
+from rabbit_pin.app.analysis.fixed_point import evaluate_many
 from rabbit_pin.app.analysis.manifold import TORSO_DIRECTIONS
 from rabbit_pin.app.analysis.sweep import batches
 from rabbit_pin.app.analysis.table import format_value
@@ -188,36 +190,6 @@ def test_rotor_inertia_enters_the_plant_dynamics(biped) -> None:
     np.testing.assert_allclose(a[0], expected, atol=1e-9)
 
 
-def test_push_keeps_the_stance_foot_pinned(biped, dyn) -> None:
-    q, v = pinned_initial_state(biped, Z_STAR, 0)
-    v2 = push_velocity(biped, q, v, 0, 3.0)
-    np.testing.assert_allclose(dyn.foot_velocity(q, v2, 0), 0.0, atol=1e-12)
-    # M Δv = J_pᵀ p + J_cᵀ Λ: the generalized impulse minus the contact's is the push's work
-    M, Jc = dyn.mass_matrix(q), dyn.contact_jacobian(q, 0)
-    contact = M @ (v2 - v) - push_velocity_generalized(biped, q, 3.0)
-    lam = np.linalg.lstsq(Jc.T, contact, rcond=None)[0]
-    np.testing.assert_allclose(Jc.T @ lam, contact, atol=1e-8)
-    assert np.max(np.abs(v2 - v)) > 0.01
-
-
-def push_velocity_generalized(biped, q: np.ndarray, p: float) -> np.ndarray:
-    """J_pᵀ (p, 0, 0) of the torso's centre of mass, by finite differences of its position."""
-    model, data = biped.model, biped.create_data()
-    joint = model.frames[biped.torso_frame].parentJoint
-    lever = model.inertias[joint].lever
-
-    def com_x(qq: np.ndarray) -> float:
-        pin.forwardKinematics(model, data, qq)
-        return float(data.oMi[joint].act(lever)[0])
-
-    g = np.zeros(model.nv)
-    for i in range(model.nv):
-        e = np.zeros(model.nv)
-        e[i] = 1e-6
-        g[i] = (com_x(q + e) - com_x(q - e)) / 2e-6
-    return p * g
-
-
 def test_friction_and_rotor_inertia_cases_run_in_the_simulator() -> None:
     """Both walk through the simulator's plant options (no 'unsupported' any more)."""
     from rabbit_pin.app.analysis import Setup
@@ -230,3 +202,31 @@ def test_friction_and_rotor_inertia_cases_run_in_the_simulator() -> None:
     assert rubbing["max_abs_torque"] > nominal["max_abs_torque"]  # the motors overcome it
     heavy = run_case(context, {"kind": "rotor-inertia", "amount": 0.83})  # RABBIT's
     assert not heavy["walks"] and heavy["failure_step"] == 0 and heavy["failure"], heavy
+
+
+class _CountingMap:
+    """Stands in for a StepMap: counts its own evaluations, as StepMap.__call__ does."""
+
+    evaluations = 0
+
+    def next_state(self, z: np.ndarray) -> np.ndarray:
+        self.evaluations += 1
+        return 2.0 * z
+
+
+@pytest.mark.parametrize("executor", [None, InlineExecutor()], ids=["here", "inline"])
+def test_evaluations_are_counted_once_whatever_runs_them(executor) -> None:
+    """``step_map_evaluations``: an executor in this process evaluates on the map itself."""
+    step_map = _CountingMap()
+    states = [np.full(3, float(i)) for i in range(5)]
+    out = evaluate_many(step_map, states, executor)  # type: ignore[arg-type]
+    assert [float(z[0]) for z in out] == [0.0, 2.0, 4.0, 6.0, 8.0]
+    assert step_map.evaluations == 5
+
+
+def test_a_start_that_walks_without_converging_is_not_labelled_ok() -> None:
+    row = {"converged": "false", "failure": "", "status": "ok"}
+    assert start_outcome(row) == "not converged"
+    assert start_outcome({**row, "failure": "scuff"}) == "scuff"
+    assert start_outcome({**row, "status": "error"}) == "error"
+    assert start_outcome({**row, "converged": "true"}) == "converged"

@@ -82,9 +82,12 @@ def test_bad_urdf_is_one_line_and_status_2(bad_case, bad_urdf: Path, capsys) -> 
     ids=["no-command", "unknown-command", "unknown-option", "missing-value"],
 )
 def test_usage_errors_exit_2(argv: list[str], capsys) -> None:
+    """One line, as every other error, naming the help to read."""
     assert cli.main(argv) == 2, argv
     out, err = capsys.readouterr()
-    assert out == "" and "usage: rabbit-pin" in err, argv
+    lines = err.splitlines()
+    assert out == "" and len(lines) == 1 and ERROR_LINE.match(lines[0]), (argv, err)
+    assert "--help')" in lines[0], lines[0]
 
 
 def test_help_exits_0(capsys) -> None:

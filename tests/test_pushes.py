@@ -244,7 +244,7 @@ def test_pushes_are_sorted_and_must_lie_within_the_run(biped):
 
 # --- against a walk split at the push ---------------------------------------------------
 def test_a_push_at_a_sample_is_the_walk_split_there_with_the_velocity_jump(biped):
-    """The simulator's push at a sample against two runs and push_velocity in between.
+    """The simulator's push at a sample against two runs and push_response in between.
 
     The second run goes on with the same controller (``ResumedController``), so the two
     differ only by the integrator's restart (a fresh first step in the second run) and

@@ -36,7 +36,7 @@ from .fixed_point import (
 )
 from .manifold import COMPONENTS, PostImpactChart, component_direction, impact_map_rank
 from .mismatch import Case, case_options, default_cases, mismatch_sweep, perturbed_plant
-from .push import largest_push, push_sweep, push_velocity, simulate_push
+from .push import largest_push, push_sweep, simulate_push
 from .ranges import Range, parse_named_range, parse_range
 from .setup import Setup, gait_period
 from .speeds import cost_of_transport, speeds_sweep
@@ -81,7 +81,6 @@ __all__ = [
     "periodic_state",
     "perturbed_plant",
     "push_sweep",
-    "push_velocity",
     "read_table",
     "run_sweep",
     "simulate_push",

@@ -3,8 +3,8 @@
 :class:`~rabbit_pin.controller.ChemoriController` treats step 0 as a start *from rest*:
 its first input is compared with zero (``plan.v_before``), the robot having been held
 still. A step that starts after an impact has no such term. Measured on the default RABBIT
-gait, a step started from a mid-walk post-impact state as step 0 lands 5e-4 away from the
-walk's next post-impact state; started as step 1 it lands 1.5e-13 away. So the step map,
+gait, a step started from a mid-walk post-impact state as step 0 lands 1.5e-4 away from
+the walk's next post-impact state; started as step 1 it lands 1e-13 away. So the step map,
 the basin and the pushes start the controller at step index 1 through
 :class:`MidWalkController`.
 

@@ -26,7 +26,7 @@ from rabbit_pin.validation import require_int, require_number
 from .manifold import COMPONENTS, PostImpactChart
 from .ranges import Range, require_cells
 from .setup import Setup
-from .stepmap import StepMap, walk_from
+from .stepmap import StepMap, StepOutcome, walk_from
 from .sweep import Sweep
 
 #: Default components and ranges [rad, rad/s].
@@ -48,19 +48,27 @@ class BasinContext:
     """
 
     setup: Setup
-    fixed_point: tuple[float, ...]
+    cycle: tuple[tuple[float, ...], ...]
     stance: int
     components: tuple[str, str]
     steps: int
     tolerance: float
-    cycle: tuple[tuple[float, ...], ...] = ()
+
+    @property
+    def fixed_point(self) -> tuple[float, ...]:
+        """``Z*``, the cycle's first state."""
+        return self.cycle[0]
 
 
-def cycle_states(setup: Setup, fixed_point: np.ndarray, stance: int) -> tuple[np.ndarray, ...]:
+def cycle_states(
+    setup: Setup, fixed_point: np.ndarray, stance: int, outcome: StepOutcome | None = None
+) -> tuple[np.ndarray, ...]:
     """The post-impact states of the periodic gait, one per step of its period, ``Z*`` first.
 
     ``(Z*, P(Z*), …)`` with ``P`` one step (:attr:`~.setup.Setup.period` states); just
-    ``(Z*,)`` when the gait repeats every step.
+    ``(Z*,)`` when the gait repeats every step. ``outcome``: the return map already
+    evaluated at ``Z*`` (:func:`~.fixed_point.periodic_state` gives it), else it is
+    simulated here.
 
     Raises
     ------
@@ -71,8 +79,9 @@ def cycle_states(setup: Setup, fixed_point: np.ndarray, stance: int) -> tuple[np
     period = setup.period
     if period == 1:
         return (z,)
-    out = StepMap(setup.biped(), setup.gait, setup.simulation_options(), stance=stance,
-                  period=period)(z)
+    out = outcome if outcome is not None else StepMap(
+        setup.biped(), setup.gait, setup.simulation_options(), stance=stance, period=period
+    )(z)
     if out.z is None:
         kind = out.failure.kind if out.failure is not None else "no touchdown"
         raise InfeasibleGaitError("a periodic gait", f"a step of the cycle fails ({kind})")
@@ -92,7 +101,7 @@ def run_start(context: BasinContext, params: Mapping[str, Any]) -> dict[str, Any
     result = walk_from(biped, ChemoriController(biped, setup.gait), z, context.stance,
                        context.steps, setup.simulation_options())
     walked = int(result.touchdowns.shape[0])
-    cycle = context.cycle or (context.fixed_point,)
+    cycle = context.cycle
     target = np.array(cycle[walked % len(cycle)])  # where the cycle is after `walked` steps
     last = result.steps[-1].z_post_impact if walked else None
     distance = float(np.max(np.abs(last - target))) if last is not None else float("nan")
@@ -119,6 +128,7 @@ def basin_sweep(
     seed: int = 0,
     steps: int = DEFAULT_STEPS,
     tolerance: float = DEFAULT_TOLERANCE,
+    outcome: StepOutcome | None = None,
 ) -> Sweep:
     """The basin sweep (module docstring).
 
@@ -138,6 +148,9 @@ def basin_sweep(
         Steps walked from each start.
     tolerance
         Convergence distance [rad, rad/s].
+    outcome
+        The return map at ``Z*``, if known (the third value of
+        :func:`~.fixed_point.periodic_state`): the cycle's other states are read from it.
 
     Raises
     ------
@@ -161,8 +174,9 @@ def basin_sweep(
         grid = list(zip(rng.uniform(ra.start, ra.stop, samples),
                         rng.uniform(rb.start, rb.stop, samples), strict=True))
     jobs = [{"sample": i, a: float(u), b: float(v)} for i, (u, v) in enumerate(grid)]
-    cycle = tuple(tuple(float(c) for c in z) for z in cycle_states(setup, fixed_point, stance))
-    context = BasinContext(setup, cycle[0], int(stance), (a, b), steps, tolerance, cycle)
+    states = cycle_states(setup, fixed_point, stance, outcome)
+    cycle = tuple(tuple(float(c) for c in z) for z in states)
+    context = BasinContext(setup, cycle, int(stance), (a, b), steps, tolerance)
     definition = {
         "setup": setup.describe(),
         "fixed_point": list(context.fixed_point),
@@ -176,6 +190,19 @@ def basin_sweep(
     }
     return Sweep("basin", definition, ("sample", a, b), RESULT_COLUMNS, run_start, context,
                  jobs, seconds_per_job=0.13 * steps)
+
+
+def start_outcome(row: Mapping[str, str]) -> str:
+    """What became of one start, as its table row says.
+
+    ``"converged"``, its failure kind, ``"not converged"`` (it walked every step without
+    reaching the cycle) or ``"error"``.
+    """
+    if row["converged"] == "true":
+        return "converged"
+    if row["failure"]:
+        return row["failure"]
+    return "not converged" if row["status"] == "ok" else row["status"]
 
 
 def converged_fraction(rows: list[dict[str, str]]) -> float:

@@ -10,7 +10,7 @@ in every coordinate [rad or rad/s],
 
 whose error is ``O(h²)`` from the truncation plus ``ε/h`` from the noise ``ε`` of ``P``.
 :func:`noise_floor` measures ``ε`` (second differences of ``P`` for starts ``1e-10 … 1e-4``
-apart); on the default RABBIT gait it is about 2e-12 with the simulator's default
+apart); on the default RABBIT gait it is about 9e-14 with the simulator's default
 tolerance 1e-10, so the default steps ``h = 1e-6`` and ``1e-5`` have a noise error below
 1e-5. :func:`analyze_gait` computes the Jacobian with two steps, ten times apart, and
 reports how far their eigenvalues differ (:attr:`GaitAnalysis.eigenvalue_change`).
@@ -211,6 +211,7 @@ def evaluate_many(
     step_map: StepMap, states: Sequence[np.ndarray], executor: Executor | None = None
 ) -> list[np.ndarray]:
     """``P`` at many states, in order, on ``executor`` (batched) or here."""
+    before = step_map.evaluations
     if executor is None:
         out = _evaluate(step_map, states)
     else:
@@ -218,7 +219,8 @@ def evaluate_many(
         batches = [list(states[i : i + n]) for i in range(0, len(states), n)]
         futures = [executor.submit(_evaluate, step_map, b) for b in batches]
         out = [z for f in futures for z in f.result()]
-        step_map.evaluations += len(states)
+    # an executor in this process counts on step_map itself, one in workers on copies
+    step_map.evaluations = before + len(states)
     return out
 
 

@@ -179,7 +179,7 @@ def run_case(context: MismatchContext, params: Mapping[str, Any]) -> dict[str, A
     from rabbit_pin.scenario import standing_start
     from rabbit_pin.sim import simulate
 
-    from ..walk import MEAN_SPEED_STEPS, time_limit
+    from ..walk import last_steps_speed, time_limit
 
     setup = context.setup
     nominal = setup.biped()
@@ -190,12 +190,8 @@ def run_case(context: MismatchContext, params: Mapping[str, Any]) -> dict[str, A
     _, q0, v0, stance = standing_start(plant, setup.gait)
     result = simulate(plant, controller, q0, v0, stance, time_limit(setup.gait, context.steps),
                       options, max_steps=context.steps)
-    td = result.touchdowns
-    walked = int(td.shape[0])
-    speed = None
-    if walked >= 2:
-        k = min(MEAN_SPEED_STEPS, walked - 1)
-        speed = float((td[-1, 2] - td[-1 - k, 2]) / (td[-1, 0] - td[-1 - k, 0]))
+    walked = int(result.touchdowns.shape[0])
+    speed = last_steps_speed(result.touchdowns)
     posts = [s.z_post_impact for s in result.steps if s.z_post_impact is not None]
     cycle = cycle_error(posts, gait_period(nominal, plant))
     failure = result.failure

@@ -39,12 +39,13 @@ def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
 
 def basin_png(rows: Rows, x: str, y: str, path: Path, title: str = "") -> Path:
     """Map of the starts: converged (filled) or the failure kind (marker colour)."""
+    from .basin import start_outcome
+
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 5.0))
     groups: dict[str, list[tuple[float, float]]] = {}
     for r in rows:
-        label = "converged" if r["converged"] == "true" else (r["failure"] or r["status"]
-                                                             or "not converged")
+        label = start_outcome(r)
         groups.setdefault(label, []).append((_number(r[x]), _number(r[y])))
     for label, pts in sorted(groups.items(), key=lambda kv: kv[0] != "converged"):
         xs, ys = zip(*pts, strict=True)

@@ -36,11 +36,9 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.controller import ChemoriController
-from rabbit_pin.dynamics import BipedDynamics
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import WalkResult
-from rabbit_pin.sim.pushes import push_response
 from rabbit_pin.validation import require_int, require_number
 
 from .ranges import Range
@@ -59,17 +57,6 @@ RESULT_COLUMNS = ("push_time", "largest_survived", "smallest_failed", "failure",
                   "evaluations")
 #: Failures at the push itself: they do not depend on the impulse's size (module docstring).
 AT_PUSH = ("lift-off-at-push", "slip-at-push")
-
-
-def push_velocity(
-    biped: Biped, q: np.ndarray, v: np.ndarray, stance: int, impulse_x: float
-) -> np.ndarray:
-    """The velocity right after an impulse ``impulse_x`` [N·s] on the torso's centre of mass.
-
-    The stance foot stays still: :func:`rabbit_pin.sim.pushes.push_response`, the solve the
-    simulator applies its pushes with.
-    """
-    return v + push_response(BipedDynamics(biped), q, stance, (float(impulse_x), 0.0)).dv
 
 
 @dataclass(frozen=True)

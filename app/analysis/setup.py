@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from rabbit_pin.exceptions import ParameterTypeError
@@ -77,21 +76,6 @@ class Setup:
 
             object.__setattr__(self, "gait", derive_gait(self.biped()).gait)
 
-    @classmethod
-    def of(cls, biped: Biped, gait: GaitParameters | None = None,
-           options: SimulationOptions | None = None) -> Setup:
-        """The setup of a loaded robot (named by its URDF's path, its locks and its feet).
-
-        ``gait=None``: the gait derived from the robot.
-        """
-        feet = tuple(str(biped.model.frames[leg.foot_frame].name) for leg in biped.legs)
-        choice = RobotChoice(urdf=str(Path(biped.urdf)), locked=tuple(biped.locked),
-                             feet=(feet[0], feet[1]),
-                             package_dirs=tuple(str(d) for d in biped.package_dirs))
-        if gait is None:
-            return cls(choice, options=options)
-        return cls(choice, gait, options)
-
     def biped(self) -> Biped:
         """The robot (loaded once per process)."""
         return load_cached(self.robot)
@@ -101,13 +85,13 @@ class Setup:
         """Steps after which the gait repeats (:func:`gait_period` of the robot)."""
         return gait_period(self.biped())
 
-    def simulation_options(self, gait: GaitParameters | None = None) -> SimulationOptions:
-        """The simulator options (of ``gait``, by default the setup's)."""
+    def simulation_options(self) -> SimulationOptions:
+        """The simulator options: the setup's, else those of its gait."""
         from ..walk import simulation_options
 
         if self.options is not None:
             return self.options
-        return simulation_options(gait if gait is not None else self.gait)
+        return simulation_options(self.gait)
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description, for a table's sidecar."""

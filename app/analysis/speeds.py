@@ -10,7 +10,9 @@ last steps,
 .. math:: \mathrm{CoT} = \frac{\int \sum_i |u_i\,\dot q_i|\,dt}{m\,g\,d},
 
 (``d`` the distance walked in those steps), and, with ``eigenvalues=True`` (expensive:
-some 60 step maps a cell), the spectral radius of the step map at the cell's fixed point.
+some 60 step maps a cell), the spectral radius of the step map at the cell's fixed point
+and how far its eigenvalues moved between the two difference steps (``eigenvalue_change``,
+as in :func:`~.fixed_point.analyze_gait`: a large one says the radius is not to be trusted).
 A step time must be a whole number of sample times (``GaitParameters``); every cell's
 gait is checked before the sweep starts.
 """
@@ -38,7 +40,8 @@ DEFAULT_SPEEDS = Range(0.05, 0.40, 8, "speeds")
 DEFAULT_STEP_TIMES = Range(0.6, 1.6, 6, "step_times")
 DEFAULT_STEPS = 10
 RESULT_COLUMNS = ("walks", "failure", "failure_step", "mean_speed", "max_abs_torque",
-                  "max_friction_ratio", "cycle_error", "cost_of_transport", "spectral_radius")
+                  "max_friction_ratio", "cycle_error", "cost_of_transport", "spectral_radius",
+                  "eigenvalue_change")
 
 
 def cost_of_transport(result: WalkResult, mass: float, gravity: float, steps: int) -> float:
@@ -80,15 +83,17 @@ def run_cell(context: SpeedsContext, params: Mapping[str, Any]) -> dict[str, Any
     summary = w.summary
     failure = summary["failure"] or {}
     steps = w.result.steps
-    radius = None
+    radius = change = None
     if context.eigenvalues and w.succeeded:
         last = steps[-1]
         try:
-            radius = analyze_gait(biped, gait, initial=last.z_post_impact,
-                                  stance=1 - last.stance_leg,
-                                  options=context.setup.options).spectral_radius
+            gait_analysis = analyze_gait(biped, gait, initial=last.z_post_impact,
+                                         stance=1 - last.stance_leg,
+                                         options=context.setup.options)
         except RabbitPinError:
-            radius = None
+            pass
+        else:  # the radius, and how much the eigenvalues moved between the two steps h
+            radius, change = gait_analysis.spectral_radius, gait_analysis.eigenvalue_change
     ratios = [s.max_friction_ratio for s in steps if np.isfinite(s.max_friction_ratio)]
     posts = [s.z_post_impact for s in steps if s.z_post_impact is not None]
     return {
@@ -102,6 +107,7 @@ def run_cell(context: SpeedsContext, params: Mapping[str, Any]) -> dict[str, Any
         "cost_of_transport": cost_of_transport(w.result, biped.total_mass, biped.gravity,
                                                MEAN_SPEED_STEPS),
         "spectral_radius": radius,
+        "eigenvalue_change": change,
         "message": failure.get("message", ""),
     }
 

@@ -9,7 +9,8 @@ the next, so the map is the same on any worker in any order.
 
 The plant and the controller's model are separate (:attr:`StepMap.plant`,
 :attr:`StepMap.model`): the controller is always built from the nominal robot, the plant
-may be a perturbed copy (:mod:`.mismatch`).
+may be a perturbed copy (the ``plant`` argument; :mod:`.mismatch` walks from rest
+instead, with :func:`rabbit_pin.sim.simulate`).
 
 With identical legs (RABBIT, the shipped examples) the map does not depend on which leg
 is in stance, and its fixed point is a period-one gait. When the legs differ (Bolt's are not
@@ -31,10 +32,8 @@ from rabbit_pin.model import Biped
 from rabbit_pin.sim import Failure, SimulationOptions, WalkResult, pinned_initial_state, simulate
 from rabbit_pin.validation import require_int
 
+from ..walk import time_limit
 from .adapters import MidWalkController
-
-#: A walk from a post-impact state is given ``steps · step_time · TIME_FACTOR + 1`` s.
-TIME_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
@@ -65,11 +64,6 @@ class StepOutcome:
     failure: Failure | None
     z_pre: np.ndarray | None = None
     parts: tuple[StepOutcome, ...] = ()
-
-    @property
-    def ok(self) -> bool:
-        """The step ended in a feasible touchdown."""
-        return self.z is not None
 
     @property
     def steps(self) -> tuple[StepOutcome, ...]:
@@ -110,7 +104,7 @@ def walk_from(
     """
     gait = controller.gait
     q0, v0 = pinned_initial_state(plant, z, stance)
-    duration = steps * gait.step_time * TIME_FACTOR + 1.0
+    duration = time_limit(gait, steps)  # as a walk from rest is given
     return simulate(
         plant, MidWalkController(controller), q0, v0, stance, duration, options, max_steps=steps
     )
@@ -195,4 +189,4 @@ class StepMap:
         return out.z if out.z is not None else np.full(z.shape, np.nan)
 
 
-__all__ = ["TIME_FACTOR", "StepMap", "StepOutcome", "walk_from"]
+__all__ = ["StepMap", "StepOutcome", "walk_from"]

@@ -20,7 +20,7 @@ import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -105,7 +105,6 @@ class SweepReport:
     ran: int
     skipped: int
     table: Path
-    failures: dict[str, int] = field(default_factory=dict)
 
 
 def run_job(run: RunJob, context: Any, params: Mapping[str, Any]) -> Row:
@@ -202,8 +201,4 @@ def run_sweep(
             if bar is not None:
                 bar.close()
         rows = [out.done[k] for k in keys if k in out.done]
-    failures: dict[str, int] = {}
-    for r in rows:
-        failures[r["status"]] = failures.get(r["status"], 0) + 1
-    return SweepReport(rows=rows, ran=len(todo), skipped=skipped, table=Path(table),
-                       failures=failures)
+    return SweepReport(rows=rows, ran=len(todo), skipped=skipped, table=Path(table))

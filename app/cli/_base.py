@@ -7,7 +7,7 @@ import math
 import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
 
 from rabbit_pin.exceptions import ParameterError, ResultFileError
 
@@ -49,6 +49,10 @@ class Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
+
+    def error(self, message: str) -> NoReturn:
+        """A usage error as one line, like every other error of the CLI, and exit 2."""
+        self.exit(2, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
 
 
 class Subcommand(NamedTuple):

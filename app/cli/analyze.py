@@ -27,7 +27,7 @@ from ._base import (
 DEFAULT_WORKERS = 2
 
 
-def _common(p: argparse.ArgumentParser, sweep: bool = True) -> None:
+def _common(p: argparse.ArgumentParser, sweep: bool = True, figure: bool = True) -> None:
     add_robot_arguments(p)
     add_gait_arguments(p)
     p.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
@@ -38,8 +38,9 @@ def _common(p: argparse.ArgumentParser, sweep: bool = True) -> None:
     if sweep:
         p.add_argument("--table", type=Path, metavar="FILE.csv", default=None,
                        help="result table, one row per job (default analysis-NAME.csv)")
-        p.add_argument("--png", type=Path, metavar="FILE.png", default=None,
-                       help="figure (default: the table's name with .png)")
+        if figure:
+            p.add_argument("--png", type=Path, metavar="FILE.png", default=None,
+                           help="figure (default: the table's name with .png)")
         p.add_argument("--resume", action="store_true",
                        help="keep the finished rows of the table and run only the others")
 
@@ -67,7 +68,7 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     b.add_argument("--steps", type=int, default=basin.DEFAULT_STEPS)
 
     m = sub.add_parser("mismatch", help="nominal controller, perturbed plant")
-    _common(m)
+    _common(m, figure=False)  # a table, no figure
     m.add_argument("--steps", type=int, default=mismatch.DEFAULT_STEPS)
     m.add_argument("--damping", type=float, default=mismatch.DEFAULT_DAMPING,
                    help="viscous joint friction of the joint-damping case [N m s/rad]")
@@ -103,10 +104,17 @@ def _setup(args: argparse.Namespace) -> Any:
     return Setup(choice, gait_from(args, biped).gait)
 
 
-def _outputs(args: argparse.Namespace) -> tuple[Path, Path]:
-    table = args.table or Path(f"analysis-{args.analysis}.csv")
-    png = args.png or table.with_suffix(".png")
+def _table(args: argparse.Namespace) -> Path:
+    """The result table's path, writable."""
+    table: Path = args.table or Path(f"analysis-{args.analysis}.csv")
     writable(table, "table")
+    return table
+
+
+def _outputs(args: argparse.Namespace) -> tuple[Path, Path]:
+    """The table's path and the figure's, both writable."""
+    table = _table(args)
+    png = args.png or table.with_suffix(".png")
     writable(png, "figure")
     return table, png
 
@@ -198,7 +206,7 @@ def _gait(args: argparse.Namespace) -> int:
 
 
 def _basin(args: argparse.Namespace) -> int:
-    from ..analysis.basin import basin_sweep, converged_fraction
+    from ..analysis.basin import basin_sweep, converged_fraction, start_outcome
     from ..analysis.manifold import component_direction
     from ..analysis.plots import basin_png
     from ..analysis.ranges import parse_named_range, require_cells
@@ -213,16 +221,16 @@ def _basin(args: argparse.Namespace) -> int:
     table, png = _outputs(args)
 
     def make() -> Any:
-        z, stance, _ = _fixed_point(setup)
+        z, stance, outcome = _fixed_point(setup)
         return basin_sweep(setup, z, stance, x, y, samples=args.samples, seed=args.seed,
-                           steps=args.steps)
+                           steps=args.steps, outcome=outcome)
 
     _, report = _sweep(args, make, table)
     fraction = converged_fraction(report.rows)
     kinds: dict[str, int] = {}
     for r in report.rows:
         if r["converged"] != "true":
-            kinds[r["failure"] or r["status"]] = kinds.get(r["failure"] or r["status"], 0) + 1
+            kinds[start_outcome(r)] = kinds.get(start_outcome(r), 0) + 1
     print(f"converged: {fraction:.3f} of {len(report.rows)} starts; not: "
           + (", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) or "none"))
     print(f"wrote {basin_png(report.rows, x[0], y[0], png)}")
@@ -234,7 +242,7 @@ def _mismatch(args: argparse.Namespace) -> int:
 
     _check_executor(args)
     setup = _setup(args)
-    table, _ = _outputs(args)
+    table = _table(args)
     cases = default_cases(args.damping)
     _, report = _sweep(args, lambda: mismatch_sweep(setup, cases, args.steps), table)
     _print_rows(report.rows, ("case", "status", "walks", "steps_walked", "failure",
