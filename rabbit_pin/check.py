@@ -148,9 +148,7 @@ def check_robot(
         if urdf is not None:
             raise ParameterError("robot", robot, "give a URDF or a robot name, not both")
         spec = robot_spec(robot)
-        locks = {**dict(spec.locked), **dict(locked or {})}
-        locked = locks or None
-        feet = feet if feet is not None else spec.feet
+        locked, feet = spec.options(locked, feet)
         try:
             path = spec.urdf()
         except RabbitPinError as exc:
@@ -169,7 +167,11 @@ def check_robot(
         return RobotCheck(source, inspection, None, str(exc), type(exc).__name__)
     dyn = BipedDynamics(biped)
     lm = linearize_torso(dyn)
-    gait = derive_gait(biped, paper=paper)
+    try:
+        gait = derive_gait(biped, paper=paper)
+    except RabbitPinError as exc:  # a size the gait's bounds do not allow
+        return RobotCheck(source, inspection, biped, f"no gait can be derived for it: {exc}",
+                          type(exc).__name__, lm)
     try:
         fs = solve_final_state(dyn, gait.gait, lm)
     except (InfeasibleGaitError, NoSolutionFound) as exc:

@@ -183,7 +183,7 @@ def format_gait(source: DerivedGait) -> str:
         ``paper`` (``paper=True``)) and the dimensionless numbers.
     """
     source = require_instance(source, "source", DerivedGait, "from derive_gait(biped)")
-    if source.derived:
+    if not source.paper:
         how = (
             f"the paper's gait scaled to the leg length {source.leg_length:.4f} m (lengths "
             f"x{source.length_scale:.4g}, times x{source.time_scale:.4g} against RABBIT's "
@@ -200,7 +200,7 @@ def format_gait(source: DerivedGait) -> str:
         elif f.name in source.derived:
             status = "derived"
         else:
-            status = "kept" if source.derived else "paper"
+            status = "paper" if source.paper else "kept"
         if value is None:
             shown, status = "-", f"{status} (None: the final state's pendulum sets it)"
         elif isinstance(value, bool):

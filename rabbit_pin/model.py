@@ -991,7 +991,7 @@ def _lock_joints(
     The bodies of the locked joints merge into their parents; their frames stay, on the
     parent joint, so the links keep their names (and the viewer finds their visuals).
     """
-    if locked is None or len(locked) == 0:
+    if locked is None:
         return model, geometry, ()
     if not isinstance(locked, Mapping):
         raise ParameterTypeError(
@@ -999,6 +999,8 @@ def _lock_joints(
             locked,
             f"must map joint names to values, e.g. {{'FL_HAA': 0.0}}, got {type(locked).__name__}",
         )
+    if not locked:
+        return model, geometry, ()
     q = pin.neutral(model)
     joints: list[int] = []
     pairs: list[tuple[str, float]] = []
@@ -1037,6 +1039,11 @@ def _lock_joints(
 def _package_dirs(package_dirs: Sequence[str | Path]) -> tuple[Path, ...]:
     if isinstance(package_dirs, (str, os.PathLike)):
         package_dirs = [package_dirs]
+    if not isinstance(package_dirs, (list, tuple)):
+        raise ParameterTypeError(
+            "package_dirs", package_dirs,
+            f"must be a folder or a list of folders, got {type(package_dirs).__name__}",
+        )
     dirs = []
     for i, d in enumerate(package_dirs):
         path = require_path(d, f"package_dirs[{i}]").expanduser().resolve()

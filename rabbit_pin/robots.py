@@ -63,14 +63,15 @@ class RobotSpec:
         package_dirs: Sequence[str | Path] = (),
     ) -> Biped:
         """Load the robot; ``locked`` adds to (or changes) its locks, ``feet`` replaces its feet."""
-        locks = dict(self.locked)
-        locks.update(locked or {})
-        return load_biped(
-            self.urdf(),
-            locked=locks or None,
-            feet=feet if feet is not None else self.feet,
-            package_dirs=package_dirs,
-        )
+        locks, chosen = self.options(locked, feet)
+        return load_biped(self.urdf(), locked=locks, feet=chosen, package_dirs=package_dirs)
+
+    def options(
+        self, locked: Mapping[str, float] | None = None, feet: Sequence[str] | None = None
+    ) -> tuple[dict[str, float] | None, Sequence[str] | None]:
+        """The loader's ``locked`` and ``feet``: its own, ``locked`` added, ``feet`` instead."""
+        locks = {**dict(self.locked), **dict(locked or {})}
+        return locks or None, feet if feet is not None else self.feet
 
 
 def _shipped(file_name: str) -> Callable[[], Path]:

@@ -37,7 +37,7 @@ from rabbit_pin.exceptions import (
     short_repr,
 )
 from rabbit_pin.model import Biped, load_biped, urdf_file_sha256
-from rabbit_pin.resources import shipped_urdfs, urdf_path
+from rabbit_pin.robots import robot_with_sha256
 from rabbit_pin.validation import require_instance, require_int, require_number, require_path
 
 from .failure import FAILURE_KINDS, Failure
@@ -867,8 +867,9 @@ def load_record_robot(
     how the loader reduced it (``metadata["locked"]`` and ``["feet"]``, given to
     :func:`~rabbit_pin.model.load_biped` again: Bolt's locked hip abductions). With ``urdf``
     given, that file is loaded and must have the recorded SHA-256. Without it, the recorded
-    path is used; if that file is gone or has changed, a URDF shipped with rabbit-pin with
-    the recorded SHA-256 is used (the built-in robots move with the installation).
+    path is used; if that file is gone or has changed, the named robot
+    (:func:`rabbit_pin.robots.robots`: shipped, or from an installed package such as Bolt's)
+    with the recorded SHA-256 is used (the built-in robots move with the installation).
 
     Parameters
     ----------
@@ -888,7 +889,7 @@ def load_record_robot(
     ------
     RobotMismatchError
         ``urdf`` is another robot, or the recorded URDF is missing or changed and no
-        shipped URDF matches: give the URDF the walk was recorded with.
+        named robot matches: give the URDF the walk was recorded with.
     ResultFileError
         The record's metadata does not name a robot.
     """
@@ -922,9 +923,9 @@ def load_record_robot(
     now = urdf_file_sha256(recorded_path)
     if now == recorded:
         return load(recorded_path)
-    for name in shipped_urdfs():
-        if urdf_file_sha256(urdf_path(name)) == recorded:
-            return load(urdf_path(name))
+    spec = robot_with_sha256(recorded)  # a named robot: shipped, or from a package (Bolt)
+    if spec is not None:
+        return load(spec.urdf())
     state = (
         "is missing" if now is None else f"has changed since the walk (SHA-256 now {now[:12]}…)"
     )

@@ -99,6 +99,21 @@ def test_an_infeasible_gait_names_the_binding_condition(robot_folder) -> None:
     assert "binding: velocity box" in paper.problem
 
 
+def test_a_robot_too_large_for_the_gaits_bounds_gets_a_verdict(tmp_path) -> None:
+    """RABBIT x26 (legs of 21 m): its scaled swing clearance breaks a bound of the gait.
+    The report still has the robot and its torso model, and says why in its verdict."""
+    from scaled import scaled_rabbit
+
+    urdf = tmp_path / "giant.urdf"
+    urdf.write_text(scaled_rabbit(26.0, effort=26.0**4))
+    report = check_robot(urdf)
+    assert not report.usable and report.biped is not None and report.linear_model is not None
+    assert report.problem_kind == "ParameterError"
+    assert report.problem is not None and "no gait can be derived" in report.problem
+    assert "swing_clearance" in report.problem
+    assert format_check(report).splitlines()[-1].startswith("verdict: NOT usable (ParameterError)")
+
+
 def test_check_command_exit_status(capsys, tmp_path, bad_urdfs) -> None:
     assert main(["check", "--robot", "bolt"]) == 0
     out = capsys.readouterr().out

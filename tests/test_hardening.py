@@ -234,7 +234,8 @@ def test_a_record_naming_another_robot_draws_its_own(saved_walk, tmp_path: Path)
     page = tmp_path / "f.html"
     done = run_cli("view", str(record), "--html", str(page), cwd=tmp_path)
     done.assert_bounded()
-    # the drawn robot is the one load_record_robot gives (asserted above), which `view` calls
+    # the command accepts the record (the robot it loads is load_record_robot's, asserted
+    # above; both URDFs draw 7 visuals, so the page alone would not tell them apart)
     assert done.returncode == 0 and page.is_file(), done.stderr
 
 
@@ -288,6 +289,14 @@ def test_a_record_of_bolt_loads_bolt_as_it_was_loaded(tmp_path: Path) -> None:
     html = tmp_path / "bolt.html"
     done = run_cli("view", str(record), "--html", str(html), cwd=tmp_path, timeout=60)
     assert done.returncode == 0 and html.stat().st_size > 1000, done.stderr
+    # an installation that moved: Bolt comes from example-robot-data, not from urdf/
+    moved = rewrite(record, tmp_path / "moved.npz", lambda m: m["metadata"].update(
+        urdf="/old/venv/bolt_description/robots/bolt.urdf"))
+    assert load_record_robot(load_result(moved)).urdf_sha256 == bolt.urdf_sha256
+    # the record says how its robot was reduced: --feet alone would load another robot
+    done = run_cli("view", str(record), "--feet", "FL_FOOT,FR_FOOT", "--html", str(html),
+                   cwd=tmp_path)
+    done.assert_one_error_line(r"--lock/--feet.*apply to the robot given by --robot or --urdf")
     # with the locks removed from the record, the loader says what is missing
     bare = rewrite(record, tmp_path / "bare.npz", lambda m: m["metadata"].update(locked=[]))
     with pytest.raises(RabbitPinError, match="lock the joints that do not turn about"):

@@ -124,11 +124,17 @@ def test_a_joint_locked_away_from_zero_moves_its_bodies() -> None:
         ({"FL_HAA": float("nan")}, ParameterError, "finite"),
         ({"root_joint": 0.0}, ParameterError, "no joint of the model"),
         ([("FL_HAA", 0.0)], ParameterTypeError, "must map joint names"),
+        (5, ParameterTypeError, "must map joint names.*got int"),
     ],
 )
 def test_bad_locks_are_typed_errors(locked, error, fragment) -> None:
     with pytest.raises(error, match=fragment):
         load_biped(example_robot_data_file(BOLT), locked=locked)
+
+
+def test_package_dirs_of_the_wrong_type_are_typed_errors() -> None:
+    with pytest.raises(ParameterTypeError, match="a folder or a list of folders, got int"):
+        load_biped(package_dirs=5)  # type: ignore[arg-type]
 
 
 # --- feet -------------------------------------------------------------------------------

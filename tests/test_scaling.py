@@ -91,13 +91,11 @@ def test_the_cost_weights_scale_time_consistently() -> None:
     v, 3 for its rate) and dt = σ dt̃, is the reference term times σ^(1 - 2k) / w-scale:
     with the scaled weights every term changes by the same factor (σ^0: the terminal
     weight is kept), so the QP makes the same trade-offs at every size."""
-    sigma = 1.7
     for name, k in (("tracking_weight", 0), ("torso_weight", 0), ("input_weight", 2),
                     ("smoothing_weight", 3)):
         a, b = SCALED_FIELDS[name]
         assert a == 0 and b + 1 - 2 * k == 0, name  # w σ^b · σ^(-2k) · σ = w
     assert SCALED_FIELDS["terminal_velocity_weight"] == (0, 2)  # W σ² · (ė σ⁻¹)² = W ė²
-    del sigma
 
 
 def test_given_values_override_the_derived_ones(every_biped) -> None:
@@ -150,4 +148,17 @@ def test_format_gait_marks_each_field(every_biped) -> None:
     rows = {line.split()[0]: line.split()[-1] for line in text.splitlines()[1:-1]}
     assert set(rows) == {f.name for f in fields(GaitParameters)}
     assert rows["mu0"] == "given" and rows["speed"] == "derived"
+    assert rows["knee_flexion"] == "kept"
+
+
+def test_a_gait_with_every_scaled_field_given_is_not_called_the_papers(biped) -> None:
+    """Nothing left to derive is not ``--gait paper``: the header and the kept fields say so."""
+    from rabbit_pin.scaling import SCALED_FIELDS
+
+    paper = GaitParameters()
+    source = derive_gait(biped, **{name: getattr(paper, name) for name in SCALED_FIELDS})
+    assert not source.derived and not source.paper
+    text = format_gait(source)
+    assert "literal values" not in text.splitlines()[0]
+    rows = {line.split()[0]: line.split()[-1] for line in text.splitlines()[1:-1]}
     assert rows["knee_flexion"] == "kept"

@@ -366,6 +366,9 @@ def test_only_a_trailing_run_of_non_finite_states_is_cut(walk: Walk) -> None:
     assert cut == 3 and shown.time.tolist() == walk.time[:-3].tolist()
     np.testing.assert_array_equal(shown.q, walk.q[:-3])
     assert np.all(shown.touchdowns[:, 0] <= shown.time[-1])
+    # malformed touchdowns in a cut record are check_trajectory's to report, not an IndexError
+    with pytest.raises(ResultFileError):
+        finite_prefix(Walk(walk.time, q, walk.stance_leg, np.zeros(3)), 7)
     q[10, 4] = np.inf  # and one inside the walk: not drawable
     middle = Walk(walk.time, q, walk.stance_leg, walk.touchdowns)
     with pytest.raises(ResultFileError, match=r"not finite at 1 of its .* first at sample 10"):

@@ -191,7 +191,7 @@ def finite_prefix(trajectory: WalkTrajectory, nq: int) -> tuple[CheckedTrajector
         time=time[:keep],
         q=q[:keep],
         stance_leg=np.asarray(trajectory.stance_leg)[:keep],
-        touchdowns=touchdowns[touchdowns[:, 0] <= time[keep - 1]],
+        touchdowns=touchdowns,  # cut above when well formed; check_trajectory says if not
     )
     return check_trajectory(cut, nq), q.shape[0] - keep
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rabbit_pin.exceptions import RobotMismatchError
+from rabbit_pin.exceptions import ParameterError, RobotMismatchError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import WalkResult, load_result
 from rabbit_pin.sim.result import load_record_robot
@@ -54,17 +54,27 @@ def check_drawable(biped: Biped, args: argparse.Namespace) -> None:
 def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
     """The robot of a record, loaded as the options say, and refused if it is another one.
 
-    With ``--robot``, ``--lock`` or ``--feet`` the robot is loaded as they say and must have
-    the recorded SHA-256. Without them :func:`~rabbit_pin.sim.result.load_record_robot`
-    finds it (``--urdf``, the recorded path, or a shipped URDF) and loads it as the record
-    says it was (its locked joints and feet: Bolt needs no options).
+    With ``--robot`` (or ``--urdf`` with ``--lock``/``--feet``) the robot is loaded as the
+    options say and must have the recorded SHA-256; ``--lock``/``--feet`` alone are refused
+    (the record says how its robot was reduced). Without them
+    :func:`~rabbit_pin.sim.result.load_record_robot` finds it (``--urdf``, the recorded
+    path, or a named robot) and loads it as the record says it was (its locked joints and
+    feet: Bolt needs no options).
 
     Raises
     ------
     RobotMismatchError
         The robot given is not the record's.
+    ParameterError
+        ``--lock`` or ``--feet`` without ``--robot`` or ``--urdf``.
     """
     recorded = str(result.metadata["urdf_sha256"])
+    if args.robot is None and args.urdf is None and (args.lock or args.feet):
+        raise ParameterError(
+            "--lock/--feet", args.lock or args.feet,
+            "apply to the robot given by --robot or --urdf; without them the record's robot "
+            "is loaded as it was recorded, with its own locked joints and feet",
+        )
     if args.robot is not None or args.lock is not None or args.feet is not None:
         biped = load_robot_from(args)
         if biped.urdf_sha256 != recorded:
