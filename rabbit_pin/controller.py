@@ -168,8 +168,6 @@ class _Instants:
 
     z: np.ndarray  # (N+1, 10) linearisation states
     v: np.ndarray  # (N+1, 4) linearisation inputs (the one held from the instant on)
-    qdd1: np.ndarray  # (N+1,) torso acceleration there
-    foot_x: np.ndarray  # (N+1,) swing foot ahead of the stance foot [m]
     a: np.ndarray  # (N+1, R) rows
     Gz: np.ndarray  # (N+1, R, 10)
     Gv: np.ndarray  # (N+1, R, 4)
@@ -180,17 +178,15 @@ class _Instants:
     def empty(cls, N: int) -> _Instants:
         n = N + 1
         return cls(
-            z=np.zeros((n, _NX)), v=np.zeros((n, _NU)), qdd1=np.zeros(n),
-            foot_x=np.zeros(n), a=np.zeros((n, N_ROWS)), Gz=np.zeros((n, N_ROWS, _NX)),
+            z=np.zeros((n, _NX)), v=np.zeros((n, _NU)),
+            a=np.zeros((n, N_ROWS)), Gz=np.zeros((n, N_ROWS, _NX)),
             Gv=np.zeros((n, N_ROWS, _NU)), lo=np.zeros((n, N_ROWS)), hi=np.zeros((n, N_ROWS)),
         )
 
-    def store(self, index: np.ndarray, block: RowBlock, pts: PointData, foot_x: np.ndarray,
-              first: int = 0) -> None:
+    def store(self, index: np.ndarray, block: RowBlock, pts: PointData, first: int = 0) -> None:
         """The points ``first, first + 1, …`` of ``block`` and ``pts`` as the instants ``index``."""
         f = slice(first, None)
-        self.z[index], self.v[index], self.qdd1[index] = pts.z[f], pts.v[f], pts.y[f, QDD1]
-        self.foot_x[index] = foot_x[f]
+        self.z[index], self.v[index] = pts.z[f], pts.v[f]
         self.a[index], self.Gz[index], self.Gv[index] = block.a[f], block.Gz[f], block.Gv[f]
         self.lo[index], self.hi[index] = block.lo[f], block.hi[f]
 
@@ -205,7 +201,6 @@ class _StepPlan:
     v_ref: np.ndarray  # (N, 4) mean reference accelerations over each sample
     instants: _Instants
     residual: np.ndarray  # (N,) torso residual per hold [rad/s²]
-    hold_residual: np.ndarray | None = None  # at the applied hold's collocation points
     V: np.ndarray | None = None  # the last plan: the input of every hold from its sample on
     v_before: np.ndarray | None = None  # the input applied in the hold before
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
@@ -441,7 +436,6 @@ class ChemoriController:
         self._sample = 0
         self._clipped = False
         self._plan: _StepPlan | None = None
-        self._mask_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._layouts: dict[tuple[int, int], _Layout] = {}
 
     # --- helpers ---------------------------------------------------------------------------
@@ -462,12 +456,11 @@ class ChemoriController:
 
     def _points(
         self, chain: PinnedChain, z: np.ndarray, v: np.ndarray, t: np.ndarray
-    ) -> tuple[PointData, np.ndarray]:
+    ) -> PointData:
         """Linearise at states ``z`` (P, 10), inputs ``v`` (P, 4), step times ``t`` (P,)."""
         y, y_z, y_v, foot, hz = chain.linearize_points(z, v)
-        pts = PointData(z=z, v=v, y=y, y_z=y_z, y_v=y_v, height=foot[:, 1], height_z1=hz,
-                        clearance=self._clearance(t, foot[:, 0]))
-        return pts, foot[:, 0]
+        return PointData(z=z, v=v, y=y, y_z=y_z, y_v=y_v, height=foot[:, 1], height_z1=hz,
+                         clearance=self._clearance(t, foot[:, 0]))
 
     def _torso_residual(self, z: np.ndarray, v: np.ndarray, qdd1: np.ndarray) -> np.ndarray:
         """``q̈1`` of the nonlinear model minus that of (20), at states (P, 10), inputs (P, 4)."""
@@ -489,26 +482,19 @@ class ChemoriController:
         far |= (np.abs(v - inst.v[sl]) > REFRESH_TOLERANCE[2]).any(axis=1)
         return k + 1 + np.flatnonzero(far)
 
-    def _ahead_points(
-        self, k: int, z_pred: np.ndarray, V: np.ndarray, plan: _StepPlan
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The interior collocation points of hold ``k+1`` along the plan: states, inputs, times.
+    @staticmethod
+    def _ahead_states(lay: _Layout, k: int, z_next: np.ndarray, v_next: np.ndarray,
+                      plan: _StepPlan) -> np.ndarray:
+        """The states at the interior collocation points of hold ``k+1`` along the plan (A, 10).
 
-        ``z_pred`` (n, 10) and ``V`` (n, 4) are the plan's states ``Z_{k+1} …`` and inputs
-        ``v_k …``. The next hold is constrained inside as the applied one is, so that the
-        plan does not leave to the next sample a dip below a bound between two instants
-        (a clearance or a friction row), which only a jump of the next input could undo.
-        None in the last hold.
+        ``z_next = Z_{k+1}`` and ``v_next = v_{k+1}`` of the plan. The next hold is
+        constrained inside as the applied one is, so that the plan does not leave to the
+        next sample a dip below a bound between two instants (a clearance or a friction
+        row), which only a jump of the next input could undo. None in the last hold
+        (``lay.ahead_S`` is then empty).
         """
-        pr = self.prediction
-        A = self.fractions.size - 2 if V.shape[0] >= 2 else 0
-        if A <= 0:
-            return np.zeros((0, _NX)), np.zeros((0, _NU)), np.zeros(0)
-        inner = slice(1, 1 + A)
-        z_in = (pr.hold_phi[inner] @ z_pred[0] + pr.hold_gamma[inner] @ V[1]
-                + pr.hold_drift[inner] + pr.hold_residual[inner] * plan.residual[k + 1])
-        t = (k + 1 + self.fractions[inner]) * self.gait.sample_time
-        return z_in, _repeat(V[1], A), t
+        return (lay.ahead_phi @ z_next + lay.ahead_gamma @ v_next + lay.ahead_drift
+                + lay.ahead_residual * plan.residual[k + 1])
 
     def _refresh(
         self, plan: _StepPlan, index: np.ndarray, z: np.ndarray, v: np.ndarray
@@ -516,17 +502,16 @@ class ChemoriController:
         """Re-linearise the sample instants ``index`` at states ``z`` and inputs ``v``."""
         if not index.size:
             return
-        pts, foot_x = self._points(self.chains[plan.stance], z, v, index * self.gait.sample_time)
-        self._store(plan, index, self.rows[plan.stance].block(pts), pts, foot_x)
+        pts = self._points(self.chains[plan.stance], z, v, index * self.gait.sample_time)
+        self._store(plan, index, self.rows[plan.stance].block(pts), pts)
 
     def _store(self, plan: _StepPlan, index: np.ndarray, block: RowBlock, pts: PointData,
-               foot_x: np.ndarray, first: int = 0) -> None:
+               first: int = 0) -> None:
         """Keep the rows of the instants ``index`` and their torso residuals.
 
-        The instants are the points ``first, first + 1, …`` of ``block``, ``pts`` and
-        ``foot_x``.
+        The instants are the points ``first, first + 1, …`` of ``block`` and ``pts``.
         """
-        plan.instants.store(index, block, pts, foot_x, first)
+        plan.instants.store(index, block, pts, first)
         if self.gait.correct_prediction:
             inner = first + np.flatnonzero(index < self.N)  # the instants that start a hold
             plan.residual[index[inner - first]] = self._torso_residual(
@@ -668,7 +653,7 @@ class ChemoriController:
             fresh = np.array(sorted({k + 1, plan.rolling, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
         # one linearisation for the applied hold's points, the next hold's interior points
-        # (_ahead_points) and the refreshed instants, in that order
+        # (_ahead_states) and the refreshed instants, in that order
         lay = self._layout(k, index)
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         CA = C + A
@@ -679,16 +664,15 @@ class ChemoriController:
         vs[:C] = v_lin
         ts[:C] = t_hold = (k + self.fractions) * g.sample_time
         if A:
-            zs[C:CA] = (lay.ahead_phi @ z_pred[0] + lay.ahead_gamma @ V[1] + lay.ahead_drift
-                        + lay.ahead_residual * plan.residual[k + 1])
+            zs[C:CA] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
             vs[C:CA] = V[1]
             ts[C:CA] = lay.ahead_times
         zs[CA:] = z_pred[fresh - k - 1]
         vs[CA:] = V[np.minimum(fresh - k, n - 1)]
         ts[CA:] = fresh * g.sample_time
-        pts, foot_x = self._points(self.chains[plan.stance], zs, vs, ts)
+        pts = self._points(self.chains[plan.stance], zs, vs, ts)
         block = self.rows[plan.stance].block(pts)
-        self._store(plan, fresh, block, pts, foot_x, CA)
+        self._store(plan, fresh, block, pts, CA)
         hold_pts, hold_block = _take(pts, slice(0, C)), _part(block, slice(0, C))
         ahead = _part(block, slice(C, CA))
         best: tuple[float, np.ndarray] | None = None
@@ -697,7 +681,7 @@ class ChemoriController:
             self.stats.passes += 1
             if attempt:  # re-linearise the applied hold at the input found
                 z_hold = pr.hold_states(z, v_lin, plan.residual[k])
-                hold_pts, _ = self._points(self.chains[plan.stance], z_hold,
+                hold_pts = self._points(self.chains[plan.stance], z_hold,
                                            _repeat(v_lin, C), t_hold)
                 hold_block = self.rows[plan.stance].block(hold_pts)
             rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan, ahead)
@@ -748,13 +732,15 @@ class ChemoriController:
         C = self.fractions.size
         v0 = V[0]
         z_hold = pr.hold_states(z, v0, plan.residual[k])
-        hold_pts, _ = self._points(self.chains[plan.stance], z_hold, _repeat(v0, C),
+        hold_pts = self._points(self.chains[plan.stance], z_hold, _repeat(v0, C),
                                    (k + self.fractions) * g.sample_time)
         hold_block = self.rows[plan.stance].block(hold_pts)
-        # without the next hold, _ahead_points gives none
-        z_ahead, v_ahead, t_ahead = self._ahead_points(k, z_pred.reshape(n, _NX),
-                                                       V if ahead else V[:1], plan)
-        ahead_pts, _ = self._points(self.chains[plan.stance], z_ahead, v_ahead, t_ahead)
+        lay = self._layout(k, index)
+        A = lay.ahead_S.shape[0] if ahead else 0  # without the next hold: none of its points
+        z_ahead = self._ahead_states(lay, k, z_pred[:_NX], V[1], plan) if A else np.zeros((0, _NX))
+        ahead_pts = self._points(self.chains[plan.stance], z_ahead,
+                                 _repeat(V[1], A) if A else np.zeros((0, _NU)),
+                                 lay.ahead_times[:A])
         return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan,
                           self.rows[plan.stance].block(ahead_pts))
 
@@ -833,11 +819,10 @@ class ChemoriController:
         """The row sets at sample ``k``, the applied hold linearised at ``v_lin``.
 
         ``ahead``: the rows at the interior collocation points of hold ``k+1``
-        (:meth:`_ahead_points`), linearised along the plan.
+        (:meth:`_ahead_states`), linearised along the plan.
         """
         g, N, n = self.gait, self.N, self.N - k
         pr = self.prediction
-        C = self.fractions.size
         hold_z0 = pr.hold_phi @ z + pr.hold_drift
         hold_gamma = pr.hold_gamma
         if g.correct_prediction:
@@ -847,7 +832,6 @@ class ChemoriController:
             # hold's end is carried on.
             r = self._torso_residual(hold_pts.z, hold_pts.v, hold_pts.y[:, QDD1])
             slope = hold_pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
-            plan.hold_residual = r
             plan.residual[k] = float(self._hold_mean @ r)  # trapezoidal mean over the hold
             R = pr.hold_profile  # (C, 10, C)
             hold_gamma = hold_gamma + R @ slope
@@ -855,7 +839,6 @@ class ChemoriController:
             delta = R[-1] @ r - pr.hold_residual[-1] * plan.residual[k]
             carry = self.transitions.Phi[:n] @ delta
         else:
-            plan.hold_residual = np.zeros(C)
             carry = np.zeros((n, _NX))
         free3 = (base.reshape(n, _NX) + pr.residual.forced(k, plan.residual[k:])) + carry
         inst = plan.instants
@@ -922,9 +905,6 @@ class ChemoriController:
 
     def _masks(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Which rows each point set has with ``n`` samples left (module docstring)."""
-        cached = self._mask_cache.get(n)
-        if cached is not None:
-            return cached
         C = self.fractions.size
         hold_mask = np.ones((C, N_ROWS), dtype=bool)
         hold_mask[0] = _DYNAMIC  # the measured state is fixed
@@ -943,10 +923,7 @@ class ChemoriController:
             thin[0] = False
             start_mask[thin] = False
             end_mask[thin] = False
-        for mask in (hold_mask, start_mask, end_mask):
-            mask.flags.writeable = False
-        self._mask_cache[n] = (hold_mask, start_mask, end_mask)
-        return self._mask_cache[n]
+        return hold_mask, start_mask, end_mask
 
     def _solve_rows(
         self,

@@ -183,8 +183,6 @@ class PinnedChain:
         assert np.array_equal(self._T0, np.eye(NZ1)[0])  # linearize_points relies on it
         self._T1 = self._T[:, 1:].copy()
         self._build_reaction_model()
-        self._a = np.zeros(NZ1)
-        self._y = np.zeros(N_OUTPUTS)
 
     def _build_reaction_model(self) -> None:
         """The chain on two massless sliders (world z, then x): their forces are ``λ``.

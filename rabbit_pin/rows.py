@@ -118,14 +118,6 @@ class RowBlock:
             + np.einsum("prk,pk->pr", self.Gv, v)
         )
 
-    def violation(self, values: np.ndarray) -> np.ndarray:
-        """How far each row is outside its bounds (P, R), 0 inside (scaled units)."""
-        return np.maximum(self.lo - values, 0.0) + np.maximum(values - self.hi, 0.0)
-
-    def margin(self, values: np.ndarray) -> np.ndarray:
-        """Distance of each row to its nearer bound (P, R), negative outside (scaled units)."""
-        return np.minimum(values - self.lo, self.hi - values)
-
 
 class ConstraintRows:
     """The constant parts of the row layout for one stance leg.

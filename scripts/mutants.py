@@ -336,7 +336,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        '"hip_velocity_after_impact": float(hip_v[1])',
        SUMMARY, "the summary's hip velocity after impact is its vertical one"),
     _m("mean-speed-time-base", "app/walk.py",
-       "/ (td[-1, 0] - td[-1 - k, 0])", "/ (td[-1, 0] - td[-k, 0])",
+       "/ (t[-1] - t[-1 - k])", "/ (t[-1] - t[-k])",
        SUMMARY, "the mean speed divides k steps' advance by k - 1 steps' time"),
     _m("touchdown-distance", "app/walk.py",
        '"min_step_length": 0.5 * gait.step_length', '"min_step_length": 1.5 * gait.step_length',

@@ -46,7 +46,7 @@ def test_rows_are_the_physical_quantities_at_their_linearisation_point(started, 
     rng = np.random.default_rng(4)
     z = np.concatenate([0.1 * rng.standard_normal(NZ1), 0.3 * rng.standard_normal(NZ1)])
     v = rng.standard_normal(4)
-    pts, _ = ctl._points(ctl.chains[stance], z[None], v[None], np.array([0.3]))
+    pts = ctl._points(ctl.chains[stance], z[None], v[None], np.array([0.3]))
     block = rows.block(pts)
     values = block.values(z[None], v[None])[0]
     q, K_prime = pinned_configuration(ctl.biped, dyn.data, z[:NZ1], stance, 0.0)
@@ -73,12 +73,12 @@ def test_rows_are_first_order_in_the_state(started):
     z = np.concatenate([0.1 * rng.standard_normal(NZ1), 0.3 * rng.standard_normal(NZ1)])
     v = rng.standard_normal(4)
     direction = rng.standard_normal(2 * NZ1)
-    pts, _ = ctl._points(chain, z[None], v[None], np.array([0.3]))
+    pts = ctl._points(chain, z[None], v[None], np.array([0.3]))
     block = rows.block(pts)
     errors = []
     for eps in (1e-2, 5e-3):
         zz = z + eps * direction
-        exact, _ = ctl._points(chain, zz[None], v[None], np.array([0.3]))
+        exact = ctl._points(chain, zz[None], v[None], np.array([0.3]))
         exact_values = rows.block(exact).values(zz[None], v[None])[0]
         errors.append(np.abs(block.values(zz[None], v[None])[0] - exact_values)[:8].max())
     assert errors[1] / errors[0] < 0.3, errors
@@ -121,6 +121,34 @@ def test_a_resting_swing_foot_is_lifted_not_pushed_into_the_ground(started):
     height, rate, ab = ctl.chains[stance].swing_foot_lift(z, v_k)
     assert abs(height) < 1e-9 and abs(rate) < 1e-9
     assert ab[0] + ab[1:] @ v_k >= -1e-9  # its vertical acceleration
+
+
+@pytest.mark.parametrize("required", [0.0, 1.0], ids=["none", "1 m/s2"])
+def test_the_lift_row_is_held_by_the_first_input(biped, required):
+    """The lift row enters the first QP and binds when it must. On the default start the
+    answer lifts the foot anyway (0.27 m/s²); asking for z̈ ≥ 1 m/s² (the row's constant
+    shifted) makes it bind: z̈ = 1 m/s² to the QP's precision, where without it z̈ < 1."""
+    def first_input(lift_shift: float | None):
+        gait = GaitParameters()
+        ctl = ChemoriController(biped, gait)
+        _, q0, v0, stance = standing_start(ctl.dyn, gait)
+        ctl.start_step(0, 0.0, q0, v0, stance)
+        plan = ctl._plan
+        assert plan.lift is not None
+        plan.lift = None if lift_shift is None else plan.lift - np.r_[lift_shift, np.zeros(4)]
+        v_k = ctl.update(0, 0.0, q0, v0, stance)
+        z = z_from_state(biped, q0, v0, stance)
+        _, _, ab = ctl.chains[stance].swing_foot_lift(z, v_k)
+        return float(ab[0] + ab[1:] @ v_k)
+
+    free = first_input(None)
+    held = first_input(required)
+    assert held >= required - 1e-9
+    if free < required:  # the row binds
+        assert held == pytest.approx(required, abs=1e-6)
+    else:
+        assert held == pytest.approx(free, abs=1e-9)
+    assert required == 0.0 or free < required  # the 1 m/s² case does bind
 
 
 def test_softened_problem_equals_hard_one_when_feasible(started):

@@ -6,7 +6,8 @@
   of -0.73 (now -0.016).
 * The next hold is constrained at its interior collocation points: a plan touching a bound
   at an instant no longer dips below it inside the next hold, which the next sample had to
-  undo with a jump of its input (60-166 rad/s²).
+  undo with a jump of its input (60-166 rad/s²). The torso-COM −2 cm robot of
+  ``tests/test_gait_cases.py`` alternated two steps without it (cycle error 1.5e-2).
 
 The walks are checked on the dense record, as issue #8 asks: friction within αμ0 + 1e-3,
 λn ≥ λ_min − 1e-3 m g, every torque within its limit, every joint within its range.
@@ -16,29 +17,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_gait_cases import check_dense_record
 
 from rabbit_pin.app.walk import walk
 from rabbit_pin.controller import REFRESH_TOLERANCE, ChemoriController
 from rabbit_pin.conventions import state_from_z
 from rabbit_pin.gait import GaitParameters
-from rabbit_pin.model import load_biped
-from rabbit_pin.resources import urdf_path
 
 STEPS = 20
-TORSO_COM = '<origin xyz="0 0 0.24" rpy="0 0 0"/>\n      <mass value="12.0"/>'
-
-
-def _dense_record_within_limits(w, biped, gait) -> None:
-    r = w.result
-    lam = r.contact_force
-    ok = np.isfinite(lam[:, 0])
-    mg = biped.total_mass * biped.gravity
-    ratio = np.abs(lam[ok, 1]) / lam[ok, 0]
-    assert ratio.max() <= gait.alpha * gait.mu0 + 1e-3, ratio.max()
-    assert lam[ok, 0].min() >= gait.min_normal_force_ratio * mg - 1e-3 * mg
-    assert np.all(np.abs(r.torque[ok]) <= biped.effort_limits + 1e-9)
-    lo, hi = biped.model.lowerPositionLimit[3:], biped.model.upperPositionLimit[3:]
-    assert np.all(r.q[:, 3:] >= lo) and np.all(r.q[:, 3:] <= hi)
 
 
 def _walks_and_converges(w, biped, gait) -> None:
@@ -47,7 +33,7 @@ def _walks_and_converges(w, biped, gait) -> None:
     assert len(s["steps"]) == STEPS
     stats = w.controller.stats
     assert stats.softened == 0 and stats.fallbacks == 0 and stats.saturations == 0
-    _dense_record_within_limits(w, biped, gait)
+    check_dense_record(w, gait, biped)
     errors = [st["cycle_error"] for st in s["steps"]]
     assert max(errors[8:]) < 1e-6, errors
     assert s["mean_speed"] == pytest.approx(gait.speed, rel=0.02)
@@ -60,20 +46,6 @@ def test_fast_gaits_walk_20_steps_and_converge(biped, speed):
     0.20 m/s walked with a cycle error of 8.4e-4 at step 8. Measured now: 8.5e-8 and
     3e-13 at step 8, peak friction ratios 0.480 and 0.332."""
     gait = GaitParameters(speed=speed)
-    _walks_and_converges(walk(biped, gait, steps=STEPS), biped, gait)
-
-
-@pytest.mark.slow
-def test_torso_com_2cm_back_walks_a_one_step_cycle(tmp_path):
-    """Without the next hold's interior rows, this robot alternated two steps (cycle error
-    1.5e-2): every other step the swing foot touched the clearance bound at 0.7 s, dipped
-    below it in the next hold, and the next input jumped by 104 rad/s²."""
-    text = urdf_path().read_text()
-    path = tmp_path / "rabbit_com_back.urdf"
-    path.write_text(text.replace(TORSO_COM, TORSO_COM.replace('xyz="0 0 0.24"',
-                                                              'xyz="-0.02 0 0.24"'), 1))
-    biped = load_biped(path)
-    gait = GaitParameters()
     _walks_and_converges(walk(biped, gait, steps=STEPS), biped, gait)
 
 
