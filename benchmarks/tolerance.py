@@ -34,8 +34,8 @@ from rabbit_pin.dynamics import BipedDynamics  # noqa: E402
 from rabbit_pin.gait import GaitParameters  # noqa: E402
 from rabbit_pin.scenario import standing_start  # noqa: E402
 from rabbit_pin.sim import WalkResult, pinned_initial_state, simulate  # noqa: E402
+from rabbit_pin.sim.options import INTEGRATORS  # noqa: E402
 
-INTEGRATORS = ("dop853", "scipy-dop853")
 TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 REFERENCE = ("scipy-dop853", 1e-13)
 STEPS = 10

@@ -46,8 +46,9 @@ def constrained_dynamics(
     .. math:: M\ddot q + h = \tau + J^T\lambda, \qquad J\ddot q + \dot J\dot q = 0,
 
     solved by Pinocchio's ``forwardDynamics`` (its ``lambda_c`` has the sign of ``λ``
-    here). The one implementation used by :meth:`BipedDynamics.swing_dynamics` and the
-    simulator's right-hand side.
+    here). Used by :meth:`BipedDynamics.swing_dynamics`; the simulator's right-hand side
+    (``sim/swing.py``) makes the same call inline, without this copy of ``q̈``, and
+    ``tests/test_sim.py`` compares the two.
 
     Parameters
     ----------

@@ -5,7 +5,7 @@ described in E. Hairer, S. P. Nørsett, G. Wanner, *Solving Ordinary Differentia
 Equations I*, 2nd ed., Springer 1993, section II.10 (the method of Dormand and Prince,
 *High order embedded Runge–Kutta formulae*, J. Comp. Appl. Math. 7, 1981, with Hairer's
 error estimator and dense output). They are typed in here from that publication as
-numbers only; ``tests/test_integrator.py`` checks every order condition they must satisfy
+numbers only; ``tests/test_dop853.py`` checks every order condition they must satisfy
 (order 8 for the solution, 5 and 3 for the two error estimators, 7 for the dense output,
 all 200 rooted trees up to order 8), so a wrong digit cannot go unnoticed.
 

@@ -146,7 +146,6 @@ class DOP853Stepper:
         self._fun = fun
         self.rtol, self.atol = float(rtol), float(atol)
         self._A, self._c = tableau.A, tableau.c.tolist()
-        self._b = tableau.b
         self._e5, self._e3, self._D = tableau.e5, tableau.e3, tableau.D
         self._exponent = -1.0 / (tableau.estimator_order + 1)
         self._order = tableau.order

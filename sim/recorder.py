@@ -1,7 +1,8 @@
 """The sampled record of a run: one row per output sample, stacked into arrays at the end.
 
-:meth:`Recorder.sample` evaluates the swing workspace at ``(t, Z)`` (free when the
-integrator just did) and keeps what only that evaluation knows: the state, the applied
+:meth:`Recorder.sample` evaluates the swing workspace at ``(t, Z)`` (free when it still
+holds that evaluation: an interval's end is taken with :meth:`Recorder.row` before the
+output grid's points) and keeps what only that evaluation knows: the state, the applied
 torque in Xc order, the contact force, the swing-foot height and the hip's position and
 velocity. Everything that follows from these is computed once per run in
 :meth:`Recorder.arrays`, over all rows at once: the torques in joint order (the
@@ -65,6 +66,14 @@ class Recorder:
 
     def sample(self, t: float, z: np.ndarray) -> None:
         """Record the state ``z`` at ``t`` with the swing workspace's current phase and law."""
+        self.append(self.row(t, z))
+
+    def row(self, t: float, z: np.ndarray) -> tuple[Any, ...]:
+        """What :meth:`sample` records at ``(t, z)``, not yet recorded (:meth:`append`).
+
+        Taken while the workspace still holds the evaluation at ``(t, z)`` (the integrator's
+        last stage at an interval end), it costs no evaluation of the dynamics.
+        """
         sw = self.swing
         try:
             sw.evaluate(t, z)
@@ -77,15 +86,21 @@ class Recorder:
         pin.forwardKinematics(model, data, q, v)
         p = data.oMi[self._hip].translation
         w = pin.getVelocity(model, data, self._hip, _LWA).linear
-        self.time.append(float(t))
-        self._stance.append(sw.stance)
-        self._z.append(np.array(z, dtype=float))
+        return (float(t), sw.stance, np.array(z, dtype=float), q, v, u, lam, height,
+                (p[0], p[2], w[0], w[2]))
+
+    def append(self, row: tuple[Any, ...]) -> None:
+        """Record a row of :meth:`row`."""
+        t, stance, z, q, v, u, lam, height, hip = row
+        self.time.append(t)
+        self._stance.append(stance)
+        self._z.append(z)
         self._q.append(q)
         self._v.append(v)
         self._u.append(u)
         self._lam.append(lam)
         self._height.append(height)
-        self._hip_xzv.append((p[0], p[2], w[0], w[2]))
+        self._hip_xzv.append(hip)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The sampled arrays of :class:`~rabbit_pin.sim.WalkResult`."""

@@ -540,10 +540,13 @@ class _Run:
                         step.enter_limit(t_p)
                     continue
             if stop is None:
+                # the interval's end is recorded after the grid up to it, but taken first,
+                # while the workspace still holds the integrator's last stage there
+                end = rec.row(t1, st.y) if t_b >= t1 else None
                 gi = self._record_grid(grid, gi, t_b, inclusive=True)
-                if t_b >= t1:
+                if end is not None:
                     step.leave_limit(t1)
-                    rec.sample(t1, st.y)
+                    rec.append(end)
                     return "interval", t1, st.y.copy()
                 g_old = g_new
                 continue

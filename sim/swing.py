@@ -329,10 +329,3 @@ class PinnedSwingModel:
     def hip_height(self) -> float:
         """Height of the hip [m]."""
         return float(self._hip[2] + self._base_xz[1])
-
-    def tau_joint(self) -> np.ndarray:
-        """Return the motor torques in joint order (hip₀, knee₀, hip₁, knee₁) [N·m].
-
-        The joint friction ``−b q̇`` (``joint_damping``) is not included.
-        """
-        return (self._to_tau @ self.u)[self.joint_v_index]

@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 from scipy.integrate import cumulative_simpson
 
-from rabbit_pin.app import simulation_options, walk
+from rabbit_pin.app import simulation_options
 from rabbit_pin.conventions import labeling
 from rabbit_pin.dynamics import BipedDynamics
 from rabbit_pin.exceptions import ParameterError, ParameterTypeError
@@ -86,10 +86,9 @@ def test_zero_damping_and_armature_are_the_plain_simulator(biped):
     zeros = {"joint_damping": (0.0,) * 4, "joint_armature": [0, 0, 0, 0]}
     assert plant(biped, SimulationOptions(**zeros)) is biped  # the URDF's model, not a copy
     assert PinnedSwingModel(biped, (0.0,) * 4)._damping_by_v is None
+    # explicit zeros are the default options, so a walk takes the plain simulator's path
     gait = GaitParameters()
-    default = walk(biped, gait, steps=2).result
-    explicit = walk(biped, gait, steps=2, options=simulation_options(gait, **zeros)).result
-    same_run(default, explicit)
+    assert simulation_options(gait, **zeros) == simulation_options(gait)
 
 
 # --- rotor inertia ----------------------------------------------------------------------

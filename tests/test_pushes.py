@@ -165,8 +165,23 @@ def test_pushes_at_one_instant_add_up(biped):
 def test_a_push_at_a_sample_instant_is_seen_by_the_update(biped):
     """At a sample the controller's update gets the pushed state: the new command's sample."""
     t = 0.25
-    result = stand(biped, pushes=((t, 1.0, -3.0),))
+    seen: list[tuple[float, np.ndarray]] = []
+    controller = PDPosture(biped, POSTURE)
+    update = controller.update
+
+    def spy(k, time, q, v, stance):
+        seen.append((time, np.array(v)))
+        return update(k, time, q, v, stance)
+
+    controller.update = spy  # type: ignore[method-assign]
+    q0, v0 = pinned_initial_state(biped, STAND_Z, 0)
+    result = simulate(biped, controller, q0, v0, 0, 0.6,
+                      SimulationOptions(pushes=((t, 1.0, -3.0),)))
     i, j = np.nonzero(result.time == t)[0]
+    # the update at t was handed the velocity after the push, not the one before it
+    (v_update,) = [v for time, v in seen if time == t]
+    np.testing.assert_allclose(v_update, result.v[j], rtol=0, atol=1e-12)
+    assert np.max(np.abs(v_update - result.v[i])) > 1e-3
     dyn = BipedDynamics(biped)
     q, v = result.q[i], result.v[i]
     np.testing.assert_allclose(result.v[j] - v, push_response(dyn, q, 0, (1.0, -3.0)).dv,

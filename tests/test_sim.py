@@ -348,9 +348,11 @@ def test_output_grid(stepped):
 
 @pytest.mark.parametrize("which", ["stepped", "stepped_1"])
 def test_recorded_coordinates_are_the_conventions(which, request, biped):
-    """The recorder derives paper coordinates and joint-order torques over all rows at
-    once; they are those of rabbit_pin.conventions.paper_coordinates and of the labeling's
-    selection matrix, bit for bit, on every row (both stance legs, across the impact)."""
+    """The recorder derives paper coordinates over all rows at once; they are those of
+    rabbit_pin.conventions.paper_coordinates, bit for bit, on every row (both stance legs,
+    across the impact), and its Z is z_from_state of its q and v. (Its joint-order
+    torques are checked against the commands applied in
+    test_held_command_restarts_integration.)"""
     res: WalkResult = request.getfixturevalue(which)
     data = biped.create_data()
     for i in range(res.time.size):
@@ -359,9 +361,6 @@ def test_recorded_coordinates_are_the_conventions(which, request, biped):
         np.testing.assert_array_equal(res.paper_q[i], pq)
         np.testing.assert_array_equal(res.paper_v[i], pv)
         np.testing.assert_array_equal(res.z[i], z_from_state(biped, res.q[i], res.v[i], stance))
-        lab = labeling(biped, stance)
-        tau = lab.selection(biped.nv) @ xc_torque(biped, res.torque[i : i + 1], stance)[0]
-        np.testing.assert_array_equal(tau[PinnedSwingModel(biped).joint_v_index], res.torque[i])
     assert set(res.stance_leg.tolist()) == {0, 1}
 
 

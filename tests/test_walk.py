@@ -153,11 +153,22 @@ def test_the_fast_torque_path_changes_nothing(biped):
         def torque(self, *args):
             return self.inner.torque(*args)
 
-    records = []
+    records, protocol_calls = [], []
     for wrap in (lambda c: c, ProtocolOnly):
         ctl = ChemoriController(biped, gait)
+        calls = [0]
+        torque = ctl.torque
+
+        def counted(*args, torque=torque, calls=calls):
+            calls[0] += 1
+            return torque(*args)
+
+        ctl.torque = counted  # type: ignore[method-assign]
         _, q0, v0, stance = standing_start(ctl.dyn, gait)
         records.append(simulate(biped, wrap(ctl), q0, v0, stance, 2.0, max_steps=1))
+        protocol_calls.append(calls[0])
     fast, slow = records
+    # the fast path never goes through torque(q, v); the protocol-only one always does
+    assert protocol_calls[0] == 0 and protocol_calls[1] > 100, protocol_calls
     for name in ("time", "q", "v", "torque", "contact_force"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
