@@ -462,6 +462,14 @@ class ChemoriController:
         return PointData(z=z, v=v, y=y, y_z=y_z, y_v=y_v, height=foot[:, 1], height_z1=hz,
                          clearance=self._clearance(t, foot[:, 0]))
 
+    def _z(self, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
+        """``Z`` (eq. 41) of a Pinocchio state, as :func:`~rabbit_pin.conventions.z_from_state`.
+
+        With the labeling of ``stance`` built once (the update's and torque law's hot path).
+        """
+        lab = self._labels[stance]
+        return np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+
     def _torso_residual(self, z: np.ndarray, v: np.ndarray, qdd1: np.ndarray) -> np.ndarray:
         """``q̈1`` of the nonlinear model minus that of (20), at states (P, 10), inputs (P, 4)."""
         lm = self.linear_model
@@ -525,8 +533,7 @@ class ChemoriController:
         The rows are first linearised along the trajectory of the QP (54) without its rows.
         """
         self._step = step
-        lab = self._labels[stance]
-        z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        z = self._z(q, v, stance)
         g, N = self.gait, self.N
         ref = StepReference.between(z, self.final_state.z, g.step_time, g.swing_knee_bump)
         ts = np.arange(N + 1) * g.sample_time
@@ -563,8 +570,7 @@ class ChemoriController:
             self.events.append(ControllerEvent(self._step, k, "coast", f"t={t:.4f} s"))
             plan.v_before = np.zeros(_NU)
             return np.zeros(_NU)
-        lab = self._labels[stance]
-        z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        z = self._z(q, v, stance)
         can_replan = not plan.replanned
         x = self._solve_sample(k, z, plan, soften=not can_replan)
         if x is None and can_replan:
@@ -588,8 +594,7 @@ class ChemoriController:
         self, t: float, q: np.ndarray, v: np.ndarray, stance: int, command: np.ndarray
     ) -> np.ndarray:
         """Input–output linearisation: ``u`` with ``Ẍc = command`` exactly, within the limits."""
-        lab = self._labels[stance]
-        z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+        z = self._z(q, v, stance)
         return self.torque_z(t, z, stance, command)
 
     def torque_z(
@@ -611,6 +616,19 @@ class ChemoriController:
         return u
 
     # --- one sample -----------------------------------------------------------------------------
+    def _planned_inputs(self, k: int, plan: _StepPlan) -> np.ndarray:
+        """The plan's input of every hold ``k … N−1``, (N − k, 4).
+
+        The last solve's, shifted by one sample; the step's first plan at its first
+        sample; the reference's after a fallback.
+        """
+        n = self.N - k
+        if plan.V is not None and plan.V.shape[0] == n + 1:
+            return plan.V[1:]
+        if plan.V is not None and plan.V.shape[0] == n:  # the first plan of the step
+            return plan.V
+        return plan.v_ref[k:]
+
     def _cost_index(self, k: int, plan: _StepPlan) -> int:
         """The :class:`~rabbit_pin.horizon.HorizonCost` index of sample ``k``."""
         return k if (k > 0 or plan.v_before is not None) else self.N
@@ -632,13 +650,7 @@ class ChemoriController:
         g, pr = self.gait, self.prediction
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
-        if plan.V is not None and plan.V.shape[0] == n + 1:
-            V = plan.V[1:]
-        elif plan.V is not None and plan.V.shape[0] == n:  # the first plan of the step
-            V = plan.V
-        else:
-            V = plan.v_ref[k:]
-        x_guess = seg.gather(V)
+        x_guess = seg.gather(self._planned_inputs(k, plan))
         V = seg.expand(x_guess)
         base = self.transitions.free(k, z).reshape(-1)
         z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
@@ -781,16 +793,9 @@ class ChemoriController:
 
     def _replan(self, k: int, z: np.ndarray, plan: _StepPlan) -> None:
         """Inputs from sample ``k`` on that meet every row, by SLP; the plan moves to them."""
-        n = self.N - k
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
-        if plan.V is not None and plan.V.shape[0] == n + 1:
-            V = plan.V[1:]
-        elif plan.V is not None and plan.V.shape[0] == n:
-            V = plan.V
-        else:
-            V = plan.v_ref[k:]
-        x0 = seg.gather(V)
+        x0 = seg.gather(self._planned_inputs(k, plan))
         radius = REPLAN_RADIUS * (1.0 + float(np.abs(x0).max(initial=0.0)))
         result = minimise_peak(self.row_linearisation(k, z, plan), x0, radius,
                                max_iterations=REPLAN_LPS, stop_when_feasible=True)

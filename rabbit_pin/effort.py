@@ -33,8 +33,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .conventions import labeling, state_from_z
-from .rows import N_ROWS, ROW_NAMES, ROW_UNITS
+from .controller import LIFT_ROW
+from .conventions import state_from_z, z_from_state
+from .rows import ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
 
@@ -148,8 +149,7 @@ def least_peak_effort(
     """
     ctl = controller
     ctl.start_step(step, 0.0, q, v, stance)
-    lab = labeling(ctl.biped, stance)
-    z = np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
+    z = z_from_state(ctl.biped, q, v, stance)
     plan = ctl._plan
     assert plan is not None
     index, before = ctl._cost_index(0, plan), plan.v_before
@@ -212,7 +212,7 @@ def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str
                                          f"(missed by {at.condition_miss():.3g})")
     i = int(np.argmax(violation))
     k = int(at.kind[i])
-    name, unit = (ROW_NAMES[k], ROW_UNITS[k]) if k < N_ROWS else ("swing-foot lift", "m/s²")
+    name, unit = ("swing-foot lift", "m/s²") if k == LIFT_ROW else (ROW_NAMES[k], ROW_UNITS[k])
     side = "short" if at.g[i] < at.lo[i] else "over"
     return (np.inf, float(at.time[i])), (f"the {name} row at t = {at.time[i]:.3f} s "
                                          f"({side} by {violation[i] * scale[k]:.3g} {unit})")
