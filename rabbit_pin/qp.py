@@ -531,17 +531,11 @@ class QPWorkspace:
         signature = (n, A.shape[0], G.shape[0])
 
         start = time.perf_counter()
-        solver = self._solvers.pop(signature, None)
-        if solver is None:
-            solver = self._new_solver()
-            solver.setup(P, c, A, b, G, h_l, h_u, x_l, x_u)
-            self.setup_count += 1
-            while len(self._solvers) >= self._max_solvers:
-                self._solvers.pop(next(iter(self._solvers)))
-        else:
-            solver.update(P=P, c=c, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=x_l, x_u=x_u)
-            self.update_count += 1
-        self._solvers[signature] = solver  # most recently used last
+        solver = self._solver_for(
+            signature,
+            lambda s: s.setup(P, c, A, b, G, h_l, h_u, x_l, x_u),
+            lambda s: s.update(P=P, c=c, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=x_l, x_u=x_u),
+        )
         status = solver.solve()
         elapsed = time.perf_counter() - start
 
@@ -572,6 +566,28 @@ class QPWorkspace:
         )
 
 
+    def _solver_for(
+        self, signature: tuple[int, int, int], setup: Callable[[Any], None],
+        update: Callable[[Any], None],
+    ) -> Any:
+        """The solver of this size: set up the first time, updated after.
+
+        It is kept as the most recently used; the least recently used one is dropped
+        beyond ``max_solvers``.
+        """
+        solver = self._solvers.pop(signature, None)
+        if solver is None:
+            solver = self._new_solver()
+            setup(solver)
+            self.setup_count += 1
+            while len(self._solvers) >= self._max_solvers:
+                self._solvers.pop(next(iter(self._solvers)))
+        else:
+            update(solver)
+            self.update_count += 1
+        self._solvers[signature] = solver
+        return solver
+
     def solve_nonnegative(self, P: np.ndarray, c: np.ndarray) -> QPSolution:
         """``min ½xᵀPx + cᵀx`` subject to ``x ≥ 0``: the hot path of a dual QP.
 
@@ -582,19 +598,13 @@ class QPWorkspace:
         n = int(c.size)
         signature = (-1, n, 0)  # distinct from every (n, equalities, rows) of solve()
         start = time.perf_counter()
-        solver = self._solvers.pop(signature, None)
-        if solver is None:
-            solver = self._new_solver()
-            empty = np.zeros((0, n))
-            solver.setup(P, c, empty, np.zeros(0), empty, np.zeros(0), np.zeros(0),
-                         np.zeros(n), np.full(n, np.inf))
-            self.setup_count += 1
-            while len(self._solvers) >= self._max_solvers:
-                self._solvers.pop(next(iter(self._solvers)))
-        else:
-            solver.update(P=P, c=c)
-            self.update_count += 1
-        self._solvers[signature] = solver
+        empty = np.zeros((0, n))
+        solver = self._solver_for(
+            signature,
+            lambda s: s.setup(P, c, empty, np.zeros(0), empty, np.zeros(0), np.zeros(0),
+                              np.zeros(n), np.full(n, np.inf)),
+            lambda s: s.update(P=P, c=c),
+        )
         status = solver.solve()
         elapsed = time.perf_counter() - start
         result = solver.result
@@ -662,15 +672,29 @@ def polish(
     assert solution.z_lower is not None and solution.z_upper is not None
     Y = solve_P(G.T)
     Q = G @ Y
-    g = G @ solution.x
-    upper = np.isfinite(h_u) & (solution.z_upper > h_u - g)
-    lower = np.isfinite(h_l) & (solution.z_lower > g - h_l) & ~upper
-    found = _active_set(0.5 * (Q + Q.T), G @ x_u, h_l, h_u, upper, lower, tol, max_rounds)
+    return _exact_step(0.5 * (Q + Q.T), G @ x_u, Y, x_u, G @ solution.x, solution.z_lower,
+                       solution.z_upper, h_l, h_u, tol, max_rounds)
+
+
+def _exact_step(
+    Q: np.ndarray, g0: np.ndarray, Y: np.ndarray, x_u: np.ndarray, g: np.ndarray,
+    z_l: np.ndarray, z_u: np.ndarray, h_l: np.ndarray, h_u: np.ndarray, tol: float,
+    max_rounds: int,
+) -> np.ndarray | None:
+    """The minimiser ``x_u − Y_a μ`` on the active set found from an answer (:func:`polish`).
+
+    ``g``: the rows' values at the answer, ``z_l``/``z_u`` its multipliers: a row is taken
+    as active where its multiplier exceeds its slack. ``None`` when the search does not
+    settle or the result is not finite.
+    """
+    upper = np.isfinite(h_u) & (z_u > h_u - g)
+    lower = np.isfinite(h_l) & (z_l > g - h_l) & ~upper
+    found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds)
     if found is None:
         return None
     active, mu = found
     x = x_u - Y[:, active] @ mu
-    return x if np.all(np.isfinite(x)) else None
+    return x if np.isfinite(x).all() else None
 
 
 def _cholesky_solver(P: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None:
@@ -821,15 +845,8 @@ def solve_through_dual(
     )
     if not dual.found:
         return solution, None
-    g = g0 - Q @ y
-    upper = fin_u & (z_u > h_u - g)
-    lower = fin_l & (z_l > g - h_l) & ~upper
-    found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds)
-    if found is None:
-        return solution, None
-    active, mu = found
-    exact = x_u - Y[:, active] @ mu
-    return solution, exact if np.isfinite(exact).all() else None
+    return solution, _exact_step(Q, g0, Y, x_u, g0 - Q @ y, z_l, z_u, h_l, h_u, tol,
+                                 max_rounds)
 
 
 def solve_qp(

@@ -112,6 +112,28 @@ def test_workspace_reuse_uses_update_and_matches_fresh_setup() -> None:
     assert ws.setup_count == 2
 
 
+def test_nonnegative_solves_reuse_one_solver_and_match_a_fresh_one() -> None:
+    """The dual's hot path: the second problem of a size only updates P and c."""
+    ws = QPWorkspace(eps_abs=1e-10, eps_rel=1e-10)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        B = rng.standard_normal((4, 4))
+        P, c = B @ B.T + 0.1 * np.eye(4), rng.standard_normal(4)
+        reused = ws.solve_nonnegative(P, c)
+        fresh = QPWorkspace(eps_abs=1e-10, eps_rel=1e-10).solve_nonnegative(P, c)
+        assert reused.found and fresh.found
+        np.testing.assert_allclose(reused.x, fresh.x, atol=1e-8)
+        assert np.all(reused.x >= -1e-9)
+        # KKT: the gradient is zero on the free entries and non-negative on the bound ones
+        grad = P @ reused.x + c
+        free = reused.x > 1e-6
+        np.testing.assert_allclose(grad[free], 0.0, atol=1e-7)
+        assert np.all(grad[~free] >= -1e-7)
+        assert reused.objective == pytest.approx(0.5 * reused.x @ P @ reused.x + c @ reused.x,
+                                                 rel=1e-12)
+    assert (ws.setup_count, ws.update_count) == (1, 2)
+
+
 def test_infeasible_problem_raises_with_status() -> None:
     G = np.array([[1.0, 0.0], [-1.0, 0.0]])
     problem = QuadraticProgram(np.eye(2), np.zeros(2), G=G, h_l=np.array([1.0, 1.0]))
