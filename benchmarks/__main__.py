@@ -254,7 +254,8 @@ def table(results: dict[str, Any]) -> str:
         f"whose PIQP answers are {qp['primal_raw_max_distance']:.1e} away)",
         f"  naive (primal PIQP set up each time)    {_fmt(n['median'], 1e3):>8s} ms "
         f"[{_fmt(n['min'], 1e3)} – {_fmt(n['max'], 1e3)}]  ×{_fmt(ratio(n['median'], p['median']))}"
-        f"  (max distance {qp['naive_max_distance']:.1e})",
+        f"  (max distance {qp['naive_max_distance']:.1e}; at the controller's PIQP settings "
+        f"{qp['naive_controller_settings_max_distance']:.1e})",
         f"  scipy SLSQP (preconditioned)            {_fmt(s['median'], 1e3):>8s} ms "
         f"[{_fmt(s['min'], 1e3)} – {_fmt(s['max'], 1e3)}]  ×{_fmt(ratio(s['median'], p['median']))}"
         f"  ({qp['slsqp_tried']} tried, {qp['slsqp_failed']} fail, max distance "

@@ -12,18 +12,23 @@ Cholesky solve). They are solved
   polished on its active set (:func:`rabbit_pin.qp.polish`), as the controller did
   before;
 * ``naive``: a new ``piqp.DenseSolver`` on the primal, set up from scratch for every
-  instance, with the same settings, not polished;
+  instance, not polished, at the settings that make PIQP itself reach the minimiser
+  (:data:`NAIVE_SETTINGS`); it is also run once at the controller's settings, where it
+  stops far from the minimiser, and that distance is reported;
 * ``slsqp``: ``scipy.optimize.minimize(method="SLSQP")`` with exact gradients, in the
   variables ``y = Lᵀx`` (``P = L Lᵀ``), where the Hessian is the identity: unscaled, the
   Hessians' condition numbers near 1e8 stop SLSQP about 1e-3 away.
 
 Distances are ``max|x − x_project| / max(1, max|x_project|)``. Asserted: ≤ 1e-9 for
-``primal`` where its polish settles (both exact on the same active set) and ≤ 1e-6 for
-``slsqp`` (its runs that report success; the others are counted). Reported, not asserted:
-the unpolished PIQP answers (``naive``, and ``primal`` where the search does not settle
-from its answer), which stop up to 1e-4 away at PIQP's 1e-7 tolerances: along the small
-curvatures of Hessians with condition numbers near 1e8, small residuals do not make a
-small error in ``x``.
+``primal`` where its polish settles (both exact on the same active set), ≤ 1e-6 for
+``naive`` and for ``slsqp`` (its runs that report success; the others are counted).
+Reported, not asserted: the unpolished PIQP answers at the controller's settings
+(``naive`` at those settings, and ``primal`` where the search does not settle from its
+answer), which stop up to about 1e-2 away: along the small curvatures of Hessians with
+condition numbers near 1e8, small residuals do not make a small error in ``x``. What
+brings PIQP's own answer to the minimiser is its duality-gap test with iterative
+refinement of every KKT solve (:data:`NAIVE_SETTINGS`); tighter residual tolerances alone
+do not (at 1e-12, five instances stay up to 4.6e-4 away).
 """
 
 from __future__ import annotations
@@ -46,6 +51,14 @@ from rabbit_pin.qp import QPWorkspace, QuadraticProgram, polish, solve_through_d
 
 #: Scale-aware agreement of two exact solutions, and of an approximate one.
 EXACT, AGREEMENT = 1e-9, 1e-6
+#: PIQP settings of the naive route: residuals to 1e-12, the duality gap to 1e-14 and
+#: iterative refinement of every KKT solve. The controller's (1e-7 residuals) leave its
+#: answers up to about 1e-2 from the minimiser on these instances (module docstring).
+NAIVE_SETTINGS: dict[str, Any] = {
+    "eps_abs": 1e-12, "eps_rel": 1e-13, "check_duality_gap": True,
+    "eps_duality_gap_abs": 1e-14, "eps_duality_gap_rel": 1e-15,
+    "iterative_refinement_always_enabled": True,
+}
 
 
 def capture(steps: int) -> tuple[list[tuple[QuadraticProgram, int]], HorizonCost]:
@@ -123,7 +136,7 @@ def compare(
     dual_ws, primal_ws = QPWorkspace(**settings), QPWorkspace(**settings)
     times: dict[str, list[list[float]]] = {"project": [], "primal": [], "naive": []}
     solutions: list[np.ndarray] = []
-    worst = {"primal": 0.0, "primal_raw": 0.0, "naive": 0.0}
+    worst = {"primal": 0.0, "primal_raw": 0.0, "naive": 0.0, "naive_loose": 0.0}
     unpolished = 0
     for p in range(passes):
         dual_ws.reset()
@@ -152,16 +165,21 @@ def compare(
                 unpolished += p == 0
                 x_primal = np.asarray(primal.x, dtype=float)
             t0 = time.perf_counter()
-            x_naive = solve_naive(problem, settings)
+            x_naive = solve_naive(problem, NAIVE_SETTINGS)
             row["naive"].append(time.perf_counter() - t0)
             if p == 0:
                 solutions.append(x)
+                loose = distance(solve_naive(problem, settings), x)
+                worst["naive_loose"] = max(worst["naive_loose"], loose)
             d = distance(x_primal, solutions[i])
             if not raw and d > EXACT:
                 raise AssertionError(f"instance {i}: primal and dual routes differ by {d:.2e}")
             key = "primal_raw" if raw else "primal"
             worst[key] = max(worst[key], d)
-            worst["naive"] = max(worst["naive"], distance(x_naive, solutions[i]))
+            d = distance(x_naive, solutions[i])
+            if d > AGREEMENT:
+                raise AssertionError(f"instance {i}: naive PIQP stops {d:.2e} away")
+            worst["naive"] = max(worst["naive"], d)
         for key in times:
             times[key].append(row[key])
     slsqp_t, distances, failed = [], [], 0
@@ -196,6 +214,7 @@ def compare(
         "primal_unpolished": unpolished,
         "primal_raw_max_distance": worst["primal_raw"],
         "naive_max_distance": worst["naive"],
+        "naive_controller_settings_max_distance": worst["naive_loose"],
         "slsqp_max_distance": max(distances) if distances else None,
         "slsqp_tried": len(chosen),
         "slsqp_failed": failed,

@@ -58,10 +58,11 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
         assert figure["min"] <= figure["median"] <= figure["max"], key
         assert figure["median"] > 0, key
     qp = results["qp"]
-    # the exact routes agree to rounding (asserted inside the benchmark, 1e-9, and SLSQP
-    # in well-conditioned variables to 1e-6); what is recorded must say so
+    # the exact routes agree to rounding (asserted inside the benchmark, 1e-9), the naive
+    # PIQP and SLSQP to 1e-6; what is recorded must say so
     assert qp["instances"] > 0 and qp["primal_max_distance"] <= 1e-9
     assert qp["slsqp_max_distance"] is None or qp["slsqp_max_distance"] <= 1e-6
+    assert qp["naive_max_distance"] <= 1e-6
     assert 0 <= qp["slsqp_failed"] <= qp["slsqp_tried"]
     rows = results["horizon"]["rows"]
     assert [r["N"] for r in rows] == [24, 48]
