@@ -186,6 +186,14 @@ def xc_limits(biped: Biped, stance: int) -> XcLimits:
     return XcLimits(effort=effort, lower=lower, upper=upper)
 
 
+def xc_joint_names(biped: Biped, stance: int) -> tuple[str, ...]:
+    """The URDF names of the joints of ``Xc = (hip_st, hip_sw, knee_st, knee_sw)``."""
+    lab = labeling(biped, stance)
+    model = biped.model
+    name_at_q = {int(model.idx_qs[j]): model.names[j] for j in range(1, model.njoints)}
+    return tuple(name_at_q[int(i)] for i in lab.q_index[1:])
+
+
 def z_from_state(biped: Biped, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
     """Controller state ``Z = (q1, Xc, q̇1, Ẋc)`` (eq. 41) of a Pinocchio state."""
     lab = labeling(biped, stance)

@@ -24,13 +24,14 @@ from .controller import Controller
 from .controllers import CubicPosture, PDPosture, ZeroTorque
 from .failure import FAILURE_KINDS, Failure
 from .initial_state import pinned_initial_state
-from .options import NOMINAL_STEP_LENGTH, TORQUE_POLICIES, SimulationOptions
+from .options import NOMINAL_STEP_LENGTH, RANGE_POLICIES, TORQUE_POLICIES, SimulationOptions
 from .result import StepRecord, WalkResult, load_result
 from .simulator import simulate
 
 __all__ = [
     "FAILURE_KINDS",
     "NOMINAL_STEP_LENGTH",
+    "RANGE_POLICIES",
     "TORQUE_POLICIES",
     "Controller",
     "CubicPosture",

@@ -17,6 +17,9 @@ torso-angle      ``max_torso_angle − |q1|``                      ``"fall"``; d
 torque-limit     ``min_i (limit_i (1 + δ) − |u_i|)``             ``"torque-limit"`` (policy
                                                                  "fail"), a saturation flag
                                                                  (policy "saturate"); downward
+joint-range      ``min_i min(X_i − lo_i, hi_i − X_i) + ε``        ``"joint-range"`` (range
+                                                                 policy "fail"; absent with
+                                                                 "ignore"); downward
 lift-off         ``λn``                                          ``"stance-lift-off"``; downward
 slip             ``μ0 λn − |λt|``                                ``"slip"``; downward
 swing-clear      ``z_sw − ground_tolerance`` (not armed)         arms the touchdown; *upward*
@@ -25,7 +28,11 @@ torque-at-limit  ``min_i (limit_i (1 − δ) − |u_i|)``             not an out
                                                                  either direction
 ================ =============================================== =============================
 
-``u`` is the controller's (raw) torque and ``δ`` = :data:`TORQUE_LIMIT_RTOL` = 1e-9.
+``u`` is the controller's (raw) torque and ``δ`` = :data:`TORQUE_LIMIT_RTOL` = 1e-9;
+``X_i`` the four joint angles ``Xc`` (about +y, stance-relabeled), ``[lo_i, hi_i]`` the
+URDF's ranges in the same labels (:func:`rabbit_pin.conventions.xc_limits`) and ``ε`` =
+:data:`JOINT_RANGE_TOL` = 1e-9 rad: a joint *at* an end of its range is allowed, one
+beyond it by more than ``ε`` fails (the simulator models no joint stops).
 
 **Torque at and beyond the limit.** A torque *at* its effort limit is allowed: a
 controller that clips to ``±limit`` runs on (``check_point`` and ``docs/simulator.md``
@@ -68,6 +75,9 @@ from .swing import PinnedSwingModel
 #: ``limit·(1 + δ)`` and is *at* the limit from ``limit·(1 − δ)`` on.
 TORQUE_LIMIT_RTOL = 1e-9
 
+#: How far a joint may be beyond an end of its URDF range before it fails [rad].
+JOINT_RANGE_TOL = 1e-9
+
 #: Event names, in priority order when two fire at the same instant. ``"swing-clear"``
 #: is only in the event set of a step whose touchdown is not armed yet.
 EVENT_NAMES = (
@@ -75,6 +85,7 @@ EVENT_NAMES = (
     "hip-height",
     "torso-angle",
     "torque-limit",
+    "joint-range",
     "lift-off",
     "slip",
     "swing-clear",
@@ -88,6 +99,7 @@ EVENT_KIND = {
     "lift-off": "stance-lift-off",
     "slip": "slip",
     "torque-limit": "torque-limit",
+    "joint-range": "joint-range",
 }
 
 _JOINTS = ("hip_st", "hip_sw", "knee_st", "knee_sw")
@@ -109,6 +121,8 @@ class Thresholds:
         [m].
     min_step_length
         [m].
+    joint_ranges
+        Whether a joint beyond its URDF range fails (range policy ``"fail"``).
     """
 
     min_hip_height: float
@@ -116,6 +130,7 @@ class Thresholds:
     mu0: float
     ground_tolerance: float
     min_step_length: float
+    joint_ranges: bool = True
 
     @classmethod
     def from_options(cls, biped: Biped, options: SimulationOptions) -> Thresholds:
@@ -126,6 +141,7 @@ class Thresholds:
             mu0=options.mu0,
             ground_tolerance=options.ground_tolerance,
             min_step_length=options.min_step_length,
+            joint_ranges=options.range_policy == "fail",
         )
 
 
@@ -134,6 +150,14 @@ def _limit_margin(swing: PinnedSwingModel, scale: float) -> float:
     return min(
         scale * lim - abs(u)
         for lim, u in zip(swing.limits.tolist(), swing.u_raw.tolist(), strict=True)
+    )
+
+
+def range_margin(swing: PinnedSwingModel, z: np.ndarray) -> float:
+    """``min_i min(X_i − lo_i, hi_i − X_i) + ε`` [rad]: negative beyond a joint's range."""
+    return JOINT_RANGE_TOL + min(
+        min(x - lo, hi - x)
+        for x, lo, hi in zip(z[1:5].tolist(), swing.range_lower, swing.range_upper, strict=True)
     )
 
 
@@ -201,6 +225,10 @@ class EventSet:
             Event("hip-height", -1, True),
             Event("torso-angle", -1, True),
             Event("torque-limit", -1, torque_terminal),
+        ]
+        if thr.joint_ranges:
+            events.append(Event("joint-range", -1, True))
+        events += [
             Event("lift-off", -1, True),
             Event("slip", -1, True),
         ]
@@ -220,6 +248,10 @@ class EventSet:
             swing.hip_height - thr.min_hip_height,
             thr.max_torso_angle - abs(float(z[0])),
             beyond_limit_margin(swing),
+        ]
+        if thr.joint_ranges:
+            g.append(range_margin(swing, z))
+        g += [
             lam_n,
             thr.mu0 * lam_n - abs(lam_t),
         ]
@@ -271,6 +303,19 @@ def describe(
             f"torque {_JOINTS[i]} = {swing.u_raw[i]:.10g} N·m {verb} the effort limit "
             f"{swing.limits[i]:.6g} N·m (by more than {TORQUE_LIMIT_RTOL:g} of it)"
         )
+    if name == "joint-range":
+        x = z[1:5]
+        over = np.maximum(np.asarray(swing.range_lower) - x, x - np.asarray(swing.range_upper))
+        i = int(np.argmax(over))
+        low = x[i] < swing.range_lower[i]
+        end, bound = ("lower", swing.range_lower[i]) if low else ("upper", swing.range_upper[i])
+        bound += 0.0  # no "-0"
+        verb = "went beyond" if located else "is beyond"
+        return (
+            f"joint {swing.range_joints[i]} ({_JOINTS[i]}) at {x[i]:.9f} rad {verb} the {end} "
+            f"end of its URDF range, {bound:.6g} rad (angles about +y, by more than "
+            f"{JOINT_RANGE_TOL:g} rad)"
+        )
     raise AssertionError(f"internal: no description for event {name!r}")
 
 
@@ -292,6 +337,7 @@ def check_point(
         ("hip-height", swing.hip_height - thr.min_hip_height),
         ("torso-angle", thr.max_torso_angle - abs(float(z[0]))),
         ("torque-limit", beyond_limit_margin(swing) if torque_terminal else 1.0),
+        ("joint-range", range_margin(swing, z) if thr.joint_ranges else 1.0),
         ("lift-off", float(swing.lam[0])),
         ("slip", float(thr.mu0 * swing.lam[0] - abs(swing.lam[1]))),
     )

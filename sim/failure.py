@@ -15,6 +15,7 @@ FAILURE_KINDS = (
     "scuff",
     "infeasible-impact",
     "torque-limit",
+    "joint-range",
     "non-finite",
     "lift-off-at-push",
     "slip-at-push",
@@ -39,6 +40,7 @@ class Failure:
         * ``"infeasible-impact"`` — at touchdown, the old stance foot does not lift off
           (eq. 35) or the impulse leaves the friction cone (eq. 36);
         * ``"torque-limit"`` — a torque beyond the URDF effort limit (policy ``"fail"``);
+        * ``"joint-range"`` — a joint beyond its URDF range (range policy ``"fail"``);
         * ``"non-finite"`` — the state or the accelerations stopped being finite;
         * ``"lift-off-at-push"`` — a push (``SimulationOptions.pushes``) would need the
           ground to pull the stance foot down, ``Λn < 0`` (:mod:`rabbit_pin.sim.pushes`);

@@ -13,6 +13,8 @@ from .pushes import check_pushes
 
 #: Accepted values of :attr:`SimulationOptions.torque_policy`.
 TORQUE_POLICIES = ("fail", "saturate")
+#: What a joint beyond its URDF range does: end the run, or nothing (no stops modelled).
+RANGE_POLICIES = ("fail", "ignore")
 
 #: Accepted values of :attr:`SimulationOptions.integrator` (see :mod:`rabbit_pin.sim.integrator`).
 INTEGRATORS = ("dop853", "scipy-dop853")
@@ -60,6 +62,13 @@ class SimulationOptions:
         allowed. ``"saturate"``: torques are clipped to the limits and the step record is
         flagged (``torque_saturated``). Either way the time spent at a limit is recorded
         (``StepRecord.time_at_torque_limit``).
+    range_policy
+        ``"fail"``: a joint beyond its URDF range (by more than
+        :data:`~rabbit_pin.sim.events.JOINT_RANGE_TOL`) stops the run with a
+        ``"joint-range"`` failure, located where it leaves the range; a joint *at* an end
+        of its range is allowed. ``"ignore"``: ranges are not checked (the simulator
+        models no joint stops, so a motion beyond them is not the robot's; for scripted
+        studies of the bare dynamics).
     pushes
         External impulses on the torso's centre of mass, ``(t, Px)`` or ``(t, Px, Pz)``
         [s, N·s], each applied at the simulated time ``0 < t < duration`` with the stance
@@ -88,6 +97,7 @@ class SimulationOptions:
     min_hip_height_ratio: float = 0.6  # [leg lengths]
     max_torso_angle: float = math.radians(45.0)  # [rad]
     torque_policy: str = "fail"
+    range_policy: str = "fail"
     integrator: str = "dop853"
     pushes: tuple[tuple[float, ...], ...] = ()  # [(s, N·s, N·s)]
     joint_damping: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # [N·m·s/rad]
@@ -130,7 +140,8 @@ class SimulationOptions:
         for name, unit in (("joint_damping", "[N·m·s/rad]"), ("joint_armature", "[kg·m²]")):
             checked = require_numbers(getattr(self, name), _field(name), 4, unit, nonnegative=True)
             self._set(name, checked)
-        for name, choices in (("torque_policy", TORQUE_POLICIES), ("integrator", INTEGRATORS)):
+        for name, choices in (("torque_policy", TORQUE_POLICIES), ("range_policy", RANGE_POLICIES),
+                              ("integrator", INTEGRATORS)):
             if not isinstance(getattr(self, name), str) or getattr(self, name) not in choices:
                 raise ParameterError(_field(name), getattr(self, name), f"must be one of {choices}")
 

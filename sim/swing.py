@@ -55,7 +55,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from rabbit_pin.conventions import NZ1, labeling, pinned_state
+from rabbit_pin.conventions import NZ1, labeling, pinned_state, xc_joint_names, xc_limits
 from rabbit_pin.exceptions import ControllerOutputError
 from rabbit_pin.model import Biped
 
@@ -188,6 +188,12 @@ class PinnedSwingModel:
         self._to_tau = np.ascontiguousarray(to_zdd[1:].T)
         #: Effort limits in Xc order for this stance [N·m].
         self.limits = self._limit_by_v[lab.v_index[1:]]
+        ranges = xc_limits(self.biped, lab.stance)
+        #: Joint ranges in Xc order for this stance, as angles about +y [rad] (plain floats).
+        self.range_lower: list[float] = ranges.lower.tolist()
+        self.range_upper: list[float] = ranges.upper.tolist()
+        #: The URDF name of the joint of each Xc coordinate for this stance.
+        self.range_joints = xc_joint_names(self.biped, lab.stance)
         self._key_t = math.nan
 
     def set_torque_law(self, law: TorqueLaw, name: str, saturate: bool,

@@ -27,7 +27,8 @@ from rabbit_pin.sim.result import SAMPLED_ARRAYS
 from rabbit_pin.sim.simulator import plant
 from rabbit_pin.sim.swing import PinnedSwingModel
 
-#: The passive collapse of tests/test_sim.py (torso leaning, swing shank folded up).
+#: The passive collapse of tests/test_sim.py (torso leaning, swing shank folded up, the
+#: knee at 2.8 rad: beyond RABBIT's range, so these runs of the bare dynamics ignore it).
 PASSIVE_Z = np.array([0.05, -0.1, 0.0, 0.2, 2.8, 0.0, 0.0, 0.0, 0.0, 0.0])
 #: Its scripted step: a cubic posture change under PD control, swing foot 3 cm up.
 STEP_START = np.array([-0.1, -0.3, 0.2, 0.6])
@@ -45,7 +46,7 @@ def joint_rates(biped, v):
 def passive(biped, **options):
     q0, v0 = pinned_initial_state(biped, PASSIVE_Z, stance=0, foot_x=0.3)
     return simulate(biped, ZeroTorque(), q0, v0, 0, 5.0,
-                    SimulationOptions(output_step=1e-3, **options))
+                    SimulationOptions(output_step=1e-3, range_policy="ignore", **options))
 
 
 def scripted_step(biped, **options):
@@ -188,8 +189,9 @@ def test_damping_is_a_joint_torque_of_minus_b_qdot(biped):
 
     q0, v0 = pinned_initial_state(biped, PASSIVE_Z, stance=0, foot_x=0.3)
     by_option = simulate(biped, ZeroTorque(), q0, v0, 0, 5.0,
-                         SimulationOptions(joint_damping=DAMPING))
-    by_torque = simulate(biped, Friction(), q0, v0, 0, 5.0)
+                         SimulationOptions(joint_damping=DAMPING, range_policy="ignore"))
+    by_torque = simulate(biped, Friction(), q0, v0, 0, 5.0,
+                         SimulationOptions(range_policy="ignore"))
     assert by_option.failure.kind == by_torque.failure.kind == "fall"
     assert by_option.failure.time == pytest.approx(by_torque.failure.time, abs=1e-12)
     np.testing.assert_allclose(by_option.z, by_torque.z, rtol=0, atol=1e-12)

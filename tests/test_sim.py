@@ -86,8 +86,9 @@ def xc_torque(biped, torque, stance):
 
 @pytest.fixture(scope="module")
 def passive(biped):
+    # the fold (2.8 rad) is beyond RABBIT's knee range: the bare dynamics, ranges ignored
     q0, v0 = pinned_initial_state(biped, PASSIVE_Z, stance=0, foot_x=0.3)
-    return simulate(biped, ZeroTorque(), q0, v0, 0, 5.0)
+    return simulate(biped, ZeroTorque(), q0, v0, 0, 5.0, SimulationOptions(range_policy="ignore"))
 
 
 @pytest.fixture(scope="module")
@@ -427,7 +428,7 @@ def test_save_load_round_trip(which, request, tmp_path):
     assert loaded.steps == result.steps
     assert loaded.failure == result.failure
     assert loaded.metadata == result.metadata
-    assert loaded.options == SimulationOptions()
+    assert loaded.options == result.options  # the passive run's range_policy too
     assert loaded == result
 
 

@@ -92,9 +92,59 @@ def check(result, kind, t_min=0.0, t_max=np.inf):
 # --- failure kinds --------------------------------------------------------------------------
 def test_fall_passive(biped):
     # The swing shank folded up so that it cannot scuff first (see PASSIVE_Z in test_sim.py).
+    # The knee folded beyond RABBIT's 1.5 rad: the bare dynamics, its range not checked.
     z = np.array([0.05, -0.1, 0.0, 0.2, 2.8, 0, 0, 0, 0, 0])
     q0, v0 = pinned_initial_state(biped, z, 0)
-    check(simulate(biped, ZeroTorque(), q0, v0, 0, 5.0), "fall", 0.3, 3.0)
+    opts = SimulationOptions(range_policy="ignore")
+    check(simulate(biped, ZeroTorque(), q0, v0, 0, 5.0, options=opts), "fall", 0.3, 3.0)
+
+
+def test_a_joint_beyond_its_range_at_the_start_fails_at_once(biped):
+    z = np.array([0.05, -0.1, 0.0, 0.2, 2.8, 0, 0, 0, 0, 0])
+    q0, v0 = pinned_initial_state(biped, z, 0)
+    f = check(simulate(biped, ZeroTorque(), q0, v0, 0, 5.0), "joint-range", 0.0, 0.0)
+    # stance leg 0 (the left): the swing knee is RABBIT's right knee
+    assert f.message.startswith("joint right_knee (knee_sw) at 2.800000000 rad is beyond the "
+                                "upper end of its URDF range, 1.5 rad")
+
+
+KNEE_UPPER = 1.5  # [rad], RABBIT's knees (urdf/rabbit.urdf)
+
+
+def test_joint_range_fails_where_the_joint_leaves_it(biped, stand):
+    # A PD law drives the swing knee from 0.6 towards 2.0 rad: it fails where the knee
+    # crosses 1.5 rad (+1e-9, located on the dense output), and not a sample later.
+    target = STANCE_POSTURE + [0.0, 0.0, 0.0, 1.4]
+    opts = SimulationOptions(mu0=10.0)
+    law = PDPosture(biped, target, kp=60.0, kd=6.0)
+    res = simulate(biped, law, *stand, 0, 2.0, options=opts)
+    f = check(res, "joint-range", 0.01, 2.0)
+    assert abs(res.z[-1, 4] - (KNEE_UPPER + 1e-9)) <= 1e-12
+    assert f.message.startswith("joint right_knee (knee_sw) at 1.500000001 rad went beyond the "
+                                "upper end of its URDF range")
+    assert np.all(res.z[:-1, 4] < KNEE_UPPER + 1e-9)  # inside up to the failure
+    assert f.time - res.time[-2] <= SimulationOptions().output_step  # no sample skipped
+    # with the ranges ignored the same motion runs on past them
+    loose = SimulationOptions(mu0=10.0, range_policy="ignore")
+    law = PDPosture(biped, target, kp=60.0, kd=6.0)
+    free = simulate(biped, law, *stand, 0, f.time + 0.05, options=loose)
+    assert free.failure is None or free.failure.kind != "joint-range"
+    assert np.max(free.z[:, 4]) > KNEE_UPPER + 1e-3
+    # up to the failure the two runs are the same run
+    n = res.time.size - 1
+    np.testing.assert_array_equal(free.z[:n], res.z[:n])
+
+
+def test_a_stance_knee_bent_backwards_fails_at_the_lower_end(biped, stand):
+    # Driving the stance knee from 0.2 towards -0.4 rad: RABBIT's knee stops straight (0),
+    # so the run ends where it straightens, not where it hyperextends further.
+    law = PDPosture(biped, STANCE_POSTURE + [0.0, 0.0, -0.6, 0.0], kp=60.0, kd=6.0)
+    res = simulate(biped, law, *stand, 0, 2.0, options=SimulationOptions(mu0=10.0))
+    f = check(res, "joint-range", 0.01, 2.0)
+    assert abs(res.z[-1, 3] - (0.0 - 1e-9)) <= 1e-12
+    assert np.all(res.z[:-1, 3] > -1e-9)
+    assert f.message.startswith("joint left_knee (knee_st) at -0.000000001 rad went beyond the "
+                                "lower end of its URDF range, 0 rad")
 
 
 def test_fall_by_torso_angle(biped):
@@ -243,13 +293,16 @@ class KneeTorque(Scripted):
 
 
 LIMIT = 150.0  # [N·m], every joint of RABBIT
+#: The knee torques below whip the swing knee beyond RABBIT's range within 0.1 s: these
+#: tests are of the torque events on the bare dynamics, so the ranges are not checked.
+RANGES_OFF = "ignore"
 RATE = 1400.0  # [N·m/s]
 
 
 def test_torque_limit_fail(biped, stand):
     # A ramp through the limit fails where it crosses it (1.1e-10 s later: the crossing of
     # limit·(1 + 1e-9)), not at a sample and not later.
-    opts = SimulationOptions(mu0=2.0)
+    opts = SimulationOptions(range_policy=RANGES_OFF, mu0=2.0)
     res = simulate(biped, KneeTorque(lambda t: RATE * t), *stand, 0, 1.0, options=opts)
     f = check(res, "torque-limit", 0.1, 0.11)
     assert abs(f.time - LIMIT / RATE) <= 1e-9
@@ -263,7 +316,8 @@ def test_clipped_torque_at_the_limit_is_allowed_and_timed(biped, stand, tmp_path
     # At the limit is not beyond it: the run reaches its end, and the time at the limit is
     # measured from the located start of the clipped stretch.
     law = KneeTorque(lambda t: min(RATE * t, LIMIT))
-    res = simulate(biped, law, *stand, 0, 0.12, options=SimulationOptions(mu0=2.0))
+    opts = SimulationOptions(range_policy=RANGES_OFF, mu0=2.0)
+    res = simulate(biped, law, *stand, 0, 0.12, options=opts)
     assert res.failure is None and res.time[-1] == 0.12
     step = res.steps[0]
     assert abs(step.time_at_torque_limit - (0.12 - LIMIT / RATE)) <= 1e-9
@@ -280,7 +334,8 @@ def test_clipped_torque_at_the_limit_is_allowed_and_timed(biped, stand, tmp_path
 
 def test_constant_torque_at_the_limit_runs(biped, stand):
     # 150 N·m from t = 0, over two controller intervals: at the limit all the time.
-    res = simulate(biped, KneeTorque(lambda t: LIMIT), *stand, 0, 0.07, SimulationOptions(mu0=20.0))
+    opts = SimulationOptions(range_policy=RANGES_OFF, mu0=20.0)
+    res = simulate(biped, KneeTorque(lambda t: LIMIT), *stand, 0, 0.07, opts)
     assert res.failure is None and res.time[-1] == 0.07
     assert res.steps[0].time_at_torque_limit == pytest.approx(0.07, rel=0, abs=1e-15)
 
@@ -296,7 +351,7 @@ def test_clipped_then_beyond_fails_where_it_leaves_the_limit(biped, stand):
     # At the limit from t = 0, beyond it from t = 0.07 s on (+1000 N·m/s): the failure is at
     # 0.07 s (+1.5e-10 s), not anywhere in the clipped stretch before it.
     law = KneeTorque(lambda t: LIMIT if t < 0.07 else LIMIT + 1000.0 * (t - 0.07))
-    res = simulate(biped, law, *stand, 0, 0.2, SimulationOptions(mu0=20.0))
+    res = simulate(biped, law, *stand, 0, 0.2, SimulationOptions(range_policy=RANGES_OFF, mu0=20.0))
     f = check(res, "torque-limit", 0.0, 0.2)
     assert abs(f.time - 0.07) <= 1e-9
     assert res.steps[0].time_at_torque_limit == pytest.approx(f.time, rel=0, abs=1e-15)
@@ -310,7 +365,7 @@ def test_torque_limit_huge_gain_pd(biped, stand):
 def test_torque_limit_saturate(biped, stand):
     # The swing-knee torque ramps at 1400 N·m/s and is clipped at its 150 N·m limit from
     # t = 0.107 s on; the run reaches its 0.12 s end.
-    opts = SimulationOptions(torque_policy="saturate", mu0=2.0)
+    opts = SimulationOptions(range_policy=RANGES_OFF, torque_policy="saturate", mu0=2.0)
     ctrl = Scripted([0, 0, 0, 0], rate=[0, 0, 0, 1400])
     res = simulate(biped, ctrl, *stand, 0, 0.12, options=opts)
     assert res.failure is None and res.metadata["stop_reason"] == "duration"
@@ -413,6 +468,7 @@ def test_every_kind_is_known():
         "scuff",
         "infeasible-impact",
         "torque-limit",
+        "joint-range",
         "non-finite",
         "lift-off-at-push",
         "slip-at-push",
@@ -520,6 +576,7 @@ def test_bad_input(biped, stand, case):
         ("mu0", -0.1, ParameterError, "mu0=-0.1"),
         ("mu0", True, ParameterTypeError, "mu0=True: .*got bool"),
         ("torque_policy", "clip", ParameterError, "torque_policy='clip': must be one of"),
+        ("range_policy", "stop", ParameterError, "range_policy='stop': must be one of"),
         ("integrator", None, ParameterError, "integrator=None: must be one of"),
         ("max_torso_angle", 2.0, ParameterError, "max_torso_angle=2.0: must be below"),
         ("min_step_length", -0.01, ParameterError, "min_step_length=-0.01: must be non-negative"),
