@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.controller import ChemoriController
-from rabbit_pin.effort import Reach, gait_reach
+from rabbit_pin.effort import Reach, format_reach, gait_reach
 from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
@@ -330,17 +330,7 @@ def summarize(
 
 def _reach_lines(reach: dict[str, Any] | None) -> list[str]:
     """The least peaks of :func:`check_reach`, if the summary has them."""
-    if not reach:
-        return []
-
-    def one(e: dict[str, Any]) -> str:
-        t, r = e["torque_fraction"], e["friction_ratio"]
-        torque = "-" if t is None else f"{100 * t:.1f}%"
-        friction = "-" if r is None else f"{r:.3f}"
-        return f"torque {torque} of the limit, |λt|/λn {friction}"
-
-    return [f"within reach: least peaks found over the controller's inputs, first step "
-            f"{one(reach['first_step'])}; a cycle step {one(reach['cycle_step'])}"]
+    return [format_reach(reach)] if reach else []
 
 
 def _cycle_lines(cycle: dict[str, Any] | None) -> list[str]:

@@ -14,10 +14,15 @@ For a robot that loads, it adds what the controller will make of it: the linear 
 model of eq. (20) (``a``, ``L0``, ``L2``, :func:`~rabbit_pin.linear_model.linearize_torso`),
 the gait derived from the robot's size (:func:`~rabbit_pin.scaling.derive_gait`) and
 whether its final-state problem (52) is feasible
-(:func:`~rabbit_pin.final_state.solve_final_state`), with the binding condition if not.
+(:func:`~rabbit_pin.final_state.solve_final_state`), with the binding condition if not,
+and the reach check that ``rabbit-pin walk`` runs before it walks
+(:func:`~rabbit_pin.effort.gait_reach`): the least peak torque and friction ratio that the
+controller's inputs achieve for the first step from rest and a step of the cycle, under
+every other row (the joint ranges among them).
 
-The robot is *usable* when it loads and the final state of its derived gait exists (or
-of the paper's literal gait, with ``paper=True``).
+The robot is *usable* when it loads, the final state of its derived gait exists (or of the
+paper's literal gait, with ``paper=True``) and that gait is within its reach: what
+``rabbit-pin walk`` would walk rather than refuse.
 """
 
 from __future__ import annotations
@@ -30,7 +35,9 @@ from typing import Any
 
 import numpy as np
 
+from .controller import ChemoriController
 from .dynamics import BipedDynamics
+from .effort import Reach, format_reach, gait_reach
 from .exceptions import InfeasibleGaitError, NoSolutionFound, ParameterError, RabbitPinError
 from .final_state import FinalState, solve_final_state
 from .info import format_gait, format_info
@@ -68,6 +75,8 @@ class RobotCheck:
         Its derived gait, when it loads.
     final_state
         The final state of that gait, when (52) is feasible.
+    reach
+        The least peaks of its steps (:class:`~rabbit_pin.effort.Reach`), when searched.
     """
 
     source: str
@@ -78,10 +87,11 @@ class RobotCheck:
     linear_model: TorsoLinearModel | None = None
     gait: DerivedGait | None = None
     final_state: FinalState | None = None
+    reach: Reach | None = None
 
     @property
     def usable(self) -> bool:
-        """It loads as a planar biped and its derived gait has a final state."""
+        """It loads as a planar biped and its gait has a final state (and is within reach)."""
         return self.problem is None
 
 
@@ -118,6 +128,7 @@ def check_robot(
     feet: Sequence[str] | None = None,
     package_dirs: Sequence[str | Path] = (),
     paper: bool = False,
+    reach: bool = True,
 ) -> RobotCheck:
     """Check that a description is a usable planar biped, and say exactly why not.
 
@@ -132,6 +143,9 @@ def check_robot(
         As for :func:`~rabbit_pin.model.load_biped`.
     paper
         Check the paper's literal gait instead of the one derived from the robot's size.
+    reach
+        Also run the reach check of ``rabbit-pin walk`` (about 2 s for RABBIT); ``False``:
+        usable once the final state exists.
 
     Returns
     -------
@@ -180,7 +194,20 @@ def check_robot(
             f"final state: {exc}",
             type(exc).__name__, lm, gait,
         )
-    return RobotCheck(source, inspection, biped, None, None, lm, gait, fs)
+    if not reach:
+        return RobotCheck(source, inspection, biped, None, None, lm, gait, fs)
+    try:
+        found = gait_reach(ChemoriController(biped, gait.gait), stop_beyond=gait.gait)
+    except RabbitPinError as exc:  # a standing start outside the ranges, a size too large
+        return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
+                          f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)
+    why = found.binding(gait.gait)
+    if why:
+        return RobotCheck(
+            source, inspection, biped, f"its {'paper' if paper else 'derived'} gait is beyond "
+            f"the robot ({why})", InfeasibleGaitError.__name__, lm, gait, fs, found,
+        )
+    return RobotCheck(source, inspection, biped, None, None, lm, gait, fs, found)
 
 
 def _vector(x: np.ndarray) -> str:
@@ -222,6 +249,8 @@ def format_check(report: RobotCheck) -> str:
             f"impulse (ln, lt) = {_vector(fs.impulse)} N s, residual "
             f"{float(np.linalg.norm(fs.residual)):.2g}"
         )
+    if report.reach is not None and report.usable:
+        lines.append(format_reach(report.reach.as_dict()))
     if report.usable:
         lines.append("verdict: usable planar biped")
     else:

@@ -265,6 +265,21 @@ class Reach:
         }
 
 
+def format_reach(reach: dict[str, dict[str, float | str | None]]) -> str:
+    """One line of :meth:`Reach.as_dict`: the least peaks of each step searched."""
+
+    def one(e: dict[str, float | str | None]) -> str:
+        t, r = e["torque_fraction"], e["friction_ratio"]
+        torque = "-" if not isinstance(t, float) else f"{100 * t:.1f}%"
+        friction = "-" if not isinstance(r, float) else f"{r:.3f}"
+        return f"torque {torque} of the limit, |λt|/λn {friction}"
+
+    steps = [f"{label} {one(reach[key])}" for key, label in
+             (("first_step", "first step"), ("cycle_step", "a cycle step")) if key in reach]
+    return ("within reach: least peaks found over the controller's inputs, "
+            + "; ".join(steps))
+
+
 def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None = None,
                ) -> Reach:
     """:class:`Reach` of the controller's gait on its robot (about 2 s for RABBIT).
@@ -285,4 +300,4 @@ def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None
     return Reach(first_step=first, cycle_step=cycle)
 
 
-__all__ = ["PeakEffort", "Reach", "gait_reach", "least_peak_effort"]
+__all__ = ["PeakEffort", "Reach", "format_reach", "gait_reach", "least_peak_effort"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .conventions import NZ1, pinned_configuration, state_from_z
+from .conventions import NZ1, pinned_configuration, state_from_z, xc_joint_names, xc_limits
 from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
@@ -77,6 +77,9 @@ def standing_start(
     ParameterTypeError
         ``dyn`` is neither a ``BipedDynamics`` nor a ``Biped``, or ``gait`` is not a
         ``GaitParameters``.
+    InfeasibleGaitError
+        No standing pose with the feet under the hip, or one with a joint outside its URDF
+        range (a knee whose range lets it bend only the other way, for example).
     """
     if isinstance(dyn, Biped):
         dyn = BipedDynamics(dyn)
@@ -87,5 +90,24 @@ def standing_start(
     z0[NZ1] = gait.initial_torso_rate
     if gait.initial_torso_only:  # the legs stay still: the hips turn against the torso
         z0[NZ1 + 1 : NZ1 + 3] = -gait.initial_torso_rate
+    _require_in_ranges(dyn.biped, z0[1:NZ1], gait.initial_knee_flexion)
     q0, v0 = state_from_z(dyn.biped, dyn.data, z0, FIRST_STANCE, 0.0)
     return z0, q0, v0, FIRST_STANCE
+
+
+def _require_in_ranges(biped: Biped, xc: np.ndarray, knee_flexion: float) -> None:
+    """Refuse a standing pose ``Xc`` with a joint outside its URDF range."""
+    ranges = xc_limits(biped, FIRST_STANCE)
+    outside = (xc < ranges.lower) | (xc > ranges.upper)
+    if not outside.any():
+        return
+    i = int(np.argmax(outside))
+    labels = ("hip_st", "hip_sw", "knee_st", "knee_sw")
+    raise InfeasibleGaitError(
+        "the standing start inside the joint ranges",
+        f"joint {xc_joint_names(biped, FIRST_STANCE)[i]} ({labels[i]}) would be at "
+        f"{xc[i]:.4f} rad, outside its URDF range [{ranges.lower[i] + 0.0:.4g}, "
+        f"{ranges.upper[i] + 0.0:.4g}] rad (angles about +y, knees flexed by "
+        f"initial_knee_flexion = {knee_flexion:g} rad; a knee whose axis is -y has its "
+        "range mirrored)",
+    )

@@ -35,8 +35,12 @@ def test_good_robots_are_usable(name) -> None:
     for part in ("as written (yourdfpy)", "as loaded (Pinocchio)", "total mass:",
                  "effort limits [N m]:", "joint ranges [rad]:", "COM x [m]",
                  "linear torso model (20): a = ", "gait: the paper's gait scaled",
-                 "final state (52): feasible"):
+                 "final state (52): feasible", "within reach: least peaks found"):
         assert part in text, part
+    # the reach check of rabbit-pin walk: every step searched is within the limits
+    assert report.reach is not None and report.reach.cycle_step is not None
+    for effort in (report.reach.first_step, report.reach.cycle_step):
+        assert effort.torque_fraction <= 1.0 and effort.friction_ratio <= 0.6
 
 
 def test_the_report_has_the_torso_model_of_the_controller() -> None:
@@ -112,6 +116,54 @@ def test_a_robot_too_large_for_the_gaits_bounds_gets_a_verdict(tmp_path) -> None
     assert report.problem is not None and "no gait can be derived" in report.problem
     assert "swing_clearance" in report.problem
     assert format_check(report).splitlines()[-1].startswith("verdict: NOT usable (ParameterError)")
+
+
+def test_a_robot_too_weak_for_its_gait_is_not_usable_and_says_by_how_much(tmp_path,
+                                                                         capsys) -> None:
+    """RABBIT with 5 N·m motors loads and its gait has a final state, but walk would refuse
+    it: check says so with the same number (the first step's least peak torque)."""
+    weak = tmp_path / "weak.urdf"
+    weak.write_text(urdf_path().read_text().replace('effort="150"', 'effort="5"'))
+    report = check_robot(weak)
+    assert not report.usable and report.final_state is not None
+    assert report.problem_kind == "InfeasibleGaitError"
+    assert report.reach is not None and report.reach.cycle_step is None  # one reason is enough
+    fraction = report.reach.first_step.torque_fraction
+    assert fraction > 1.0
+    assert report.problem is not None
+    assert f"{100 * fraction:.1f}% of the effort limit" in report.problem
+    assert "its derived gait is beyond the robot (the first step from rest" in report.problem
+    # the command: exit 2 with that verdict; without the reach check, usable as before
+    assert main(["check", str(weak)]) == 2
+    assert capsys.readouterr().out.splitlines()[-1].startswith(
+        "verdict: NOT usable (InfeasibleGaitError): its derived gait is beyond the robot")
+    assert main(["check", str(weak), "--no-reach-check"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1] == "verdict: usable planar biped" and "within reach" not in out
+
+
+def test_knees_that_bend_the_other_way_are_refused_at_the_standing_start(tmp_path) -> None:
+    """RABBIT's knees turned about -y with the range kept: about +y they bend only
+    backwards ([-1.5, 0]), so the standing start (knees flexed 0.1 rad) is outside them."""
+    import re as _re
+
+    from rabbit_pin import load_biped
+    from rabbit_pin.app import walk
+    from rabbit_pin.exceptions import InfeasibleGaitError
+
+    text = urdf_path().read_text()
+    flipped, n = _re.subn(r'(<joint name="(left|right)_knee".*?)<axis xyz="0 1 0"/>',
+                          r'\1<axis xyz="0 -1 0"/>', text, flags=_re.S)
+    assert n == 2
+    path = tmp_path / "backward_knees.urdf"
+    path.write_text(flipped)
+    report = check_robot(path)
+    assert not report.usable and report.problem_kind == "InfeasibleGaitError"
+    assert report.problem is not None
+    assert ("the standing start inside the joint ranges (joint left_knee (knee_st) would be at "
+            "0.1000 rad, outside its URDF range [-1.5, 0] rad") in report.problem
+    with pytest.raises(InfeasibleGaitError, match="standing start inside the joint ranges"):
+        walk(load_biped(path), steps=1)
 
 
 def test_check_command_exit_status(capsys, tmp_path, bad_urdfs) -> None:

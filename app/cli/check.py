@@ -16,13 +16,20 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the gait whose final state is checked: derived from the robot's size "
         "(default) or the paper's literal values",
     )
+    parser.add_argument(
+        "--no-reach-check",
+        action="store_true",
+        help="skip the reach check of 'rabbit-pin walk' (about 2 s): usable once the gait "
+        "has a final state",
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
     from rabbit_pin.check import check_robot, format_check
 
     report = check_robot(
-        args.urdf, robot=args.robot, paper=args.gait == "paper", **robot_options(args)
+        args.urdf, robot=args.robot, paper=args.gait == "paper",
+        reach=not args.no_reach_check, **robot_options(args)
     )
     print(format_check(report))
     return 0 if report.usable else EXIT_ERROR
