@@ -82,7 +82,10 @@ PLANAR_BASE = "planar_base"
 #: URDF joint types that join a dropped massless root link (``world``) to the robot.
 _ROOT_JOINT_TYPES = ("floating", "planar", "fixed")
 
-_AXIS_TOL = 1e-9
+#: How far a joint axis may be from ±y (each component, world frame) [-]: rounded π in an
+#: ``rpy`` (3.14159265) tilts an axis by 3.6e-9, a 5-digit one by 2.7e-6 rad ... which moves
+#: a 0.4 m shank out of the sagittal plane by 1e-6 m at most.
+_AXIS_TOL = 1e-6
 _STRAIGHT_TOL = 1e-6
 _REFUSED_DECLARATION = (
     "contains a DOCTYPE or ENTITY declaration; XML entity expansion is refused, "
@@ -557,6 +560,11 @@ def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
     """Return ±1 for a revolute joint about ±y (world), or raise."""
     name = model.names[joint]
     jm = model.joints[joint]
+    if jm.nv == 1 and jm.nq == 2:  # Pinocchio's unbounded revolute: a URDF "continuous"
+        raise NotAPlanarBipedError(
+            f"joint {name!r} is continuous; the hips and knees must be type=\"revolute\" "
+            "with <limit lower upper effort> (the ranges and effort limits are used)"
+        )
     if jm.nv != 1 or jm.nq != 1:
         raise NotAPlanarBipedError(
             f"joint {name!r} has nq={jm.nq}, nv={jm.nv}; only revolute joints with limits "
@@ -569,9 +577,11 @@ def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
             f"joint {name!r} is prismatic; a planar biped has revolute hips and knees only"
         )
     if abs(abs(ang[1]) - 1.0) > _AXIS_TOL or abs(ang[0]) > _AXIS_TOL or abs(ang[2]) > _AXIS_TOL:
+        tilt = float(np.arccos(min(1.0, abs(ang[1]) / float(np.linalg.norm(ang)))))
         raise NotAPlanarBipedError(
-            f"joint {name!r} turns about {np.round(ang, 6)} in the world; every joint axis must "
-            "be normal to the sagittal x-z plane (±y)"
+            f"joint {name!r} turns about {np.array2string(ang, precision=9)} in the world, "
+            f"{tilt:.3g} rad from ±y; every joint axis must be normal to the sagittal x-z "
+            f"plane (±y, to {_AXIS_TOL:g})"
         )
     return float(np.sign(ang[1]))
 

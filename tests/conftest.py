@@ -441,7 +441,7 @@ BAD_URDFS: tuple[BadURDF, ...] = (
     BadURDF(
         "continuous_hip",
         NotAPlanarBipedError,
-        "nq=2",
+        "'right_hip' is continuous; the hips and knees must be type=\"revolute\"",
         text=_edit(
             '<joint name="right_hip" type="revolute">', '<joint name="right_hip" type="continuous">'
         ),
@@ -451,6 +451,12 @@ BAD_URDFS: tuple[BadURDF, ...] = (
         NotAPlanarBipedError,
         r"±y",
         text=_edit('<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>'),
+    ),
+    BadURDF(
+        "hip_axis_tilted_2e-6",
+        NotAPlanarBipedError,
+        r"2e-06 rad from ±y; .*\(±y, to 1e-06\)",
+        text=_edit('<axis xyz="0 1 0"/>', '<axis xyz="2e-6 1 0"/>'),
     ),
     BadURDF(
         "knee_axis_z",

@@ -332,3 +332,19 @@ def test_heron_documents_its_numbers() -> None:
     for leg in heron.legs:
         assert m.lowerPositionLimit[m.joints[leg.knee_joint].idx_q] == 0.0
         assert leg.hip_effort_limit == leg.knee_effort_limit == 150.0
+
+
+def test_an_axis_within_1e_6_of_y_is_accepted_as_written(tmp_path) -> None:
+    # A hip axis tilted by 5e-7 rad, as a rounded angle in an rpy leaves it: the robot loads,
+    # and its dynamics differ from RABBIT's by the order of the tilt, not more.
+
+    text = urdf_path().read_text()
+    path = tmp_path / "tilted.urdf"
+    path.write_text(text.replace('<axis xyz="0 1 0"/>', '<axis xyz="5e-7 1 0"/>', 1))
+    tilted, rabbit = load_biped(path), load_biped()
+    q = pin.neutral(rabbit.model)
+    q[3:] = [0.1, -0.2, 0.3, 0.4]  # after the planar base (x, z, pitch)
+    M_t = pin.crba(tilted.model, tilted.create_data(), q)
+    M_r = pin.crba(rabbit.model, rabbit.create_data(), q)
+    gap = float(np.abs(M_t - M_r).max() / np.abs(M_r).max())
+    assert 0.0 < gap < 1e-6  # written as given (not snapped to y), and within the tilt
