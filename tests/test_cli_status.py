@@ -1,4 +1,5 @@
-"""Ctrl-C in ``rabbit-pin``, in process: one line on stderr and exit status 130.
+"""Ctrl-C in ``rabbit-pin``, in process: one line on stderr and exit status 130; output
+whose reader has gone (``| head``): quietly, status 141.
 
 (Status 2 for a refused input is tested in ``test_cli_info.py``; a real SIGINT to a child
 process in ``test_hardening.py``.)
@@ -7,6 +8,9 @@ process in ``test_hardening.py``.)
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 
 from rabbit_pin.app import cli
 
@@ -19,3 +23,34 @@ def test_ctrl_c_exits_130(capsys) -> None:
     assert cli.main(["demo"], subcommands=registry) == 130  # 128 + SIGINT (2), as a shell says
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == "rabbit-pin: interrupted\n"
+
+
+def test_a_closed_output_pipe_exits_141_quietly(monkeypatch, capfd) -> None:
+    # stdout is a pipe whose reader is gone: writing to it fails with EPIPE
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    closed = os.fdopen(write_end, "w")
+    monkeypatch.setattr(sys, "stdout", closed)
+
+    def run(args: argparse.Namespace) -> int:
+        for i in range(100):
+            print(f"line {i}")
+        return 0
+
+    registry = {"demo": cli.Subcommand(lambda parser: None, run, "prints into a closed pipe")}
+    assert cli.main(["demo"], subcommands=registry) == 141  # 128 + SIGPIPE (13)
+    closed.write("still going nowhere\n")  # the pipe's descriptor now leads to /dev/null
+    closed.flush()
+    closed.close()
+    assert capfd.readouterr().err == ""
+
+
+def test_check_into_head_has_no_traceback(tmp_path) -> None:
+    # the real command, its output cut after one line by the reader
+    proc = subprocess.Popen([sys.executable, "-m", "rabbit_pin.app.cli", "info"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # before it writes anything: every write fails
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err

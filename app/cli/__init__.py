@@ -13,13 +13,14 @@ errors also exit with status 2 (argparse's convention).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Mapping, Sequence
 
 from rabbit_pin.exceptions import RabbitPinError
 
 from . import analyze, check, info, view, walk
-from ._base import EXIT_ERROR, EXIT_INTERRUPTED, PROG, Parser, Subcommand
+from ._base import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_PIPE_CLOSED, PROG, Parser, Subcommand
 
 #: The registry: subcommand name -> (add_arguments, run, help).
 COMMANDS: dict[str, Subcommand] = {
@@ -86,7 +87,8 @@ def main(
     -------
     int
         0 on success; 2 on a usage error or a :class:`RabbitPinError` (reported on stderr
-        as one line ``rabbit-pin: error: <message>``); 130 on Ctrl-C.
+        as one line ``rabbit-pin: error: <message>``); 130 on Ctrl-C; 141 when the
+        reader closed the output early (``| head``), quietly.
     """
     parser = build_parser(subcommands)
     try:
@@ -94,7 +96,13 @@ def main(
     except SystemExit as exc:  # argparse exits 2 on errors and 0 on --help / --version
         return 0 if exc.code is None else exc.code if isinstance(exc.code, int) else EXIT_ERROR
     try:
-        return int(args._run(args))
+        status = int(args._run(args))
+        sys.stdout.flush()  # here, not at exit, so that a closed pipe is caught below
+        return status
+    except BrokenPipeError:
+        # the rest of the output goes nowhere (also what is still buffered at exit)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_PIPE_CLOSED
     except RabbitPinError as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_ERROR

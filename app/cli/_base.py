@@ -23,6 +23,9 @@ EXIT_ERROR = 2
 EXIT_WALK_FAILED = 1
 #: Exit status of Ctrl-C (SIGINT), as a shell reports a process it interrupted: 128 + 2.
 EXIT_INTERRUPTED = 130
+#: The reader of the output closed it (``rabbit-pin check … | head -1``): 128 + SIGPIPE, as a
+#: shell reports a program stopped by a closed pipe.
+EXIT_PIPE_CLOSED = 141
 
 AddArguments = Callable[[argparse.ArgumentParser], None]
 Run = Callable[[argparse.Namespace], int]
