@@ -27,6 +27,15 @@ if not _chosen and "numpy" in _sys.modules:
 
     _threadpool_limits(1, user_api="blas")
 
+# Started in a source checkout's root, Python finds this folder before the installed
+# package, and the subpackages pyproject.toml maps into it from beside it (sim/, app/,
+# viewer/) would not be found: look for them beside it too (never in an installation).
+_root = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if (_os.path.isfile(_os.path.join(_root, "pyproject.toml"))
+        and _os.path.isfile(_os.path.join(_root, "sim", "simulator.py"))
+        and not _os.path.isdir(_os.path.join(_root, "rabbit_pin", "sim"))):
+    __path__.append(_root)
+
 from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
 from .dynamics import BipedDynamics
 from .exceptions import RabbitPinError
