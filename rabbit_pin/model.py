@@ -34,8 +34,10 @@ import logging
 import math
 import os
 import re
+import signal
 import sys
 import tempfile
+import threading
 import xml.etree.ElementTree as ET
 import xml.parsers.expat
 from collections.abc import Iterator, Mapping, Sequence
@@ -377,10 +379,30 @@ def _python_logs_captured(name: str) -> Iterator[list[str]]:
         logger.propagate = saved
 
 
+def _import_yourdfpy() -> Any:
+    """``import yourdfpy``, with a Ctrl-C that comes meanwhile raised after it.
+
+    Its import of trimesh catches ``BaseException`` around optional imports, so a
+    ``KeyboardInterrupt`` raised inside it was swallowed and the program ran on. In the
+    main thread SIGINT is blocked while it imports (a pending one is delivered when it is
+    unblocked, as ``KeyboardInterrupt`` from here).
+    """
+    if "yourdfpy" in sys.modules or threading.current_thread() is not threading.main_thread():
+        import yourdfpy
+
+        return yourdfpy
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        import yourdfpy
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    return yourdfpy
+
+
 def _parse_with_yourdfpy(path: Path, text: str) -> Any:
     import io
 
-    import yourdfpy
+    yourdfpy = _import_yourdfpy()
 
     # yourdfpy logs what lxml says; its messages are not passed on (the loader's own
     # checks speak for the file), and a rejection carries the last of them

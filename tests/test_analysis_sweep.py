@@ -101,6 +101,54 @@ def _child_with_sigint(args: list[str], cwd: Path) -> subprocess.Popen[bytes]:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("when", ["workers starting", "jobs running"])
+def test_ctrl_c_to_the_whole_process_group_stops_it_cleanly(tmp_path: Path, when: str) -> None:
+    """A terminal's Ctrl-C reaches the workers too. While they start (importing, before
+    their initialiser runs) it killed them with tracebacks of their own and could leave
+    the exit waiting forever; with jobs running, the workers were left running."""
+    psutil = pytest.importorskip("psutil")
+    table = tmp_path / "b.csv"
+    args = ["analyze", "basin", "--x", "torso=-0.2:0.2:3", "--y", "torso_rate=-1:1:3",
+            "--steps", "3", "--workers", "2", "--table", str(table)]
+
+    def default_sigint() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    child = subprocess.Popen([sys.executable, "-m", "rabbit_pin.app.cli", *args], cwd=tmp_path,
+                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, preexec_fn=default_sigint,
+                             start_new_session=True)
+    workers: list = []
+    deadline = time.monotonic() + 90
+    try:
+        while time.monotonic() < deadline:
+            assert child.poll() is None, child.communicate()
+            workers = [p for p in psutil.Process(child.pid).children()
+                       if "spawn_main" in " ".join(p.cmdline())]
+            ready = (len(workers) == 2 if when == "workers starting"
+                     else table.exists() and len(table.read_text().splitlines()) >= 2)
+            if ready:
+                break
+            time.sleep(0.01)
+        else:
+            raise AssertionError(f"never reached: {when}")
+        os.killpg(child.pid, signal.SIGINT)  # as a terminal does: the whole group
+        sent = time.monotonic()
+        _, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            os.killpg(child.pid, signal.SIGKILL)
+            child.wait()
+    text = err.decode()
+    assert child.returncode == 130, text[-2000:]
+    assert time.monotonic() - sent < 10
+    assert text.splitlines()[-1] == "rabbit-pin: interrupted", text[-2000:]
+    assert "Traceback" not in text and "Exception" not in text, text[-2000:]
+    psutil.wait_procs(workers, timeout=5)
+    assert not [p for p in workers if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+
+
+@pytest.mark.slow
 def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> None:
     table = tmp_path / "m.csv"
     args = ["analyze", "mismatch", "--steps", "2", "--workers", "1", "--table", str(table)]
@@ -152,6 +200,8 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
         (["mismatch", "--dask", "tcp://127.0.0.1:99999"], "scheduler address"),
         (["mismatch", "--dask", "not an address"], "scheduler address"),
         (["mismatch", "--workers", "-1"], "workers"),
+        (["mismatch", "--damping", "nan"], "damping=nan: must be a finite number"),
+        (["mismatch", "--damping", "-1"], "damping=-1.0: must be ≥ 0"),
         (["mismatch", "--png", "m.png"], "unrecognized arguments: --png"),  # draws none
         (["gait", "--difference-steps", "0", "1e-5"], "difference_steps"),
     ],

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import re
 import signal
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from multiprocessing import get_context
@@ -53,8 +54,40 @@ class InlineExecutor(Executor):
 
 
 def _ignore_sigint() -> None:
-    """Worker initialiser: Ctrl-C is the parent's to handle."""
+    """Worker initialiser: Ctrl-C is the parent's to handle.
+
+    The worker was started with SIGINT blocked (:func:`_started_pool`): ignoring it
+    discards one that came while it started, and it is then unblocked (and ignored).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def _started_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool whose ``workers`` processes are started now, with SIGINT blocked from birth.
+
+    A terminal's Ctrl-C goes to the whole process group. A worker still starting (importing,
+    before its initialiser has run) would die of it with a traceback of its own, and a
+    pool with a dead worker can leave the interpreter's exit waiting on it. A blocked
+    signal stays blocked across ``fork`` and ``exec``, so the workers are started while
+    this thread blocks SIGINT (the pool starts one per submitted job while it has fewer
+    than ``workers``: one no-op each starts them all); each discards it in its
+    initialiser. Here a Ctrl-C that came meanwhile stays pending, and is raised as
+    ``KeyboardInterrupt`` as soon as it is unblocked (the pool is then stopped).
+    """
+    pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                               initializer=_ignore_sigint)
+    try:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            for _ in range(workers):
+                pool.submit(int)
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    except BaseException:
+        terminate(pool)
+        raise
+    return pool
 
 
 def check_dask_address(address: str) -> str:
@@ -85,11 +118,27 @@ def check_workers(workers: Any) -> int:
 
 
 def terminate(executor: Executor) -> None:
-    """Stop ``executor`` without waiting for its running jobs (after Ctrl-C)."""
+    """Stop ``executor`` without waiting for its running jobs (after Ctrl-C).
+
+    For a process pool: its workers and its call queue are taken before ``shutdown``
+    (which drops the pool's references to them), the pending jobs are cancelled, then the
+    workers are stopped, and the call queue's feeder thread is not waited for at exit
+    (what it still holds would never be read: waiting for it hung the exit).
+    """
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    call_queue = getattr(executor, "_call_queue", None)
+    manager = getattr(executor, "_executor_manager_thread", None)
     executor.shutdown(wait=False, cancel_futures=True)
-    processes = getattr(executor, "_processes", None) or {}
-    for process in list(processes.values()):  # the pool's own workers, started by it
+    # let the pool's manager thread drop the cancelled jobs first (it clears the flag then):
+    # a worker stopped before that makes it fail them again, with a traceback of its own
+    deadline = time.monotonic() + 1.0
+    while (getattr(executor, "_cancel_pending_futures", False) and manager is not None
+           and manager.is_alive() and time.monotonic() < deadline):
+        time.sleep(0.002)
+    for process in processes:  # the pool's own workers, started by it
         process.terminate()
+    if call_queue is not None:
+        call_queue.cancel_join_thread()
 
 
 @contextlib.contextmanager
@@ -116,12 +165,13 @@ def open_executor(workers: int = 1, dask: str | None = None) -> Iterator[Executo
         if workers == 0:
             yield InlineExecutor()
             return
-        pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                                   initializer=_ignore_sigint)
+        pool: ProcessPoolExecutor | None = None
         try:
+            pool = _started_pool(workers)
             yield pool
         except BaseException:
-            terminate(pool)
+            if pool is not None:
+                terminate(pool)
             raise
         pool.shutdown(wait=True)
         return
