@@ -156,10 +156,13 @@ def least_peak_effort(
     # start from the controller's own answer at sample 0: it meets the rows (the search
     # only lowers the merit, so it stays feasible), where the row-free plan may be far
     # outside them and the search could stall on a local minimum of the violation
+    first_plan = plan.V  # the row-free plan of start_step
     ctl.update(0, 0.0, q, v, stance)
     plan.v_before = before  # sample 0 again, as it was
-    assert plan.V is not None
-    x0 = ctl.cost.segments[index].gather(plan.V)
+    # after a fallback (no input found even softened) the search starts from the row-free plan
+    start = plan.V if plan.V is not None else first_plan
+    assert start is not None
+    x0 = ctl.cost.segments[index].gather(start)
     rows_at = ctl.row_linearisation(0, z, plan)
     alpha_mu = ctl.gait.alpha * ctl.gait.mu0
     scale = np.append(ctl.rows[stance].scale, ctl.biped.gravity)
@@ -270,9 +273,12 @@ def format_reach(reach: dict[str, dict[str, float | str | None]]) -> str:
 
     def one(e: dict[str, float | str | None]) -> str:
         t, r = e["torque_fraction"], e["friction_ratio"]
-        torque = "-" if not isinstance(t, float) else f"{100 * t:.1f}%"
-        friction = "-" if not isinstance(r, float) else f"{r:.3f}"
-        return f"torque {torque} of the limit, |λt|/λn {friction}"
+        # a search that met no input for its other rows says which row it missed
+        torque = (f"torque {100 * t:.1f}% of the limit" if isinstance(t, float)
+                  else f"torque not found (no input met {e['torque_unmet']})")
+        friction = (f"|λt|/λn {r:.3f}" if isinstance(r, float)
+                    else f"|λt|/λn not found (no input met {e['friction_unmet']})")
+        return f"{torque}, {friction}"
 
     steps = [f"{label} {one(reach[key])}" for key, label in
              (("first_step", "first step"), ("cycle_step", "a cycle step")) if key in reach]

@@ -25,6 +25,8 @@ _INTEGER_TOL = 1e-9
 #: t_f = 1.2 s, ten times the paper's rate), the controller builds in about 0.4 s, and the
 #: longest walk's record (600 s) stays within ``MAX_RECORD_SAMPLES``.
 MAX_SAMPLES_PER_STEP = 240
+#: The largest initial torso rate a gait may ask for [rad/s]: a turn a second.
+MAX_INITIAL_TORSO_RATE = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -42,8 +44,9 @@ class GaitParameters:
     impact_velocity
         Swing-foot vertical velocity just before impact ``v_p`` [m/s], negative (eq. 45).
     post_impact_speed
-        Hip speed just after the impact [m/s] (eq. 43). ``None`` derives it from the
-        inverted-pendulum orbital energy (see :mod:`rabbit_pin.final_state`).
+        Centre-of-mass horizontal speed just after the impact [m/s] (eq. 43, imposed on
+        the centre of mass). ``None`` derives it from the inverted-pendulum orbital energy
+        (see :mod:`rabbit_pin.final_state`).
     mu0
         Ground friction coefficient [-] (unpublished for RABBIT; FROST uses 0.6).
     alpha
@@ -61,7 +64,8 @@ class GaitParameters:
         Knee flexion of the standing start, both feet under the hip [rad].
     initial_torso_rate
         Initial torso rate ``q̇1(0)`` [rad/s]: the paper's "(q1, q̇1)₀ = (0, 6°)" read as
-        ``q1 = 0`` and ``q̇1 = 6°/s``, starting from rest otherwise.
+        ``q1 = 0`` and ``q̇1 = 6°/s``, starting from rest otherwise. At most
+        :data:`MAX_INITIAL_TORSO_RATE` (2π rad/s) in magnitude.
     initial_torso_only
         How "from rest otherwise" is read. ``True``: the legs are still and only the torso
         turns (the hip joints turn at ``−q̇1``; the hip does not move). ``False``: every
@@ -179,6 +183,12 @@ class GaitParameters:
             raise ParameterError("alpha", self.alpha, "the margin α must lie in (0, 1)")
         if self.post_impact_speed is not None and self.post_impact_speed <= 0.0:
             raise ParameterError("post_impact_speed", self.post_impact_speed, "must be > 0")
+        if not abs(self.initial_torso_rate) <= MAX_INITIAL_TORSO_RATE:
+            raise ParameterError(
+                "initial_torso_rate", self.initial_torso_rate,
+                f"|q̇1(0)| must be at most {MAX_INITIAL_TORSO_RATE:.4g} rad/s (360°/s): faster, "
+                "the torso passes the 45° fall limit within 0.125 s",
+            )
         for name in ("knee_flexion", "initial_knee_flexion"):
             if not 0.0 < getattr(self, name) < math.pi / 2:
                 raise ParameterError(name, getattr(self, name), "must lie in (0, π/2) rad")

@@ -68,3 +68,29 @@ def test_too_little_friction_is_named_with_the_binding_ratio(biped, default_effo
     e = _first_step_effort(biped, gait)
     assert e.friction_ratio > mu0
     assert "friction ratio" in e.binding(gait)
+
+
+def test_a_first_sample_without_any_input_starts_the_search_from_the_row_free_plan(
+        biped, monkeypatch):
+    """When the controller's sample 0 falls back (no input, even softened: plan.V is None),
+    the search starts from the step's row-free plan instead of failing an assertion."""
+    gait = GaitParameters()
+    ctl = ChemoriController(biped, gait)
+    monkeypatch.setattr(ctl, "_solve_sample", lambda *args, **kwargs: None)
+    _, q0, v0, stance = standing_start(ctl.dyn, gait)
+    effort = least_peak_effort(ctl, q0, v0, stance, step=0, max_iterations=3)
+    assert ctl.stats.fallbacks == 1
+    assert effort.linear_programs > 0
+    assert np.isfinite(effort.torque_fraction) or effort.torque_unmet
+
+
+def test_the_reach_line_names_the_row_a_search_could_not_meet():
+    from rabbit_pin.effort import format_reach
+
+    met = {"torque_fraction": 0.05, "friction_ratio": 0.054, "torque_time": 1.0,
+           "friction_time": 1.0, "torque_unmet": "", "friction_unmet": ""}
+    unmet = dict(met, torque_fraction=None, torque_unmet="the clearance row at t = 0.3 s")
+    line = format_reach({"first_step": met, "cycle_step": unmet})
+    assert line == ("within reach: least peaks found over the controller's inputs, first step "
+                    "torque 5.0% of the limit, |λt|/λn 0.054; a cycle step torque not found (no "
+                    "input met the clearance row at t = 0.3 s), |λt|/λn 0.054")

@@ -71,3 +71,17 @@ def test_paths() -> None:
         refused(require_path, value, ParameterError)
     for value in (7, b"walk.npz", None):
         refused(require_path, value, ParameterTypeError)
+
+
+def test_the_initial_torso_rate_is_bounded_by_a_turn_a_second(capsys) -> None:
+    from rabbit_pin.app.cli import main
+    from rabbit_pin.gait import GaitParameters
+
+    assert GaitParameters(initial_torso_rate=-2.0 * math.pi).initial_torso_rate == -2 * math.pi
+    for rate in (2.0 * math.pi * (1 + 1e-12), -7.0, 1.7e306):
+        with pytest.raises(ParameterError, match=r"initial_torso_rate=.*at most 6.283 rad/s"):
+            GaitParameters(initial_torso_rate=rate)
+    # the command: one line and exit 2, before anything is computed (it was a traceback)
+    assert main(["walk", "--torso-rate", "5000", "--steps", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rabbit-pin: error: initial_torso_rate=")
