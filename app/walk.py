@@ -52,6 +52,11 @@ class Walk:
         return bool(self.summary["status"] == "ok")
 
 
+#: A walk whose last cycle error is below this has reached its cycle, as the table says
+#: (the controller issue's criterion); above it the walk succeeded but is still converging.
+CONVERGED_CYCLE_ERROR = 1e-6
+
+
 def simulation_options(gait: GaitParameters, **overrides: Any) -> SimulationOptions:
     """Simulator options consistent with the gait (friction, touchdown distance)."""
     gait = require_gait(gait)
@@ -111,23 +116,31 @@ def check_walk(
     steps = require_int(steps, "steps", minimum=1, maximum=MAX_STEPS)
     duration = time_limit(gait, steps)
     if duration > MAX_WALK_DURATION:
+        most = int((MAX_WALK_DURATION - 1.0) / (1.5 * gait.step_time))
+        advice = (f"walk at most {most} steps" if most >= 1 else
+                  f"a step time of at most {(MAX_WALK_DURATION - 1.0) / 1.5:.4g} s walks one")
         raise ParameterError(
             "steps",
             steps,
             f"{steps} steps of {gait.step_time:g} s are given {duration:g} s of simulated "
-            f"time, more than the {MAX_WALK_DURATION:g} s a walk may take; walk at most "
-            f"{int((MAX_WALK_DURATION - 1.0) / (1.5 * gait.step_time))} steps",
+            f"time, more than the {MAX_WALK_DURATION:g} s a walk may take; {advice}",
         )
     if options is not None:
         options = require_instance(options, "options", SimulationOptions)
         # output grid, plus both ends of every controller interval
-        samples = duration / options.output_step + 2.0 * duration / gait.sample_time
+        grid, ends = duration / options.output_step, 2.0 * duration / gait.sample_time
+        samples = grid + ends
         if samples > MAX_RECORD_SAMPLES:
+            name, value = (("options.output_step", options.output_step) if grid >= ends
+                           else ("sample_time", gait.sample_time))  # the larger share
             raise ParameterError(
-                "options.output_step",
-                options.output_step,
-                f"a walk of {duration:g} s would record about {samples:.3g} samples, more "
-                f"than the {MAX_RECORD_SAMPLES} a record may have; use a larger output_step",
+                name,
+                value,
+                f"a walk of up to {duration:g} s would record about {samples:.3g} samples "
+                f"(one every output_step = {options.output_step:g} s and both ends of every "
+                f"{gait.sample_time:g} s controller interval), more than the "
+                f"{MAX_RECORD_SAMPLES} a record may have; use a larger sample time, fewer "
+                "steps or a larger output_step",
             )
     return steps, duration
 
@@ -380,25 +393,32 @@ def format_table(summary: dict[str, Any]) -> str:
     n = len(summary["steps"])
     ctl = summary["controller"]
     unusual = [
-        f"{ctl[key]} {label}"
-        for key, label in (
-            ("replans", "re-plans by SLP"),
-            ("softened", "softened QPs"),
-            ("fallbacks", "QP fallbacks"),
-            ("torque_saturations", "samples with clipped torques"),
+        f"{ctl[key]} {one if ctl[key] == 1 else many}"
+        for key, one, many in (
+            ("replans", "re-plan by SLP", "re-plans by SLP"),
+            ("softened", "softened QP", "softened QPs"),
+            ("fallbacks", "QP fallback", "QP fallbacks"),
+            ("torque_saturations", "sample with clipped torques",
+             "samples with clipped torques"),
         )
         if ctl[key]
     ]
+    steps_txt = f"{n} step" if n == 1 else f"{n} steps"
     if unusual:
         lines.append("controller: " + ", ".join(unusual))
     speed = summary["mean_speed"]
     speed_txt = "n/a" if speed is None else f"{speed:.4f} m/s"
     if summary["status"] == "ok":
-        lines.append(f"walk succeeded: {n} steps, mean speed {speed_txt} over the last steps")
+        line = f"walk succeeded: {steps_txt}, mean speed {speed_txt} over the last steps"
+        errors = [s["cycle_error"] for s in summary["steps"] if s["cycle_error"] is not None]
+        if errors and not errors[-1] < CONVERGED_CYCLE_ERROR:
+            line += (f"; not at a cycle yet (cycle error {errors[-1]:.2e} at the last step, "
+                     f"not below {CONVERGED_CYCLE_ERROR:g})")
+        lines.append(line)
     else:
         fail = summary["failure"] or {}
         lines.append(
-            f"walk FAILED ({summary['status']}) after {n} steps at t = "
+            f"walk FAILED ({summary['status']}) after {steps_txt} at t = "
             f"{f(fail.get('time'), '.3f')} s: {fail.get('message', '')}; "
             f"mean speed {speed_txt}"
         )

@@ -22,7 +22,9 @@ def test_walk_writes_json_plots_record_and_html(tmp_path, capsys):
                "--plots", str(tmp_path / "plots"), "--html", str(html)])
     out = capsys.readouterr().out
     assert rc == 0, out
+    # two steps: walked, but the second's cycle error (5.7e-5) says it is still converging
     assert "walk succeeded: 2 steps" in out
+    assert "; not at a cycle yet (cycle error 5.66e-05 at the last step, not below 1e-06)" in out
     summary = json.loads(js.read_text())
     assert KEYS <= summary.keys()
     assert summary["status"] == "ok" and summary["failure"] is None

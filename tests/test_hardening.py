@@ -554,6 +554,15 @@ def test_a_record_too_fine_for_its_bound_is_refused_before_the_walk(biped) -> No
     gait = GaitParameters()
     with pytest.raises(ParameterError, match="options.output_step"):
         walk(biped, gait, steps=100, options=simulation_options(gait, output_step=1e-4))
+    # a sample time so short that its interval ends are most of the record: it is named
+    fine = GaitParameters(step_time=1e-6 * 24, sample_time=1e-6)
+    with pytest.raises(ParameterError, match=r"sample_time=1e-06: .* use a larger sample time"):
+        walk(biped, fine, steps=10)
+
+
+def test_a_step_longer_than_a_walk_may_take_says_what_step_time_would_do(biped) -> None:
+    with pytest.raises(ParameterError, match="a step time of at most 399.3 s walks one"):
+        walk(biped, GaitParameters(step_time=1e3, sample_time=10.0), steps=1)
 
 
 @pytest.mark.timeout(120)

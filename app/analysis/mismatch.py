@@ -43,6 +43,7 @@ from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import SimulationOptions
 from rabbit_pin.symmetry import cycle_error
+from rabbit_pin.validation import require_number
 
 from .setup import Setup, gait_period
 from .sweep import Sweep
@@ -87,7 +88,15 @@ def default_cases(damping: float = DEFAULT_DAMPING) -> tuple[Case, ...]:
     ±20 % torso mass, ±2 cm torso COM, ±20 % inertias, ±2 % legs, the rotor inertia at
     :data:`ROTOR_FRACTIONS` of RABBIT's and the joint friction at :data:`DAMPING_FACTORS`
     times ``damping`` [N·m·s/rad].
+
+    Raises
+    ------
+    ParameterError
+        ``damping`` negative or not a finite number (checked before any walk).
     """
+    damping = require_number(damping, "damping", "[N·m·s/rad]")
+    if damping < 0.0:
+        raise ParameterError("damping", damping, "must be ≥ 0 [N·m·s/rad] (viscous friction)")
     cases = [Case("nominal", 0.0)]
     for kind, amount in (("torso-mass", 0.2), ("torso-com-x", 0.02), ("torso-com-z", 0.02),
                          ("inertia", 0.2), ("leg-length", 0.02)):

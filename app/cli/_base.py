@@ -242,7 +242,8 @@ def add_gait_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="V",
-        help="hip speed after impact [m/s]; default derived from the inverted pendulum",
+        help="centre-of-mass horizontal speed after impact (eq. 43) [m/s]; default derived "
+        "from the inverted pendulum",
     )
 
 
