@@ -43,12 +43,12 @@ def test_walk_writes_json_plots_record_and_html(tmp_path, capsys):
 
 
 def test_failed_walk_exits_1_and_says_so(capsys):
-    """A torso turning at -1000 deg/s lifts the stance foot at once (walked without the
-    reach check, which refuses it before walking)."""
-    rc = main(["walk", "--steps", "3", "--no-reach-check", "--torso-rate", "-1e3"])
+    """A torso turning at -300 deg/s falls backwards at once (walked without the reach
+    check, which refuses it before walking)."""
+    rc = main(["walk", "--steps", "3", "--no-reach-check", "--torso-rate", "-3e2"])
     out = capsys.readouterr().out
     assert rc == 1
-    assert "walk FAILED" in out
+    assert "walk FAILED (fall) after 0 steps" in out
 
 
 @pytest.mark.parametrize(
