@@ -29,12 +29,15 @@ if not _chosen and "numpy" in _sys.modules:
 
 # Started in a source checkout's root, Python finds this folder before the installed
 # package, and the subpackages pyproject.toml maps into it from beside it (sim/, app/,
-# viewer/) would not be found: look for them beside it too (never in an installation).
+# viewer/) would not be found: a finder consulted after every other one (an editable
+# install's own finder, or an installed package, answers first) maps those three there.
 _root = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
 if (_os.path.isfile(_os.path.join(_root, "pyproject.toml"))
         and _os.path.isfile(_os.path.join(_root, "sim", "simulator.py"))
         and not _os.path.isdir(_os.path.join(_root, "rabbit_pin", "sim"))):
-    __path__.append(_root)
+    from ._checkout import CheckoutFinder as _CheckoutFinder
+
+    _CheckoutFinder.install(_root)
 
 from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
 from .dynamics import BipedDynamics

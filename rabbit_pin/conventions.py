@@ -80,6 +80,8 @@ PITCH = 2
 BASE_XZ = (0, 1)
 #: Size of ``Z1`` and of ``Z2``.
 NZ1 = 5
+#: The four joint angles ``Xc`` (eq. 41), in order, by stance-relative name.
+XC_LABELS = ("hip_st", "hip_sw", "knee_st", "knee_sw")
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

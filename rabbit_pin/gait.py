@@ -186,8 +186,9 @@ class GaitParameters:
         if not abs(self.initial_torso_rate) <= MAX_INITIAL_TORSO_RATE:
             raise ParameterError(
                 "initial_torso_rate", self.initial_torso_rate,
-                f"|q̇1(0)| must be at most {MAX_INITIAL_TORSO_RATE:.4g} rad/s (360°/s): faster, "
-                "the torso passes the 45° fall limit within 0.125 s",
+                f"{math.degrees(self.initial_torso_rate):.4g}°/s; |q̇1(0)| must be at most "
+                f"{MAX_INITIAL_TORSO_RATE:.4g} rad/s (360°/s): faster, the torso passes the "
+                "45° fall limit within 0.125 s",
             )
         for name in ("knee_flexion", "initial_knee_flexion"):
             if not 0.0 < getattr(self, name) < math.pi / 2:

@@ -84,9 +84,10 @@ PLANAR_BASE = "planar_base"
 #: URDF joint types that join a dropped massless root link (``world``) to the robot.
 _ROOT_JOINT_TYPES = ("floating", "planar", "fixed")
 
-#: How far a joint axis may be from ±y (each component, world frame) [-]: rounded π in an
-#: ``rpy`` (3.14159265) tilts an axis by 3.6e-9, a 5-digit one by 2.7e-6 rad ... which moves
-#: a 0.4 m shank out of the sagittal plane by 1e-6 m at most.
+#: How far a joint axis may be from ±y (each component, world frame) [-]: π rounded to 9
+#: digits in an ``rpy`` (3.14159265) tilts an axis by 3.6e-9 rad and is accepted, to 5
+#: digits (3.1416, 7.3e-6 rad) it is refused; at the bound a 0.4 m shank leaves the
+#: sagittal plane by 0.4 µm.
 _AXIS_TOL = 1e-6
 _STRAIGHT_TOL = 1e-6
 _REFUSED_DECLARATION = (
@@ -384,18 +385,22 @@ def _import_yourdfpy() -> Any:
 
     Its import of trimesh catches ``BaseException`` around optional imports, so a
     ``KeyboardInterrupt`` raised inside it was swallowed and the program ran on. In the
-    main thread SIGINT is blocked while it imports (a pending one is delivered when it is
-    unblocked, as ``KeyboardInterrupt`` from here).
+    main thread, with Python's own SIGINT handler in place, a handler that only notes the
+    signal stands in while it imports, and ``KeyboardInterrupt`` is raised after it.
     """
-    if "yourdfpy" in sys.modules or threading.current_thread() is not threading.main_thread():
+    if ("yourdfpy" in sys.modules or threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
         import yourdfpy
 
         return yourdfpy
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    came: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: came.append(signum))
     try:
         import yourdfpy
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if came:
+        raise KeyboardInterrupt
     return yourdfpy
 
 
@@ -599,7 +604,7 @@ def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
             f"joint {name!r} is prismatic; a planar biped has revolute hips and knees only"
         )
     if abs(abs(ang[1]) - 1.0) > _AXIS_TOL or abs(ang[0]) > _AXIS_TOL or abs(ang[2]) > _AXIS_TOL:
-        tilt = float(np.arccos(min(1.0, abs(ang[1]) / float(np.linalg.norm(ang)))))
+        tilt = float(np.arctan2(np.hypot(ang[0], ang[2]), abs(ang[1])))
         raise NotAPlanarBipedError(
             f"joint {name!r} turns about {np.array2string(ang, precision=9)} in the world, "
             f"{tilt:.3g} rad from ±y; every joint axis must be normal to the sagittal x-z "

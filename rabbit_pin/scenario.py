@@ -14,7 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .conventions import NZ1, pinned_configuration, state_from_z, xc_joint_names, xc_limits
+from .conventions import (
+    NZ1,
+    XC_LABELS,
+    pinned_configuration,
+    state_from_z,
+    xc_joint_names,
+    xc_limits,
+)
 from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
@@ -102,10 +109,9 @@ def _require_in_ranges(biped: Biped, xc: np.ndarray, knee_flexion: float) -> Non
     if not outside.any():
         return
     i = int(np.argmax(outside))
-    labels = ("hip_st", "hip_sw", "knee_st", "knee_sw")
     raise InfeasibleGaitError(
         "the standing start inside the joint ranges",
-        f"joint {xc_joint_names(biped, FIRST_STANCE)[i]} ({labels[i]}) would be at "
+        f"joint {xc_joint_names(biped, FIRST_STANCE)[i]} ({XC_LABELS[i]}) would be at "
         f"{xc[i]:.4f} rad, outside its URDF range [{ranges.lower[i] + 0.0:.4g}, "
         f"{ranges.upper[i] + 0.0:.4g}] rad (angles about +y, knees flexed by "
         f"initial_knee_flexion = {knee_flexion:g} rad; a knee whose axis is -y has its "

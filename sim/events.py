@@ -66,6 +66,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rabbit_pin.conventions import XC_LABELS
 from rabbit_pin.model import Biped
 
 from .options import SimulationOptions
@@ -102,7 +103,6 @@ EVENT_KIND = {
     "joint-range": "joint-range",
 }
 
-_JOINTS = ("hip_st", "hip_sw", "knee_st", "knee_sw")
 
 
 @dataclass(frozen=True)
@@ -300,7 +300,7 @@ def describe(
         i = int(np.argmax(np.abs(swing.u_raw) / swing.limits))
         verb = "went beyond" if located else "is beyond"
         return (
-            f"torque {_JOINTS[i]} = {swing.u_raw[i]:.10g} N·m {verb} the effort limit "
+            f"torque {XC_LABELS[i]} = {swing.u_raw[i]:.10g} N·m {verb} the effort limit "
             f"{swing.limits[i]:.6g} N·m (by more than {TORQUE_LIMIT_RTOL:g} of it)"
         )
     if name == "joint-range":
@@ -311,9 +311,11 @@ def describe(
         end, bound = ("lower", swing.range_lower[i]) if low else ("upper", swing.range_upper[i])
         bound += 0.0  # no "-0"
         verb = "went beyond" if located else "is beyond"
+        mirrored = ("; it turns about -y in the URDF, whose range is this one mirrored"
+                    if swing.range_mirrored[i] else "")
         return (
-            f"joint {swing.range_joints[i]} ({_JOINTS[i]}) at {x[i]:.9f} rad {verb} the {end} "
-            f"end of its URDF range, {bound:.6g} rad (angles about +y, by more than "
+            f"joint {swing.range_joints[i]} ({XC_LABELS[i]}) at {x[i]:.9f} rad {verb} the {end} "
+            f"end of its URDF range, {bound:.6g} rad (angles about +y{mirrored}; by more than "
             f"{JOINT_RANGE_TOL:g} rad)"
         )
     raise AssertionError(f"internal: no description for event {name!r}")

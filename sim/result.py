@@ -310,8 +310,13 @@ class WalkResult:
 
     @property
     def options(self) -> SimulationOptions:
-        """The :class:`SimulationOptions` of the run."""
-        return SimulationOptions.from_dict(self.metadata["options"])
+        """The :class:`SimulationOptions` of the run.
+
+        A record made before the simulator checked joint ranges has no ``range_policy``:
+        it was run as ``"ignore"`` does, and says so.
+        """
+        values = {"range_policy": "ignore", **self.metadata["options"]}
+        return SimulationOptions.from_dict(values)
 
     def summary(self) -> dict[str, Any]:
         """Headline numbers of the walk, JSON-serialisable (NaN becomes ``None``)."""

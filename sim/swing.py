@@ -194,6 +194,8 @@ class PinnedSwingModel:
         self.range_upper: list[float] = ranges.upper.tolist()
         #: The URDF name of the joint of each Xc coordinate for this stance.
         self.range_joints = xc_joint_names(self.biped, lab.stance)
+        #: Whether each of those turns about -y in the URDF (its range is then mirrored).
+        self.range_mirrored = tuple(bool(s < 0) for s in lab.sign[1:])
         self._key_t = math.nan
 
     def set_torque_law(self, law: TorqueLaw, name: str, saturate: bool,

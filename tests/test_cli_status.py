@@ -47,7 +47,8 @@ def test_a_closed_output_pipe_exits_141_quietly(monkeypatch, capfd) -> None:
 
 def test_check_into_head_has_no_traceback(tmp_path) -> None:
     # the real command, its output cut after one line by the reader
-    proc = subprocess.Popen([sys.executable, "-m", "rabbit_pin.app.cli", "info"],
+    proc = subprocess.Popen([sys.executable, "-m", "rabbit_pin.app.cli", "check",
+                             "--no-reach-check"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
     assert proc.stdout is not None and proc.stderr is not None
     proc.stdout.close()  # before it writes anything: every write fails

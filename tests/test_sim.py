@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -430,6 +431,17 @@ def test_save_load_round_trip(which, request, tmp_path):
     assert loaded.metadata == result.metadata
     assert loaded.options == result.options  # the passive run's range_policy too
     assert loaded == result
+
+
+def test_a_record_from_before_the_range_check_says_it_ran_without_it(stepped, tmp_path):
+    # records saved before joint ranges were checked have no range_policy in their options
+    assert stepped.options.range_policy == "fail"
+    path = tmp_path / "walk.npz"
+    stepped.save(path)
+    old = load_result(path)
+    del old.metadata["options"]["range_policy"]
+    assert old.options.range_policy == "ignore"
+    assert dataclasses.replace(old.options, range_policy="fail") == stepped.options
 
 
 def test_load_rejects_foreign_and_missing_files(tmp_path):

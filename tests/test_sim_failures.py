@@ -617,3 +617,57 @@ def test_time_at_the_limit_counts_up_to_a_failure_inside_an_interval(biped):
     res = simulate(robot, HipAtLimitThenBlowup(0.0123), q0, v0, 0, 1.0, options=opts)
     f = check(res, "non-finite", 0.0123, 0.0123 + 1e-12)
     assert res.steps[0].time_at_torque_limit == pytest.approx(f.time, rel=0, abs=1e-15)
+
+
+def _rabbit_with(tmp_path, name, edit):
+    """RABBIT's URDF with one edit of its text, loaded."""
+    from rabbit_pin.resources import urdf_path
+
+    text = urdf_path().read_text()
+    edited = edit(text)
+    assert edited != text
+    path = tmp_path / name
+    path.write_text(edited)
+    return load_biped(path)
+
+
+@pytest.mark.parametrize("stance", [0, 1])
+def test_each_stance_checks_its_own_legs_ranges(tmp_path, stance):
+    # The right knee stops at 1.2 rad, the left at 1.5: the swing knee driven to 1.34 rad
+    # fails on the right leg's range only (the ranges follow the relabeling).
+    import re
+
+    robot = _rabbit_with(tmp_path, "short_right_knee.urdf", lambda t: re.sub(
+        r'(<joint name="right_knee".*?<limit lower="0.0" upper=")1.5"', r'\g<1>1.2"', t,
+        flags=re.S))
+    q0, v0 = pinned_initial_state(robot, STAND_Z, stance)
+    law = PDPosture(robot, STANCE_POSTURE + [0.0, 0.0, 0.0, 0.74], kp=60.0, kd=6.0)
+    res = simulate(robot, law, q0, v0, stance, 0.4, options=SimulationOptions(mu0=10.0))
+    swing = ("right_knee", "left_knee")[stance]
+    if swing == "right_knee":
+        f = check(res, "joint-range", 0.01, 1.0)
+        assert abs(res.z[-1, 4] - (1.2 + 1e-9)) <= 1e-12
+        assert f.message.startswith("joint right_knee (knee_sw) at 1.200000001 rad went beyond "
+                                    "the upper end of its URDF range, 1.2 rad")
+    else:
+        assert res.failure is None, res.failure
+        assert 1.25 < np.max(res.z[:, 4]) < 1.5  # past the right knee's stop, inside its own
+
+
+def test_a_joint_about_minus_y_has_its_range_mirrored(tmp_path):
+    # RABBIT's knees about -y with the URDF's range [0, 1.5] kept: about +y it is
+    # [-1.5, 0], so straightening the stance knee from -0.2 towards +0.4 fails at 0
+    import re
+
+    robot = _rabbit_with(tmp_path, "minus_y_knees.urdf", lambda t: re.sub(
+        r'(<joint name="(left|right)_knee".*?)<axis xyz="0 1 0"/>', r'\1<axis xyz="0 -1 0"/>',
+        t, flags=re.S))
+    posture = np.array([-0.1, -0.3, -0.2, -0.6])  # knees bent the way they now bend
+    q0, v0 = pinned_initial_state(robot, np.r_[0.0, posture, np.zeros(5)], 0)
+    law = PDPosture(robot, posture + [0.0, 0.0, 0.6, 0.0], kp=60.0, kd=6.0)
+    res = simulate(robot, law, q0, v0, 0, 1.0, options=SimulationOptions(mu0=10.0))
+    f = check(res, "joint-range", 0.01, 1.0)
+    assert abs(res.z[-1, 3] - 1e-9) <= 1e-12
+    assert f.message.startswith("joint left_knee (knee_st) at 0.000000001 rad went beyond the "
+                                "upper end of its URDF range, 0 rad (angles about +y; it turns "
+                                "about -y in the URDF, whose range is this one mirrored")

@@ -72,18 +72,20 @@ def _started_pool(workers: int) -> ProcessPoolExecutor:
     signal stays blocked across ``fork`` and ``exec``, so the workers are started while
     this thread blocks SIGINT (the pool starts one per submitted job while it has fewer
     than ``workers``: one no-op each starts them all); each discards it in its
-    initialiser. Here a Ctrl-C that came meanwhile stays pending, and is raised as
-    ``KeyboardInterrupt`` as soon as it is unblocked (the pool is then stopped).
+    initialiser. Here a Ctrl-C that came meanwhile stays pending (or is taken by another
+    thread: Python still raises it in this one), and is raised as ``KeyboardInterrupt``
+    once the mask is restored (the pool is then stopped).
     """
     pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
                                initializer=_ignore_sigint)
     try:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, set())  # the mask, unchanged
         try:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
             for _ in range(workers):
                 pool.submit(int)
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        finally:  # restored even when a handler run by the call above raised
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     except BaseException:
         terminate(pool)
         raise
