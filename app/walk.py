@@ -117,8 +117,9 @@ def check_walk(
     duration = time_limit(gait, steps)
     if duration > MAX_WALK_DURATION:
         most = int((MAX_WALK_DURATION - 1.0) / (1.5 * gait.step_time))
+        longest = (MAX_WALK_DURATION - 1.0) / (1.5 * steps)
         advice = (f"walk at most {most} steps" if most >= 1 else
-                  f"a step time of at most {(MAX_WALK_DURATION - 1.0) / 1.5:.4g} s walks one")
+                  f"a step time of at most {longest:.4g} s walks {steps}")
         raise ParameterError(
             "steps",
             steps,

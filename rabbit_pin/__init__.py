@@ -29,8 +29,8 @@ if not _chosen and "numpy" in _sys.modules:
 
 # Started in a source checkout's root, Python finds this folder before the installed
 # package, and the subpackages pyproject.toml maps into it from beside it (sim/, app/,
-# viewer/) would not be found: a finder consulted after every other one (an editable
-# install's own finder, or an installed package, answers first) maps those three there.
+# viewer/, urdf/) would not be found: a finder consulted after every other one (an
+# editable install's own finder, or an installed package, answers first) maps them there.
 _root = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
 if (_os.path.isfile(_os.path.join(_root, "pyproject.toml"))
         and _os.path.isfile(_os.path.join(_root, "sim", "simulator.py"))

@@ -1,10 +1,10 @@
 """Import ``rabbit_pin.sim``, ``.app`` and ``.viewer`` from a source checkout's root.
 
-``pyproject.toml`` installs the folders ``sim/``, ``app/`` and ``viewer/`` beside
-``rabbit_pin/`` as its subpackages. Python started in the checkout's root imports the
+``pyproject.toml`` installs the folders ``sim/``, ``app/``, ``viewer/`` and ``urdf/``
+beside ``rabbit_pin/`` as its subpackages. Python started in the checkout's root imports the
 ``rabbit_pin/`` folder there, before any installed copy, and would not find them:
 :class:`CheckoutFinder`, appended to ``sys.meta_path`` (consulted after every finder
-already there), maps exactly those three names to those folders.
+already there), maps exactly those four names to those folders.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from types import ModuleType
 
 #: The folders beside ``rabbit_pin/`` that install as its subpackages (``pyproject.toml``).
-SUBPACKAGES = ("sim", "app", "viewer")
+SUBPACKAGES = ("sim", "app", "viewer", "urdf")
 
 
 class CheckoutFinder(importlib.abc.MetaPathFinder):

@@ -77,6 +77,9 @@ class RobotCheck:
         The final state of that gait, when (52) is feasible.
     reach
         The least peaks of its steps (:class:`~rabbit_pin.effort.Reach`), when searched.
+    reach_skipped
+        Whether the reach check was left out (``reach=False``): the verdict then does not
+        say whether ``walk`` would refuse the gait.
     """
 
     source: str
@@ -88,6 +91,7 @@ class RobotCheck:
     gait: DerivedGait | None = None
     final_state: FinalState | None = None
     reach: Reach | None = None
+    reach_skipped: bool = False
 
     @property
     def usable(self) -> bool:
@@ -195,7 +199,8 @@ def check_robot(
             type(exc).__name__, lm, gait,
         )
     if not reach:
-        return RobotCheck(source, inspection, biped, None, None, lm, gait, fs)
+        return RobotCheck(source, inspection, biped, None, None, lm, gait, fs,
+                          reach_skipped=True)
     try:
         found = gait_reach(ChemoriController(biped, gait.gait), stop_beyond=gait.gait)
     except RabbitPinError as exc:  # a standing start outside the ranges, a size too large
@@ -251,6 +256,9 @@ def format_check(report: RobotCheck) -> str:
         )
     if report.reach is not None and report.usable:
         lines.append(format_reach(report.reach.as_dict()))
+    if report.reach_skipped:
+        lines.append("reach check: skipped; whether the gait's torques and friction are within "
+                     "the robot's reach was not searched (rabbit-pin walk searches it)")
     if report.usable:
         lines.append("verdict: usable planar biped")
     else:

@@ -140,6 +140,7 @@ def test_a_robot_too_weak_for_its_gait_is_not_usable_and_says_by_how_much(tmp_pa
     assert main(["check", str(weak), "--no-reach-check"]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[-1] == "verdict: usable planar biped" and "within reach" not in out
+    assert out.splitlines()[-2].startswith("reach check: skipped")
 
 
 def test_knees_that_bend_the_other_way_are_refused_at_the_standing_start(tmp_path) -> None:

@@ -562,8 +562,10 @@ def test_a_record_too_fine_for_its_bound_is_refused_before_the_walk(biped) -> No
 
 
 def test_a_step_longer_than_a_walk_may_take_says_what_step_time_would_do(biped) -> None:
-    with pytest.raises(ParameterError, match="a step time of at most 399.3 s walks one"):
+    with pytest.raises(ParameterError, match="a step time of at most 399.3 s walks 1$"):
         walk(biped, GaitParameters(step_time=1e3, sample_time=10.0), steps=1)
+    with pytest.raises(ParameterError, match="a step time of at most 39.93 s walks 10$"):
+        walk(biped, GaitParameters(step_time=1e3, sample_time=10.0), steps=10)
 
 
 @pytest.mark.timeout(120)

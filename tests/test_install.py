@@ -74,7 +74,8 @@ def test_pip_install_in_a_fresh_venv_installs_one_name(tmp_path: Path) -> None:
     # installed package: the documented imports still work (sim/ and app/ found beside it)
     in_root = subprocess.run(
         [str(python), "-c", "from rabbit_pin.sim import simulate\nfrom rabbit_pin.app import walk"
-         "\nfrom rabbit_pin import viewer\nimport rabbit_pin.sim as s\nprint(s.__file__)"],
+         "\nfrom rabbit_pin import viewer\nimport rabbit_pin.urdf\nimport rabbit_pin.sim as s"
+         "\nprint(s.__file__)"],
         cwd=source, env=env, capture_output=True, text=True, timeout=60, check=False)
     assert in_root.returncode == 0, in_root.stderr[-3000:]
     assert Path(in_root.stdout.strip()) == source / "sim" / "__init__.py"
