@@ -124,8 +124,9 @@ def terminate(executor: Executor) -> None:
 
     For a process pool: its workers and its call queue are taken before ``shutdown``
     (which drops the pool's references to them), the pending jobs are cancelled, then the
-    workers are stopped, and the call queue's feeder thread is not waited for at exit
-    (what it still holds would never be read: waiting for it hung the exit).
+    workers are stopped, the call queue's feeder thread is not waited for at exit (what it
+    still holds would never be read: waiting for it hung the exit), and the manager thread
+    is given up to 5 s to finish.
     """
     processes = list((getattr(executor, "_processes", None) or {}).values())
     call_queue = getattr(executor, "_call_queue", None)
@@ -141,6 +142,10 @@ def terminate(executor: Executor) -> None:
         process.terminate()
     if call_queue is not None:
         call_queue.cancel_join_thread()
+    # let the manager thread finish its cleanup now: at the interpreter's exit, Python 3.11
+    # writes to its wake-up pipe and could meet it half closed ("Bad file descriptor")
+    if manager is not None:
+        manager.join(timeout=5.0)
 
 
 @contextlib.contextmanager
