@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.controller import ChemoriController
-from rabbit_pin.effort import Reach, format_reach, gait_reach
+from rabbit_pin.effort import Reach, format_reach, reach_verdict
 from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
@@ -217,8 +217,7 @@ def check_reach(biped: Biped, gait: GaitParameters) -> Reach:
     """
     biped = require_biped(biped)
     gait = require_gait(gait)
-    reach = gait_reach(ChemoriController(biped, gait), stop_beyond=gait)
-    why = reach.binding(gait)
+    reach, why = reach_verdict(biped, gait)
     if why:
         raise InfeasibleGaitError("the gait is beyond the robot", why)
     return reach

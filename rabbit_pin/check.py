@@ -35,9 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from .controller import ChemoriController
 from .dynamics import BipedDynamics
-from .effort import Reach, format_reach, gait_reach
+from .effort import Reach, format_reach, reach_verdict
 from .exceptions import InfeasibleGaitError, NoSolutionFound, ParameterError, RabbitPinError
 from .final_state import FinalState, solve_final_state
 from .info import format_gait, format_info
@@ -202,11 +201,10 @@ def check_robot(
         return RobotCheck(source, inspection, biped, None, None, lm, gait, fs,
                           reach_skipped=True)
     try:
-        found = gait_reach(ChemoriController(biped, gait.gait), stop_beyond=gait.gait)
+        found, why = reach_verdict(biped, gait.gait)
     except RabbitPinError as exc:  # a standing start outside the ranges, a size too large
         return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
                           f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)
-    why = found.binding(gait.gait)
     if why:
         return RobotCheck(
             source, inspection, biped, f"its {'paper' if paper else 'derived'} gait is beyond "

@@ -33,15 +33,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .controller import LIFT_ROW
+from .controller import LIFT_ROW, ChemoriController
 from .conventions import state_from_z, z_from_state
 from .rows import ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
 
 if TYPE_CHECKING:
-    from .controller import ChemoriController
     from .gait import GaitParameters
+    from .model import Biped
 
 _FRICTION_PLUS = ROW_NAMES.index("friction+")
 _FRICTION_MINUS = ROW_NAMES.index("friction-")
@@ -306,4 +306,16 @@ def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None
     return Reach(first_step=first, cycle_step=cycle)
 
 
-__all__ = ["PeakEffort", "Reach", "format_reach", "gait_reach", "least_peak_effort"]
+def reach_verdict(biped: Biped, gait: GaitParameters) -> tuple[Reach, str]:
+    """:func:`gait_reach` of ``gait`` on ``biped``, and why the gait is beyond it (or ``""``).
+
+    What ``rabbit-pin walk`` (which refuses a gait beyond reach) and ``rabbit-pin check``
+    (whose verdict it is) both ask; the cycle's step is not searched once the first step
+    is beyond the robot.
+    """
+    reach = gait_reach(ChemoriController(biped, gait), stop_beyond=gait)
+    return reach, reach.binding(gait)
+
+
+__all__ = ["PeakEffort", "Reach", "format_reach", "gait_reach", "least_peak_effort",
+           "reach_verdict"]

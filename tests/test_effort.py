@@ -81,7 +81,9 @@ def test_a_first_sample_without_any_input_starts_the_search_from_the_row_free_pl
     effort = least_peak_effort(ctl, q0, v0, stance, step=0, max_iterations=3)
     assert ctl.stats.fallbacks == 1
     assert effort.linear_programs > 0
-    assert np.isfinite(effort.torque_fraction) or effort.torque_unmet
+    # from there too, three LPs each reach inputs that meet every row of the step
+    assert effort.torque_unmet == effort.friction_unmet == ""
+    assert 0.0 < effort.torque_fraction < 1.0 and 0.0 < effort.friction_ratio < gait.mu0
 
 
 def test_the_reach_line_names_the_row_a_search_could_not_meet():
