@@ -51,6 +51,7 @@ without touchdown the controller coasts with ``v = 0`` until the swing foot land
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -100,7 +101,8 @@ FULL_REFRESH = 4
 #: A later sample instant is re-linearised when the plan's state or input there is farther
 #: from its linearisation point than (positions [rad], velocities [rad/s], inputs [rad/s²]).
 REFRESH_TOLERANCE = (1e-3, 1e-2, 1.0)
-_REFRESH_Z = np.repeat(REFRESH_TOLERANCE[:2], NZ1)  # per entry of Z = (Z1, Z2)
+#: per entry of (Z1, Z2, v)
+_REFRESH_ZV = np.concatenate([np.repeat(REFRESH_TOLERANCE[:2], NZ1), [REFRESH_TOLERANCE[2]] * 4])
 #: A swing foot lower than this [m] and slower upwards than this [m/s] at the start of a
 #: step rests on the ground: the first input must lift it (its vertical acceleration ≥ 0).
 LIFT_HEIGHT = 1e-4
@@ -166,28 +168,33 @@ class ControllerStats:
 class _Instants:
     """Linearisations and rows at the sample instants ``i = 0 … N`` of the step."""
 
-    z: np.ndarray  # (N+1, 10) linearisation states
-    v: np.ndarray  # (N+1, 4) linearisation inputs (the one held from the instant on)
+    zv: np.ndarray  # (N+1, 14) linearisation states and inputs (the one held from the instant on)
     a: np.ndarray  # (N+1, R) rows
-    Gz: np.ndarray  # (N+1, R, 10)
-    Gv: np.ndarray  # (N+1, R, 4)
+    G: np.ndarray  # (N+1, R, 14)
     lo: np.ndarray  # (N+1, R)
     hi: np.ndarray  # (N+1, R)
 
     @classmethod
     def empty(cls, N: int) -> _Instants:
         n = N + 1
-        return cls(
-            z=np.zeros((n, _NX)), v=np.zeros((n, _NU)),
-            a=np.zeros((n, N_ROWS)), Gz=np.zeros((n, N_ROWS, _NX)),
-            Gv=np.zeros((n, N_ROWS, _NU)), lo=np.zeros((n, N_ROWS)), hi=np.zeros((n, N_ROWS)),
-        )
+        return cls(zv=np.zeros((n, _NX + _NU)), a=np.zeros((n, N_ROWS)),
+                   G=np.zeros((n, N_ROWS, _NX + _NU)), lo=np.zeros((n, N_ROWS)),
+                   hi=np.zeros((n, N_ROWS)))
+
+    @property
+    def z(self) -> np.ndarray:
+        """(N+1, 10) linearisation states (a view)."""
+        return self.zv[:, :_NX]
+
+    @property
+    def v(self) -> np.ndarray:
+        """(N+1, 4) linearisation inputs (a view)."""
+        return self.zv[:, _NX:]
 
     def store(self, index: np.ndarray, block: RowBlock, pts: PointData, first: int = 0) -> None:
         """The points ``first, first + 1, …`` of ``block`` and ``pts`` as the instants ``index``."""
         f = slice(first, None)
-        self.z[index], self.v[index] = pts.z[f], pts.v[f]
-        self.a[index], self.Gz[index], self.Gv[index] = block.a[f], block.Gz[f], block.Gv[f]
+        self.zv[index], self.a[index], self.G[index] = pts.zv[f], block.a[f], block.G[f]
         self.lo[index], self.hi[index] = block.lo[f], block.hi[f]
 
 
@@ -243,6 +250,10 @@ class _Rows:
     the input of hold ``j`` (start, ``j ≤ n−1``) or of hold ``j−1`` (end, ``j ≥ 2``);
     ``ahead``: the interior collocation points of the next hold ``k+1``,
     ``Z = ahead_z0 + ahead_S ṽ``, with its input.
+
+    The hold's and the next hold's rows are also kept as affine forms of the unknowns
+    (``hold_c + hold_G v_k``, ``ahead_c + ahead_G ṽ``): what :meth:`values_all` and
+    :meth:`forms` evaluate.
     """
 
     hold: RowBlock
@@ -262,6 +273,10 @@ class _Rows:
     ahead_S: np.ndarray  # (A, 10, 4s)
     ahead_mask: np.ndarray  # (A, R)
     ahead_times: np.ndarray  # (A,) [s]
+    hold_c: np.ndarray  # (C, R)
+    hold_G: np.ndarray  # (C, R, 4)
+    ahead_c: np.ndarray  # (A, R)
+    ahead_G: np.ndarray  # (A, R, 4s)
     # the four sets stacked (C + 2n + A, R), in the order of values(): bounds and masks
     lo_all: np.ndarray
     hi_all: np.ndarray
@@ -270,24 +285,22 @@ class _Rows:
     def values_all(self, x: np.ndarray) -> np.ndarray:
         """Row values of the four sets at ``x``, stacked (C + 2n + A, R) as :meth:`values`."""
         V = x.reshape(-1, _NU)[self.of_hold]  # the input of every hold
-        h, lt, ah = self.hold, self.later, self.ahead
-        C, n, A = h.a.shape[0], V.shape[0], ah.a.shape[0]
+        C, n, A = self.hold_c.shape[0], V.shape[0], self.ahead_c.shape[0]
         out = np.empty((C + 2 * n + A, N_ROWS))
-        zh = self.hold_z0 + self.hold_gamma @ V[0]
-        out[:C] = h.a + (h.Gz @ zh[:, :, None])[:, :, 0] + h.Gv @ V[0]
-        zl = self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX)
-        base = lt.a + (lt.Gz @ zl[:, :, None])[:, :, 0]
+        out[:C] = self.hold_c + self.hold_G @ V[0]
         # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
         # instant starts none) and the end of hold i (input V[i]), as in forms
-        GvV = (lt.Gv @ V[:, :, None])[:, :, 0]
-        vs = out[C : C + n]
-        vs[:] = base
-        if n > 1:
-            vs[:-1] += (lt.Gv[:-1] @ V[1:, :, None])[:, :, 0]
-        out[C + n : C + 2 * n] = base + GvV
+        zv = np.empty((n, _NX + _NU, 2))
+        zv[:, :_NX] = (self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX))[
+            :, :, None]
+        zv[:-1, _NX:, 0] = V[1:]
+        zv[-1, _NX:, 0] = 0.0
+        zv[:, _NX:, 1] = V
+        lt = self.later
+        np.add(lt.a, (lt.G @ zv).transpose(2, 0, 1),
+               out=out[C : C + 2 * n].reshape(2, n, N_ROWS))
         if A:
-            za = self.ahead_z0 + self.ahead_S @ x
-            out[C + 2 * n :] = ah.a + (ah.Gz @ za[:, :, None])[:, :, 0] + ah.Gv @ V[1]
+            out[C + 2 * n :] = self.ahead_c + self.ahead_G @ x
         return out
 
     def split(self, stacked: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -336,31 +349,30 @@ class _Rows:
         const = np.empty(q)
         if not q:
             return G, const, const, const
-        h, lt, ah = self.hold, self.later, self.ahead
-        C, n = h.a.shape[0], lt.a.shape[0]
-        cut = np.searchsorted(p, (C, C + n, C + 2 * n)).tolist()
-        if cut[0]:  # the applied hold: its states z0 + Γ v_k
+        lt = self.later
+        C, n = self.hold_c.shape[0], lt.a.shape[0]
+        pl = p.tolist()
+        cut = [bisect_left(pl, C), bisect_left(pl, C + n), bisect_left(pl, C + 2 * n)]
+        if cut[0]:  # the applied hold: affine in v_k
             pp, rr = p[: cut[0]], r[: cut[0]]
-            Gz = h.Gz[pp, rr]
-            G[: cut[0], :_NU] = np.einsum("qk,qku->qu", Gz, self.hold_gamma[pp]) + h.Gv[pp, rr]
-            const[: cut[0]] = h.a[pp, rr] + np.einsum("qk,qk->q", Gz, self.hold_z0[pp])
-        for lo_, hi_, first, shift in ((cut[0], cut[1], C, 1), (cut[1], cut[2], C + n, 0)):
-            if hi_ == lo_:  # the later instants, as the start (shift 1) or end of a hold
-                continue
-            j, rr = p[lo_:hi_] - first, r[lo_:hi_]  # j: index of state j + 1
-            Gz = lt.Gz[j, rr]
-            part = G[lo_:hi_]
+            G[: cut[0], :_NU] = self.hold_G[pp, rr]
+            const[: cut[0]] = self.hold_c[pp, rr]
+        if cut[2] > cut[0]:  # the later instants, as the start or the end of a hold
+            sl = slice(cut[0], cut[2])
+            j, rr = p[sl] - C, r[sl]
+            end = j >= n
+            j -= n * end  # j: index of state j + 1, the start of hold j + 1, the end of hold j
+            g = lt.G[j, rr]
+            Gz = g[:, :_NX]
+            part = G[sl]
             part[:] = np.einsum("qk,qkn->qn", Gz, self.S_v3[j])
-            cols = _NU * self.of_hold[j + shift][:, None] + np.arange(_NU)
-            part[np.arange(j.size)[:, None], cols] += lt.Gv[j, rr]
-            const[lo_:hi_] = lt.a[j, rr] + np.einsum("qk,qk->q", Gz, self.free3[j])
-        if cut[2] < q:  # the next hold's interior points
+            seg = self.of_hold[np.where(end, j, j + 1)]
+            part.reshape(j.size, -1, _NU)[np.arange(j.size), seg] += g[:, _NX:]
+            const[sl] = lt.a[j, rr] + np.einsum("qk,qk->q", Gz, self.free3[j])
+        if cut[2] < q:  # the next hold's interior points: affine in x
             pp, rr = p[cut[2] :] - (C + 2 * n), r[cut[2] :]
-            Gz = ah.Gz[pp, rr]
-            part = G[cut[2] :]
-            part[:] = np.einsum("qk,qkn->qn", Gz, self.ahead_S[pp])
-            part[:, _NU * self.of_hold[1] + np.arange(_NU)] += ah.Gv[pp, rr]
-            const[cut[2] :] = ah.a[pp, rr] + np.einsum("qk,qk->q", Gz, self.ahead_z0[pp])
+            G[cut[2] :] = self.ahead_G[pp, rr]
+            const[cut[2] :] = self.ahead_c[pp, rr]
         return G, const, self.lo_all[p, r], self.hi_all[p, r]
 
     def matrix(self, chosen: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -413,6 +425,12 @@ class ChemoriController:
         self.sample_time = g.sample_time
         self.N = g.samples_per_step
         self.prediction = Prediction.build(self.linear_model, g)
+        # q̈1 of (20) without c0, as a row on (Z, v) side by side: a·q1 − L0·Xc + L2·v
+        lm = self.linear_model
+        self._torso_row = np.zeros(_NX + _NU)
+        self._torso_row[0] = lm.a
+        self._torso_row[1:NZ1] = -lm.L0
+        self._torso_row[_NX:] = lm.L2
         self.transitions = self.prediction.transitions
         self.fractions = self.prediction.fractions
         # the trapezoidal rule on the hold's points (fractions of the hold, 0 … 1)
@@ -454,12 +472,10 @@ class ChemoriController:
         inside &= foot_x < 0.5 * g.step_length
         return np.where(inside, c, -np.inf)
 
-    def _points(
-        self, chain: PinnedChain, z: np.ndarray, v: np.ndarray, t: np.ndarray
-    ) -> PointData:
-        """Linearise at states ``z`` (P, 10), inputs ``v`` (P, 4), step times ``t`` (P,)."""
-        y, y_z, y_v, foot, hz = chain.linearize_points(z, v)
-        return PointData(z=z, v=v, y=y, y_z=y_z, y_v=y_v, height=foot[:, 1], height_z1=hz,
+    def _points(self, chain: PinnedChain, zv: np.ndarray, t: np.ndarray) -> PointData:
+        """Linearise at states and inputs ``zv`` (P, 14) (:func:`_stack`), step times ``t``."""
+        y, y_zv, foot, hz = chain.linearize_points(zv[:, :_NX], zv[:, _NX:])
+        return PointData(zv=zv, y=y, y_zv=y_zv, height=foot[:, 1], height_z1=hz,
                          clearance=self._clearance(t, foot[:, 0]))
 
     def _z(self, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
@@ -470,24 +486,21 @@ class ChemoriController:
         lab = self._labels[stance]
         return np.concatenate([lab.sign * q[lab.q_index], lab.sign * v[lab.v_index]])
 
-    def _torso_residual(self, z: np.ndarray, v: np.ndarray, qdd1: np.ndarray) -> np.ndarray:
-        """``q̈1`` of the nonlinear model minus that of (20), at states (P, 10), inputs (P, 4)."""
-        lm = self.linear_model
-        return qdd1 - (lm.a * z[:, 0] - z[:, 1:NZ1] @ lm.L0 + v @ lm.L2 + lm.c0)
+    def _torso_residual(self, zv: np.ndarray, qdd1: np.ndarray) -> np.ndarray:
+        """``q̈1`` of the nonlinear model minus that of (20), at states and inputs ``zv`` (P, 14)."""
+        return qdd1 - (zv @ self._torso_row + self.linear_model.c0)
 
     @staticmethod
-    def _stale(plan: _StepPlan, k: int, z: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def _stale(plan: _StepPlan, k: int, zv: np.ndarray) -> np.ndarray:
         """The sample instants ``k+1 …`` whose linearisation point the plan has left.
 
-        ``z`` (n, 10) and ``v`` (n, 4) are the plan's states and inputs there; an instant is
-        stale when one of them is farther from its linearisation point than
+        ``zv`` (n, 14) holds the plan's states and inputs there (:func:`_stack`); an
+        instant is stale when one of them is farther from its linearisation point than
         :data:`REFRESH_TOLERANCE` (positions, velocities, inputs).
         """
-        inst = plan.instants
-        sl = slice(k + 1, k + 1 + z.shape[0])
+        sl = slice(k + 1, k + 1 + zv.shape[0])
         # each difference against its own tolerance, in one comparison
-        far = (np.abs(z - inst.z[sl]) > _REFRESH_Z).any(axis=1)
-        far |= (np.abs(v - inst.v[sl]) > REFRESH_TOLERANCE[2]).any(axis=1)
+        far = (np.abs(zv - plan.instants.zv[sl]) > _REFRESH_ZV).any(axis=1)
         return k + 1 + np.flatnonzero(far)
 
     @staticmethod
@@ -510,7 +523,7 @@ class ChemoriController:
         """Re-linearise the sample instants ``index`` at states ``z`` and inputs ``v``."""
         if not index.size:
             return
-        pts = self._points(self.chains[plan.stance], z, v, index * self.gait.sample_time)
+        pts = self._points(self.chains[plan.stance], _stack(z, v), index * self.gait.sample_time)
         self._store(plan, index, self.rows[plan.stance].block(pts), pts)
 
     def _store(self, plan: _StepPlan, index: np.ndarray, block: RowBlock, pts: PointData,
@@ -521,10 +534,10 @@ class ChemoriController:
         """
         plan.instants.store(index, block, pts, first)
         if self.gait.correct_prediction:
-            inner = first + np.flatnonzero(index < self.N)  # the instants that start a hold
-            plan.residual[index[inner - first]] = self._torso_residual(
-                pts.z[inner], pts.v[inner], pts.y[inner, QDD1]
-            )
+            # the instants that start a hold: all but N (``index`` is increasing)
+            holds = index.size - int(index[-1] >= self.N) if index.size else 0
+            inner = slice(first, first + holds)
+            plan.residual[index[:holds]] = self._torso_residual(pts.zv[inner], pts.y[inner, QDD1])
 
     # --- Controller protocol -------------------------------------------------------------------
     def start_step(self, step: int, t: float, q: np.ndarray, v: np.ndarray, stance: int) -> None:
@@ -655,13 +668,15 @@ class ChemoriController:
         base = self.transitions.free(k, z).reshape(-1)
         z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
                   + self.cost.sensitivity[index] @ x_guess).reshape(n, _NX)
+        # the plan's state at each later instant, with the input held from it on
+        later = _stack(z_pred, V[np.minimum(np.arange(1, n + 1), n - 1)])
         # the later instants to refresh: the next one, one in turn, and every one whose
         # linearisation point the plan has left (all near the end)
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
         else:
             plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling + 1 < N else k + 2
-            stale = self._stale(plan, k, z_pred, np.vstack([V[1:], V[-1:]]))
+            stale = self._stale(plan, k, later)
             fresh = np.array(sorted({k + 1, plan.rolling, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
         # one linearisation for the applied hold's points, the next hold's interior points
@@ -669,32 +684,29 @@ class ChemoriController:
         lay = self._layout(k, index)
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         CA = C + A
-        zs = np.empty((CA + fresh.size, _NX))
-        vs = np.empty((CA + fresh.size, _NU))
+        zvs = np.empty((CA + fresh.size, _NX + _NU))
         ts = np.empty(CA + fresh.size)
-        zs[:C] = pr.hold_states(z, v_lin, plan.residual[k])
-        vs[:C] = v_lin
+        zvs[:C, :_NX] = pr.hold_states(z, v_lin, plan.residual[k])
+        zvs[:C, _NX:] = v_lin
         ts[:C] = t_hold = (k + self.fractions) * g.sample_time
         if A:
-            zs[C:CA] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
-            vs[C:CA] = V[1]
+            zvs[C:CA, :_NX] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
+            zvs[C:CA, _NX:] = V[1]
             ts[C:CA] = lay.ahead_times
-        zs[CA:] = z_pred[fresh - k - 1]
-        vs[CA:] = V[np.minimum(fresh - k, n - 1)]
+        zvs[CA:] = later[fresh - k - 1]
         ts[CA:] = fresh * g.sample_time
-        pts = self._points(self.chains[plan.stance], zs, vs, ts)
+        pts = self._points(self.chains[plan.stance], zvs, ts)
         block = self.rows[plan.stance].block(pts)
         self._store(plan, fresh, block, pts, CA)
-        hold_pts, hold_block = _take(pts, slice(0, C)), _part(block, slice(0, C))
-        ahead = _part(block, slice(C, CA))
+        hold_pts, hold_block = pts.take(slice(0, C)), block.part(slice(0, C))
+        ahead = block.part(slice(C, CA))
         best: tuple[float, np.ndarray] | None = None
         radius: np.ndarray | None = None
         for attempt in range(MAX_PASSES):
             self.stats.passes += 1
             if attempt:  # re-linearise the applied hold at the input found
                 z_hold = pr.hold_states(z, v_lin, plan.residual[k])
-                hold_pts = self._points(self.chains[plan.stance], z_hold,
-                                           _repeat(v_lin, C), t_hold)
+                hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v_lin), t_hold)
                 hold_block = self.rows[plan.stance].block(hold_pts)
             rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan, ahead)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
@@ -741,17 +753,16 @@ class ChemoriController:
         V = seg.expand(x)
         self._refresh(plan, np.arange(k + 1, N + 1), z_pred.reshape(n, _NX),
                       np.vstack([V[1:], V[-1:]]))
-        C = self.fractions.size
         v0 = V[0]
         z_hold = pr.hold_states(z, v0, plan.residual[k])
-        hold_pts = self._points(self.chains[plan.stance], z_hold, _repeat(v0, C),
-                                   (k + self.fractions) * g.sample_time)
+        hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v0),
+                                (k + self.fractions) * g.sample_time)
         hold_block = self.rows[plan.stance].block(hold_pts)
         lay = self._layout(k, index)
         A = lay.ahead_S.shape[0] if ahead else 0  # without the next hold: none of its points
         z_ahead = self._ahead_states(lay, k, z_pred[:_NX], V[1], plan) if A else np.zeros((0, _NX))
-        ahead_pts = self._points(self.chains[plan.stance], z_ahead,
-                                 _repeat(V[1], A) if A else np.zeros((0, _NU)),
+        ahead_pts = self._points(self.chains[plan.stance],
+                                 _stack(z_ahead, V[1] if A else np.zeros(_NU)),
                                  lay.ahead_times[:A])
         return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan,
                           self.rows[plan.stance].block(ahead_pts))
@@ -835,7 +846,7 @@ class ChemoriController:
             # y_v[q̈1] − L2 at each point): the applied hold's states to first order in v_k.
             # Its mean over the hold drives the later prediction; the difference at the
             # hold's end is carried on.
-            r = self._torso_residual(hold_pts.z, hold_pts.v, hold_pts.y[:, QDD1])
+            r = self._torso_residual(hold_pts.zv, hold_pts.y[:, QDD1])
             slope = hold_pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
             plan.residual[k] = float(self._hold_mean @ r)  # trapezoidal mean over the hold
             R = pr.hold_profile  # (C, 10, C)
@@ -848,8 +859,7 @@ class ChemoriController:
         free3 = (base.reshape(n, _NX) + pr.residual.forced(k, plan.residual[k:])) + carry
         inst = plan.instants
         sl = slice(k + 1, N + 1)
-        later = RowBlock(a=inst.a[sl], Gz=inst.Gz[sl], Gv=inst.Gv[sl], lo=inst.lo[sl],
-                         hi=inst.hi[sl])
+        later = RowBlock(a=inst.a[sl], G=inst.G[sl], lo=inst.lo[sl], hi=inst.hi[sl])
         lay = self._layout(k, index)
         hold_mask = lay.hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
         finite = np.isfinite(later.lo) | np.isfinite(later.hi)
@@ -862,6 +872,16 @@ class ChemoriController:
         else:
             ahead_z0 = np.zeros((0, _NX))
             ahead_S, ahead_times = lay.ahead_S[:0], lay.ahead_times[:0]
+        # the hold's rows affine in v_k, the next hold's in x
+        Gz = hold.Gz
+        hold_c = hold.a + (Gz @ hold_z0[:, :, None])[:, :, 0]
+        hold_G = Gz @ hold_gamma + hold.Gv
+        Gz = ahead.Gz
+        ahead_c = ahead.a + (Gz @ ahead_z0[:, :, None])[:, :, 0]
+        ahead_G = Gz @ ahead_S
+        if A:
+            first = _NU * int(lay.of_hold[1])
+            ahead_G[:, :, first : first + _NU] += ahead.Gv
         start_mask = lay.start_mask & finite
         end_mask = lay.end_mask & finite
         ahead_mask = np.isfinite(ahead.lo) | np.isfinite(ahead.hi)
@@ -872,7 +892,8 @@ class ChemoriController:
             free3=free3, S_v3=lay.S_v3, of_hold=lay.of_hold,
             hold_times=lay.hold_times, later_times=lay.later_times,
             ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S, ahead_mask=ahead_mask,
-            ahead_times=ahead_times,
+            ahead_times=ahead_times, hold_c=hold_c, hold_G=hold_G, ahead_c=ahead_c,
+            ahead_G=ahead_G,
             lo_all=cat((hold.lo, later.lo, later.lo, ahead.lo)),
             hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),
             mask_all=cat((hold_mask, start_mask, end_mask, ahead_mask)),
@@ -1088,24 +1109,12 @@ class ChemoriController:
         return ROW_NAMES
 
 
-def _repeat(v: np.ndarray, count: int) -> np.ndarray:
-    """``count`` rows equal to ``v`` (a new array)."""
-    out = np.empty((count, v.size))
-    out[:] = v
+def _stack(z: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """States ``z`` (P, 10) and inputs ``v`` (P, 4), or one input for all, side by side (P, 14)."""
+    out = np.empty((z.shape[0], _NX + _NU))
+    out[:, :_NX] = z
+    out[:, _NX:] = v
     return out
-
-
-def _take(pts: PointData, sl: slice) -> PointData:
-    """Points ``sl`` of ``pts``."""
-    return PointData(z=pts.z[sl], v=pts.v[sl], y=pts.y[sl], y_z=pts.y_z[sl], y_v=pts.y_v[sl],
-                     height=pts.height[sl], height_z1=pts.height_z1[sl],
-                     clearance=pts.clearance[sl])
-
-
-def _part(block: RowBlock, sl: slice) -> RowBlock:
-    """Points ``sl`` of ``block``."""
-    return RowBlock(a=block.a[sl], Gz=block.Gz[sl], Gv=block.Gv[sl], lo=block.lo[sl],
-                    hi=block.hi[sl])
 
 
 __all__ = ["ChemoriController", "ControllerEvent", "ControllerStats"]

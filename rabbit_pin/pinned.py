@@ -211,15 +211,17 @@ class PinnedChain:
         self._r_model, self._r_data = model, model.createData()
         self._r_offset = offset
         # Z ↦ the reaction model's coordinates: q = Z1 @ Tq, q̈ = v @ T1q (the sliders'
-        # columns zero); (∂/∂q, ∂/∂q̇) side by side @ TTq = ∂/∂Z (the sliders' rows zero)
+        # columns zero); (∂/∂q, ∂/∂q̇, ∂/∂q̈) side by side @ TTzv = (∂/∂Z, ∂/∂v) (the
+        # sliders' rows zero, and the torso's q̈, which q̈1 gives)
         n = offset + NZ1
         self._Tq = np.zeros((NZ1, n))
         self._Tq[:, offset:] = self._T.T
         self._T1q = np.zeros((NZ1 - 1, n))
         self._T1q[:, offset:] = self._T1.T
-        self._TTq = np.zeros((2 * n, 2 * NZ1))  # (q, q̇) side by side ↦ Z
-        self._TTq[:n, :NZ1] = self._Tq.T
-        self._TTq[n:, NZ1:] = self._Tq.T
+        self._TTzv = np.zeros((3 * n, 2 * NZ1 + NZ1 - 1))
+        self._TTzv[:n, :NZ1] = self._Tq.T
+        self._TTzv[n : 2 * n, NZ1 : 2 * NZ1] = self._Tq.T
+        self._TTzv[2 * n :, 2 * NZ1 :] = self._T1q.T
         # y from the reaction model's rows (λn, λt, τ (5)): u = T1ᵀ τ; q̈1 set apart
         W = np.zeros((N_OUTPUTS, offset + NZ1))
         W[LAM_N, 0] = W[LAM_T, 1] = 1.0
@@ -302,7 +304,7 @@ class PinnedChain:
 
     def linearize_points(
         self, z: np.ndarray, v: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`linearize` and :meth:`swing_foot` (its height's gradient) at ``P`` points.
 
         Parameters
@@ -312,8 +314,9 @@ class PinnedChain:
 
         Returns
         -------
-        y, y_z, y_v : numpy.ndarray
-            (P, 7), (P, 7, 10), (P, 7, 4), as :class:`PinnedLinearization`.
+        y, y_zv : numpy.ndarray
+            (P, 7), and (P, 7, 14): ``y_z`` (10 columns) and ``y_v`` (4) of
+            :class:`PinnedLinearization` side by side.
         foot : numpy.ndarray
             Swing-foot position ``(x, z)`` relative to the stance foot (P, 2) [m].
         height_z1 : numpy.ndarray
@@ -327,41 +330,35 @@ class PinnedChain:
         q = z[:, :NZ1] @ self._Tq
         qd = z[:, NZ1:] @ self._Tq
         qdd = v @ self._T1q
-        # per point: ∂(λn, λt, τ)/∂(q, q̇) side by side, the mass matrix ∂/∂q̈, and values
-        K = np.empty((P, n, 2 * n))
-        M = np.empty((P, n, n))
+        # per point: ∂(λn, λt, τ)/∂(q, q̇, q̈) side by side (the last is the mass matrix),
+        # and the values
+        K = np.empty((P, n, 3 * n))
         f = np.empty((P, n))
         qdd1 = np.empty(P)
         foot = np.empty((P, 3))
         foot_jz = np.empty((P, n))
-        fid = self._r_foot
+        fid, n2 = self._r_foot, 2 * n
         rnea, crba, rnea_d = pin.rnea, pin.crba, pin.computeRNEADerivatives
         jac, place = pin.getFrameJacobian, pin.updateFramePlacement
-        for i in range(P):
-            qi, qdi, ai, Ki = q[i], qd[i], qdd[i], K[i]
+        for i, (qi, qdi, ai, Ki) in enumerate(zip(q, qd, qdd, K, strict=True)):
             q1 = -rnea(model, data, qi, qdi, ai)[R] / crba(model, data, qi)[R, R]
             qdd1[i] = q1
             ai[R] += q1
-            Ki[:, :n], Ki[:, n:], M[i] = rnea_d(model, data, qi, qdi, ai)
+            Ki[:, :n], Ki[:, n:n2], Ki[:, n2:] = rnea_d(model, data, qi, qdi, ai)
             f[i] = data.tau
             # the joint Jacobians are those RNEA's derivatives have just computed at qi
             foot_jz[i] = jac(model, data, fid, _LWA)[2]
             foot[i] = place(model, data, fid).translation
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
-        Kz = K @ self._TTq  # (P, 7, 10)
-        Kvv = M @ self._T1q.T  # (P, 7, 4)
-        A0 = M[:, :, R]  # (P, 7): ∂/∂q̈1
-        den = A0[:, R, None]
-        qz = -Kz[:, R] / den
-        qv = -Kvv[:, R] / den
-        W = self._Wr
-        y_z = W @ (Kz + A0[:, :, None] * qz[:, None, :])
-        y_v = W @ (Kvv + A0[:, :, None] * qv[:, None, :])
-        y_z[:, QDD1], y_v[:, QDD1] = qz, qv
-        y = f @ W.T
+        Kzv = K @ self._TTzv  # (P, 7, 14): ∂/∂Z, then ∂/∂v
+        A0 = K[:, :, n2 + R]  # (P, 7): ∂/∂q̈1
+        q_zv = Kzv[:, R] / -A0[:, R, None]
+        y_zv = self._Wr @ (Kzv + A0[:, :, None] * q_zv[:, None, :])
+        y_zv[:, QDD1] = q_zv
+        y = f @ self._Wr.T
         y[:, QDD1] = qdd1
-        return y, y_z, y_v, foot[:, 0:3:2], foot_jz @ self._Tq.T
+        return y, y_zv, foot[:, 0:3:2], foot_jz @ self._Tq.T
 
     # --- kinematics ----------------------------------------------------------------------
     def swing_foot(self, z1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

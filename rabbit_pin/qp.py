@@ -614,7 +614,7 @@ class QPWorkspace:
             x=x, found=status == piqp.PIQP_SOLVED,
             status=_STATUS_NAMES.get(status) or _status_name(status),
             iterations=info.iter, primal_residual=info.primal_res, dual_residual=info.dual_res,
-            objective=float(0.5 * x @ P @ x + c @ x), solve_time=elapsed,
+            objective=float(info.primal_obj), solve_time=elapsed,
         )
 
 
@@ -687,9 +687,10 @@ def _exact_step(
     as active where its multiplier exceeds its slack. ``None`` when the search does not
     settle or the result is not finite.
     """
-    upper = np.isfinite(h_u) & (z_u > h_u - g)
-    lower = np.isfinite(h_l) & (z_l > g - h_l) & ~upper
-    found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds)
+    fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
+    upper = fin_u & (z_u > h_u - g)
+    lower = fin_l & (z_l > g - h_l) & ~upper
+    found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds, (fin_l, fin_u))
     if found is None:
         return None
     active, mu = found
@@ -719,6 +720,7 @@ def _active_set(
     lower: np.ndarray,
     tol: float,
     max_rounds: int,
+    finite: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The exact active set and multipliers, in the space of the rows.
 
@@ -727,9 +729,10 @@ def _active_set(
     ``Q_aa μ = g0_a − h_a``, add the rows the answer breaks and drop the rows whose
     multiplier has the wrong sign (an upper-active row needs ``μ ≥ 0``, a lower-active one
     ``μ ≤ 0``), until neither happens. Returns (active row indices, ``μ``) or ``None``.
+    ``finite``: ``isfinite(h_l)``, ``isfinite(h_u)`` if the caller has them.
     """
-    scale = 1.0 + np.maximum(np.abs(np.where(np.isfinite(h_l), h_l, 0.0)),
-                             np.abs(np.where(np.isfinite(h_u), h_u, 0.0)))
+    fin_l, fin_u = (np.isfinite(h_l), np.isfinite(h_u)) if finite is None else finite
+    scale = 1.0 + np.maximum(np.abs(np.where(fin_l, h_l, 0.0)), np.abs(np.where(fin_u, h_u, 0.0)))
     above, below = h_u + tol * scale, h_l - tol * scale  # beyond these a row is broken
     gesv = _GESV
     for _ in range(max_rounds):
@@ -751,7 +754,7 @@ def _active_set(
             bad = np.zeros(0, dtype=bool)
         over = ~upper & (g > above)
         under = ~lower & (g < below)
-        if not (bad.any() or over.any() or under.any()):
+        if not (bad.any() or (over | under).any()):
             return active, mu
         wrong = np.zeros(g0.size, dtype=bool)
         wrong[active[bad]] = True
@@ -815,19 +818,18 @@ def solve_through_dual(
     Q = G @ Y
     Q = 0.5 * (Q + Q.T)
     g0 = G @ x_u
-    fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
-    up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
+    up, down = np.flatnonzero(np.isfinite(h_u)), np.flatnonzero(np.isfinite(h_l))
     nu = up.size
     rows = np.concatenate((up, down))
     sign = np.ones(rows.size)
     sign[nu:] = -1.0
-    H = Q[rows[:, None], rows] * np.outer(sign, sign)
+    H = Q[rows[:, None], rows] * (sign[:, None] * sign)
     q = -sign * g0[rows] + np.concatenate((h_u[up], -h_l[down]))
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0
     d = 1.0 / np.sqrt(np.maximum(H.diagonal(), _TINY))
-    dual = workspace.solve_nonnegative(H * np.outer(d, d), q * d)
+    dual = workspace.solve_nonnegative(H * (d[:, None] * d), q * d)
     w = d * dual.x
     z_u = np.zeros(m)
     z_l = np.zeros(m)

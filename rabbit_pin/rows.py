@@ -61,6 +61,7 @@ RANGES = slice(8, 12)
 #: Scale of a clearance row [m] and of a joint-range row [rad].
 CLEARANCE_SCALE = 0.01
 RANGE_SCALE = 0.1
+NZ = 2 * NZ1  # entries of Z = (Z1, Z2)
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,46 +70,79 @@ class PointData:
 
     Attributes
     ----------
-    z, v
-        Linearisation state and input, (P, 10) and (P, 4).
-    y, y_z, y_v
-        :class:`~rabbit_pin.pinned.PinnedLinearization` stacked: (P, 7), (P, 7, 10),
-        (P, 7, 4).
+    zv
+        Linearisation state and input side by side, (P, 14): ``Z`` (10), then ``v`` (4).
+    y, y_zv
+        :class:`~rabbit_pin.pinned.PinnedLinearization` stacked: ``y`` (P, 7) and
+        ``(∂y/∂Z, ∂y/∂v)`` side by side, (P, 7, 14).
     height, height_z1
         Swing-foot height at ``z`` [m], (P,), and its gradient in ``Z1``, (P, 5).
     clearance
         Required clearance at each point [m], (P,); ``-inf`` where none applies.
     """
 
-    z: np.ndarray
-    v: np.ndarray
+    zv: np.ndarray
     y: np.ndarray
-    y_z: np.ndarray
-    y_v: np.ndarray
+    y_zv: np.ndarray
     height: np.ndarray
     height_z1: np.ndarray
     clearance: np.ndarray
 
+    @property
+    def z(self) -> np.ndarray:
+        """Linearisation states (P, 10) (a view)."""
+        return self.zv[:, :NZ]
+
+    @property
+    def v(self) -> np.ndarray:
+        """Linearisation inputs (P, 4) (a view)."""
+        return self.zv[:, NZ:]
+
+    @property
+    def y_z(self) -> np.ndarray:
+        """``∂y/∂Z`` (P, 7, 10) (a view)."""
+        return self.y_zv[:, :, :NZ]
+
+    @property
+    def y_v(self) -> np.ndarray:
+        """``∂y/∂v`` (P, 7, 4) (a view)."""
+        return self.y_zv[:, :, NZ:]
+
+    def take(self, sl: slice) -> PointData:
+        """Points ``sl`` (views)."""
+        return PointData(zv=self.zv[sl], y=self.y[sl], y_zv=self.y_zv[sl],
+                         height=self.height[sl], height_z1=self.height_z1[sl],
+                         clearance=self.clearance[sl])
+
 
 @dataclass(frozen=True, eq=False)
 class RowBlock:
-    """Rows ``lo ≤ a + Gz Z + Gv v ≤ hi`` at ``P`` points, in the layout :data:`ROW_NAMES`.
+    """Rows ``lo ≤ a + G (Z, v)`` at ``P`` points, in the layout :data:`ROW_NAMES`.
 
     Attributes
     ----------
     a
         (P, R) constants.
-    Gz, Gv
-        (P, R, 10) and (P, R, 4).
+    G
+        (P, R, 14): the gradients in ``Z`` (10) and ``v`` (4) side by side.
     lo, hi
         (P, R) bounds, ``±inf`` where a side is free.
     """
 
     a: np.ndarray
-    Gz: np.ndarray
-    Gv: np.ndarray
+    G: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
+
+    @property
+    def Gz(self) -> np.ndarray:
+        """``∂/∂Z`` (P, R, 10) (a view)."""
+        return self.G[:, :, :NZ]
+
+    @property
+    def Gv(self) -> np.ndarray:
+        """``∂/∂v`` (P, R, 4) (a view)."""
+        return self.G[:, :, NZ:]
 
     def values(self, z: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Row values (P, R) at states ``z`` (P, 10) and inputs ``v`` (P, 4)."""
@@ -117,6 +151,10 @@ class RowBlock:
             + np.einsum("prk,pk->pr", self.Gz, z)
             + np.einsum("prk,pk->pr", self.Gv, v)
         )
+
+    def part(self, sl: slice) -> RowBlock:
+        """Points ``sl`` (views)."""
+        return RowBlock(a=self.a[sl], G=self.G[sl], lo=self.lo[sl], hi=self.hi[sl])
 
 
 class ConstraintRows:
@@ -154,27 +192,25 @@ class ConstraintRows:
         self.weight = float(weight)
         # the rows after the dynamics ones at every point: clearance (filled per point)
         # and the joint ranges Xc = Z[1:5], exactly
-        self._fixed_Gz = np.zeros((N_ROWS - CLEARANCE, 2 * NZ1))
+        self._fixed_Gz = np.zeros((N_ROWS - CLEARANCE, NZ))
         self._fixed_Gz[RANGES.start - CLEARANCE :, 1:NZ1] = np.eye(4) / RANGE_SCALE
         #: What one unit of each row is, in :data:`ROW_UNITS`.
         self.scale = np.concatenate([scale, [CLEARANCE_SCALE], np.full(4, RANGE_SCALE)])
 
     def block(self, pts: PointData) -> RowBlock:
         """The rows at every point of ``pts``, linearised there."""
-        P = pts.z.shape[0]
-        Gz = np.empty((P, N_ROWS, 2 * NZ1))
-        Gv = np.zeros((P, N_ROWS, 4))
+        P = pts.zv.shape[0]
+        G = np.zeros((P, N_ROWS, NZ + 4))
         a = np.empty((P, N_ROWS))
-        # dynamics rows: C (y + y_z (Z − z̄) + y_v (v − v̄))
-        Gz[:, OUTPUT_ROWS] = self.C @ pts.y_z
-        Gv[:, OUTPUT_ROWS] = self.C @ pts.y_v
-        y0 = pts.y - (pts.y_z @ pts.z[:, :, None])[:, :, 0] - (pts.y_v @ pts.v[:, :, None])[:, :, 0]
+        # dynamics rows: C (y + (y_z, y_v) ((Z, v) − (z̄, v̄)))
+        G[:, OUTPUT_ROWS] = self.C @ pts.y_zv
+        y0 = pts.y - (pts.y_zv @ pts.zv[:, :, None])[:, :, 0]
         a[:, OUTPUT_ROWS] = y0 @ self.C.T
         # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c; joint ranges: exact, Xc = Z[1:5]
-        Gz[:, CLEARANCE:] = self._fixed_Gz
-        Gz[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE
+        G[:, CLEARANCE:, :NZ] = self._fixed_Gz
+        G[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE
         a[:, CLEARANCE] = (
-            pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.z[:, :NZ1])
+            pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.zv[:, :NZ1])
         ) / CLEARANCE_SCALE
         a[:, RANGES] = 0.0
         lo = np.empty((P, N_ROWS))
@@ -182,4 +218,4 @@ class ConstraintRows:
         lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
         hi = np.empty((P, N_ROWS))
         hi[:] = self.hi
-        return RowBlock(a=a, Gz=Gz, Gv=Gv, lo=lo, hi=hi)
+        return RowBlock(a=a, G=G, lo=lo, hi=hi)

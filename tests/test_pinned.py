@@ -98,7 +98,8 @@ def test_batched_linearisation_equals_the_single_one(every_biped, stance):
     rng = np.random.default_rng(7)
     zs = 0.3 * rng.standard_normal((6, 2 * NZ1))
     vs = rng.standard_normal((6, 4))
-    y, y_z, y_v, foot, foot_z1 = chain.linearize_points(zs, vs)
+    y, y_zv, foot, foot_z1 = chain.linearize_points(zs, vs)
+    y_z, y_v = y_zv[:, :, :10], y_zv[:, :, 10:]
     for i in range(6):
         lin = chain.linearize(zs[i], vs[i])
         np.testing.assert_allclose(y[i], lin.y, atol=1e-10)
