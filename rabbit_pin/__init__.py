@@ -7,8 +7,10 @@ The library flows one way: :mod:`~rabbit_pin.model` (URDF â†’ :class:`Biped`) â†
 
 from __future__ import annotations
 
+import importlib as _importlib
 import os as _os
 import sys as _sys
+from typing import TYPE_CHECKING, Any
 
 # Every matrix here is small (at most a few hundred rows): BLAS threads only add latency,
 # and on a busy machine a 100 x 100 solve took 90 ms with two OpenBLAS threads against
@@ -39,12 +41,46 @@ if (_os.path.isfile(_os.path.join(_root, "pyproject.toml"))
 
     _CheckoutFinder.install(_root)
 
-from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
-from .dynamics import BipedDynamics
-from .exceptions import RabbitPinError
-from .impact import apply_impact, impact_matrices
-from .model import Biped, Leg, load_biped
-from .resources import urdf_path
+# The public names load on first use (PEP 562), so that ``import rabbit_pin`` and the
+# ``rabbit-pin`` command's first lines (rabbit_pin._entry) import nothing heavy: a Ctrl-C
+# during Pinocchio's import is then the command's to report, not a traceback's.
+_EXPORTS = {
+    "Z_RELABEL": "conventions",
+    "labeling": "conventions",
+    "pinned_configuration": "conventions",
+    "state_from_z": "conventions",
+    "z_from_state": "conventions",
+    "BipedDynamics": "dynamics",
+    "RabbitPinError": "exceptions",
+    "apply_impact": "impact",
+    "impact_matrices": "impact",
+    "Biped": "model",
+    "Leg": "model",
+    "load_biped": "model",
+    "urdf_path": "resources",
+}
+
+if TYPE_CHECKING:
+    from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
+    from .dynamics import BipedDynamics
+    from .exceptions import RabbitPinError
+    from .impact import apply_impact, impact_matrices
+    from .model import Biped, Leg, load_biped
+    from .resources import urdf_path
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # the next lookup is a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __version__ = "0.1.0"
 

@@ -68,7 +68,8 @@ def test_blas_runs_on_one_thread_whatever_was_imported_first(first, env, threads
     if first == "dask.distributed":
         pytest.importorskip("dask.distributed")
     code = (f"import {first}\n" if first else "") + (
-        "import rabbit_pin, threadpoolctl\n"
+        # rabbit_pin loads numpy on first use only (its names load lazily): numpy after it
+        "import rabbit_pin, numpy, threadpoolctl\n"
         "print(max(i['num_threads'] for i in threadpoolctl.threadpool_info()"
         " if i['user_api'] == 'blas'))"
     )

@@ -55,3 +55,51 @@ def test_check_into_head_has_no_traceback(tmp_path) -> None:
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 141
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
+
+
+# --- a Ctrl-C while the command's modules are still importing ---------------------------
+
+#: A child that runs the console script's main, with SIGINT sent to itself when Pinocchio
+#: starts to import (half-way through the command's imports, at the same point every run).
+_INTERRUPTED_IMPORT = """
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
+class Interrupt:
+    def find_spec(self, name, path=None, target=None):
+        if name == "pinocchio":
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+
+from rabbit_pin._entry import main
+assert "numpy" not in sys.modules and "pinocchio" not in sys.modules, "the entry is light"
+sys.meta_path.insert(0, Interrupt())
+sys.exit(main())
+"""
+
+
+def test_ctrl_c_while_the_command_imports_exits_130_in_one_line(tmp_path) -> None:
+    proc = subprocess.run([sys.executable, "-c", _INTERRUPTED_IMPORT, "info"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr == "rabbit-pin: interrupted\n" and proc.stdout == ""
+
+
+def test_the_console_entry_agrees_with_the_command_line() -> None:
+    from rabbit_pin import _entry
+
+    assert (_entry.PROG, _entry.EXIT_INTERRUPTED) == (cli.PROG, cli.EXIT_INTERRUPTED)
+
+
+def test_the_package_s_names_load_on_first_use() -> None:
+    import rabbit_pin
+
+    assert set(rabbit_pin.__all__) <= set(dir(rabbit_pin))
+    for name in rabbit_pin.__all__:
+        assert getattr(rabbit_pin, name) is not None
+    try:
+        rabbit_pin.no_such_name  # noqa: B018
+    except AttributeError as err:
+        assert "no_such_name" in str(err)
+    else:
+        raise AssertionError("an unknown name must raise AttributeError")
