@@ -68,7 +68,7 @@ from .model import Biped
 from .pinned import QDD1, PinnedChain
 from .qp import QPWorkspace, QuadraticProgram, polish, solve_through_dual
 from .reference import StepReference
-from .rows import N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
+from .rows import CLEARANCE, N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
 from .slp import Linearised, minimise_peak
 from .validation import require_biped, require_gait
 
@@ -220,8 +220,11 @@ class _Layout:
     """The parts of the rows at one sample index that do not depend on the walk (cached).
 
     ``S_v3`` (n, 10, 4s) and ``of_hold`` (n,) of the index's segments; the static masks of
-    :meth:`ChemoriController._masks`; the times of the applied hold's points (C,), of the
-    later instants (n,) and of the next hold's interior points (A,) [s]; and the next
+    :meth:`ChemoriController._masks`, and stacked as the rows are (``mask_all``, every row
+    of the next hold's points included); ``held`` (n,), the hold whose input is held from
+    each later instant on (the last instant: the last hold's); the times of the applied
+    hold's points (C,), of the later instants (n,) and of the next hold's interior points
+    (A,) [s]; and the next
     hold's interior states ``ahead_phi Z_{k+1} + ahead_gamma v_{k+1} + ahead_drift +
     ahead_residual r_{k+1}``, and ``ahead_S`` their sensitivity to the segment inputs ``x``.
     """
@@ -231,6 +234,8 @@ class _Layout:
     hold_mask: np.ndarray
     start_mask: np.ndarray
     end_mask: np.ndarray
+    mask_all: np.ndarray
+    held: np.ndarray
     hold_times: np.ndarray
     later_times: np.ndarray
     ahead_phi: np.ndarray
@@ -281,6 +286,8 @@ class _Rows:
     lo_all: np.ndarray
     hi_all: np.ndarray
     mask_all: np.ndarray
+    # scratch of values_all: each later instant's state and its two inputs, (n, 14, 2)
+    later_zv: np.ndarray
 
     def values_all(self, x: np.ndarray) -> np.ndarray:
         """Row values of the four sets at ``x``, stacked (C + 2n + A, R) as :meth:`values`."""
@@ -290,11 +297,10 @@ class _Rows:
         out[:C] = self.hold_c + self.hold_G @ V[0]
         # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
         # instant starts none) and the end of hold i (input V[i]), as in forms
-        zv = np.empty((n, _NX + _NU, 2))
+        zv = self.later_zv  # zv[-1, _NX:, 0] stays 0
         zv[:, :_NX] = (self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX))[
             :, :, None]
         zv[:-1, _NX:, 0] = V[1:]
-        zv[-1, _NX:, 0] = 0.0
         zv[:, _NX:, 1] = V
         lt = self.later
         np.add(lt.a, (lt.G @ zv).transpose(2, 0, 1),
@@ -668,8 +674,9 @@ class ChemoriController:
         base = self.transitions.free(k, z).reshape(-1)
         z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
                   + self.cost.sensitivity[index] @ x_guess).reshape(n, _NX)
+        lay = self._layout(k, index)
         # the plan's state at each later instant, with the input held from it on
-        later = _stack(z_pred, V[np.minimum(np.arange(1, n + 1), n - 1)])
+        later = _stack(z_pred, V[lay.held])
         # the later instants to refresh: the next one, one in turn, and every one whose
         # linearisation point the plan has left (all near the end)
         if n <= FULL_REFRESH:
@@ -681,7 +688,6 @@ class ChemoriController:
         v_lin = V[0].copy()
         # one linearisation for the applied hold's points, the next hold's interior points
         # (_ahead_states) and the refreshed instants, in that order
-        lay = self._layout(k, index)
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         CA = C + A
         zvs = np.empty((CA + fresh.size, _NX + _NU))
@@ -861,8 +867,6 @@ class ChemoriController:
         sl = slice(k + 1, N + 1)
         later = RowBlock(a=inst.a[sl], G=inst.G[sl], lo=inst.lo[sl], hi=inst.hi[sl])
         lay = self._layout(k, index)
-        hold_mask = lay.hold_mask & (np.isfinite(hold.lo) | np.isfinite(hold.hi))
-        finite = np.isfinite(later.lo) | np.isfinite(later.hi)
         A = ahead.a.shape[0]
         assert A in (0, lay.ahead_S.shape[0]), "the next hold's points are the layout's"
         if A:  # the interior collocation points of hold k + 1
@@ -882,10 +886,16 @@ class ChemoriController:
         if A:
             first = _NU * int(lay.of_hold[1])
             ahead_G[:, :, first : first + _NU] += ahead.Gv
-        start_mask = lay.start_mask & finite
-        end_mask = lay.end_mask & finite
-        ahead_mask = np.isfinite(ahead.lo) | np.isfinite(ahead.hi)
+        # the rows the layout has, where a bound is finite: every row's bounds are those of
+        # ConstraintRows but the clearance's lower one, -inf where none applies
         cat = np.concatenate
+        lo_all = cat((hold.lo, later.lo, later.lo, ahead.lo))
+        P = lo_all.shape[0]
+        mask_all = lay.mask_all[:P] & self.rows[plan.stance].finite
+        mask_all[:, CLEARANCE] = lay.mask_all[:P, CLEARANCE] & np.isfinite(lo_all[:, CLEARANCE])
+        C = hold.a.shape[0]
+        hold_mask, start_mask = mask_all[:C], mask_all[C : C + n]
+        end_mask, ahead_mask = mask_all[C + n : C + 2 * n], mask_all[C + 2 * n :]
         return _Rows(
             hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
             later=later, start_mask=start_mask, end_mask=end_mask,
@@ -894,9 +904,8 @@ class ChemoriController:
             ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S, ahead_mask=ahead_mask,
             ahead_times=ahead_times, hold_c=hold_c, hold_G=hold_G, ahead_c=ahead_c,
             ahead_G=ahead_G,
-            lo_all=cat((hold.lo, later.lo, later.lo, ahead.lo)),
-            hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),
-            mask_all=cat((hold_mask, start_mask, end_mask, ahead_mask)),
+            lo_all=lo_all, hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),
+            mask_all=mask_all, later_zv=np.zeros((n, _NX + _NU, 2)),
         )
 
     def _layout(self, k: int, index: int) -> _Layout:
@@ -917,6 +926,9 @@ class ChemoriController:
         lay = _Layout(
             S_v3=S_v3, of_hold=of_hold, hold_mask=hold_mask, start_mask=start_mask,
             end_mask=end_mask,
+            mask_all=np.concatenate((hold_mask, start_mask, end_mask,
+                                     np.ones((A, N_ROWS), dtype=bool))),
+            held=np.minimum(np.arange(1, n + 1), n - 1),
             hold_times=np.minimum((k + self.fractions) * g.sample_time, g.step_time),
             later_times=np.minimum(np.arange(k + 1, N + 1) * g.sample_time, g.step_time),
             ahead_phi=pr.hold_phi[inner], ahead_drift=pr.hold_drift[inner],
@@ -1018,16 +1030,17 @@ class ChemoriController:
         def solve_P(rhs: np.ndarray) -> np.ndarray:
             return self.cost.solve(index, rhs)
 
-        bounds = int(np.isfinite(problem.h_l).sum() + np.isfinite(problem.h_u).sum())
-        sol, exact = None, None
-        if bounds <= problem.n:  # the dual is the smaller problem (nearly always)
+        rows, sol, exact = problem.G.shape[0], None, None
+        # the dual has one unknown per finite bound: the smaller problem (nearly always)
+        if 2 * rows <= problem.n or (np.count_nonzero(np.isfinite(problem.h_l))
+                                     + np.count_nonzero(np.isfinite(problem.h_u))) <= problem.n:
             sol, exact = solve_through_dual(self.workspace, solve_P, problem.c, problem.G,
                                             problem.h_l, problem.h_u)
         if sol is None or not sol.found:  # the primal, also before calling it infeasible
             sol = self.workspace.solve(problem)
             exact = polish(problem, sol, solve_P) if sol.found else None
         self.stats.solves += 1
-        self.stats.unconstrained += int(problem.G.shape[0] == 0)
+        self.stats.unconstrained += int(rows == 0)
         self.stats.iterations += sol.iterations
         self.stats.solve_time += sol.solve_time
         if sol.found:
@@ -1083,9 +1096,9 @@ class ChemoriController:
         """
         h = rows.hold
         near = rows.hold_mask & _DYNAMIC & (np.minimum(vh - h.lo, h.hi - vh) < CHECK_MARGIN)
-        points = np.flatnonzero(near.any(axis=1))
-        if not points.size:
+        if not near.any():
             return 0.0
+        points = np.flatnonzero(near.any(axis=1))
         v_k = x[:_NU]
         z_hold = rows.hold_z0 + rows.hold_gamma @ v_k
         chain = self.chains[plan.stance]

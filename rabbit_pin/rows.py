@@ -188,34 +188,35 @@ class ConstraintRows:
         lo[RANGES] = (limits.lower + gait.range_margin) / RANGE_SCALE
         hi[RANGES] = (limits.upper - gait.range_margin) / RANGE_SCALE
         self.lo, self.hi = lo, hi
+        #: Rows with a finite bound (the clearance's depends on the point: see :meth:`block`).
+        self.finite = np.isfinite(lo) | np.isfinite(hi)
         self.limits = limits
         self.weight = float(weight)
         # the rows after the dynamics ones at every point: clearance (filled per point)
         # and the joint ranges Xc = Z[1:5], exactly
-        self._fixed_Gz = np.zeros((N_ROWS - CLEARANCE, NZ))
-        self._fixed_Gz[RANGES.start - CLEARANCE :, 1:NZ1] = np.eye(4) / RANGE_SCALE
+        # every point's rows start from these: the joint ranges Xc = Z[1:5] exactly, the
+        # bounds of the layout (the clearance's set per point)
+        self._G = np.zeros((1, N_ROWS, NZ + 4))
+        self._G[0, RANGES, 1:NZ1] = np.eye(4) / RANGE_SCALE
+        self._lo, self._hi = lo[None].copy(), hi[None].copy()
         #: What one unit of each row is, in :data:`ROW_UNITS`.
         self.scale = np.concatenate([scale, [CLEARANCE_SCALE], np.full(4, RANGE_SCALE)])
 
     def block(self, pts: PointData) -> RowBlock:
         """The rows at every point of ``pts``, linearised there."""
         P = pts.zv.shape[0]
-        G = np.zeros((P, N_ROWS, NZ + 4))
-        a = np.empty((P, N_ROWS))
+        G = np.repeat(self._G, P, axis=0)
+        a = np.zeros((P, N_ROWS))  # the joint ranges' constants are 0
         # dynamics rows: C (y + (y_z, y_v) ((Z, v) − (z̄, v̄)))
         G[:, OUTPUT_ROWS] = self.C @ pts.y_zv
         y0 = pts.y - (pts.y_zv @ pts.zv[:, :, None])[:, :, 0]
         a[:, OUTPUT_ROWS] = y0 @ self.C.T
-        # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c; joint ranges: exact, Xc = Z[1:5]
-        G[:, CLEARANCE:, :NZ] = self._fixed_Gz
+        # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c
         G[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE
         a[:, CLEARANCE] = (
             pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.zv[:, :NZ1])
         ) / CLEARANCE_SCALE
-        a[:, RANGES] = 0.0
-        lo = np.empty((P, N_ROWS))
-        lo[:] = self.lo
+        lo = np.repeat(self._lo, P, axis=0)
         lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
-        hi = np.empty((P, N_ROWS))
-        hi[:] = self.hi
+        hi = np.repeat(self._hi, P, axis=0)
         return RowBlock(a=a, G=G, lo=lo, hi=hi)
