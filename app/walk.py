@@ -409,7 +409,9 @@ def format_table(summary: dict[str, Any]) -> str:
     speed = summary["mean_speed"]
     speed_txt = "n/a" if speed is None else f"{speed:.4f} m/s"
     if summary["status"] == "ok":
-        line = f"walk succeeded: {steps_txt}, mean speed {speed_txt} over the last steps"
+        over = (f"over the last {min(MEAN_SPEED_STEPS, n - 1)} of them" if speed is not None
+                else "(it needs two steps or more)")
+        line = f"walk succeeded: {steps_txt}, mean speed {speed_txt} {over}"
         errors = [s["cycle_error"] for s in summary["steps"] if s["cycle_error"] is not None]
         if errors and not errors[-1] < CONVERGED_CYCLE_ERROR:
             line += (f"; not at a cycle yet (cycle error {errors[-1]:.2e} at the last step, "

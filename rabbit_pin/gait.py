@@ -170,10 +170,14 @@ class GaitParameters:
                 f"{self.step_time / MAX_SAMPLES_PER_STEP:.4g} s for step_time {self.step_time:g} s",
             )
         if abs(ratio - round(ratio)) > _INTEGER_TOL * max(1.0, ratio) or round(ratio) < 2:
+            near = sorted({max(2, math.floor(ratio)), max(2, math.ceil(ratio))})
             raise ParameterError(
                 "step_time/sample_time",
                 ratio,
-                "must be an integer of at least 2 (t_f = N·τ, eq. 53)",
+                "must be an integer of at least 2 (t_f = N·τ, eq. 53); for step_time "
+                f"{self.step_time:g} s use a sample_time of "
+                + " or ".join(f"{self.step_time / N:.12g} s" for N in near)
+                + f" (N = {' or '.join(str(N) for N in near)})",
             )
         if self.impact_velocity >= 0.0:
             raise ParameterError(

@@ -90,6 +90,8 @@ _ROOT_JOINT_TYPES = ("floating", "planar", "fixed")
 #: sagittal plane by 0.4 µm.
 _AXIS_TOL = 1e-6
 _STRAIGHT_TOL = 1e-6
+#: How far the two legs' femur (and tibia) lengths may differ for leg relabeling [m].
+LEG_LENGTH_TOL = 1e-9
 _REFUSED_DECLARATION = (
     "contains a DOCTYPE or ENTITY declaration; XML entity expansion is refused, "
     "remove the declaration"
@@ -786,10 +788,11 @@ def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple
         )
     a, b = legs
     for attr in ("femur_length", "tibia_length"):
-        if abs(getattr(a, attr) - getattr(b, attr)) > 1e-9:
+        if abs(getattr(a, attr) - getattr(b, attr)) > LEG_LENGTH_TOL:
             raise NotAPlanarBipedError(
-                f"the legs differ in {attr} ({getattr(a, attr)} vs {getattr(b, attr)} m); "
-                "leg relabeling needs two identical legs"
+                f"the legs differ in {attr} ({getattr(a, attr):.6g} vs "
+                f"{getattr(b, attr):.6g} m); leg relabeling needs legs of the same lengths "
+                f"(within {LEG_LENGTH_TOL:g} m; their masses and inertias may differ)"
             )
     for leg in legs:
         if not (leg.hip_effort_limit > 0 and leg.knee_effort_limit > 0):
@@ -824,14 +827,17 @@ def _check_bodies(model: pin.Model) -> None:
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         name = body_name(model, j)
+        # the root joint is the floating base the loader adds: its body is the URDF's root
+        body = "the base body" if j == 1 else f"the body moved by joint {model.names[j]!r}"
         if inertia.mass <= 0.0:
-            raise InertialParameterError(
-                name, f"the body moved by this joint has mass {inertia.mass} kg"
-            )
+            hint = ("; give its link a positive <mass value=...> inside <inertial> (a "
+                    "missing or misspelled <inertial> tag also gives 0 kg: parsers skip tags "
+                    "they do not know)" if inertia.mass == 0.0 else "")
+            raise InertialParameterError(name, f"{body} has mass {inertia.mass:g} kg{hint}")
         eig = symmetric_eigenvalues(inertia.inertia)
         if not np.all(eig > 0.0):
             raise InertialParameterError(
-                name, f"the body moved by this joint has a non-positive-definite inertia {eig}"
+                name, f"{body} has a non-positive-definite inertia {eig}"
             )
         low, high = BODY_MASS_RANGE
         if not low <= inertia.mass <= high:

@@ -115,5 +115,6 @@ def _require_in_ranges(biped: Biped, xc: np.ndarray, knee_flexion: float) -> Non
         f"{xc[i]:.4f} rad, outside its URDF range [{ranges.lower[i] + 0.0:.4g}, "
         f"{ranges.upper[i] + 0.0:.4g}] rad (angles about +y, knees flexed by "
         f"initial_knee_flexion = {knee_flexion:g} rad; a knee whose axis is -y has its "
-        "range mirrored)",
+        "range mirrored); widen the range in the URDF, or start with another "
+        "GaitParameters(initial_knee_flexion=...) from Python",
     )

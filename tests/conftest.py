@@ -475,7 +475,8 @@ BAD_URDFS: tuple[BadURDF, ...] = (
     BadURDF(
         "unequal_tibias",
         NotAPlanarBipedError,
-        "differ in tibia_length",
+        r"differ in tibia_length \(0\.4 vs 0\.45 m\); .*same lengths \(within 1e-09 m; their "
+        "masses and inertias may differ",
         text=_edit(
             '<child link="right_foot"/>\n    <origin xyz="0 0 -0.4"',
             '<child link="right_foot"/>\n    <origin xyz="0 0 -0.45"',
@@ -493,6 +494,12 @@ BAD_URDFS: tuple[BadURDF, ...] = (
         InertialParameterError,
         "left_femur.*mass 0",
         text=_edit('<mass value="6.8"/>', '<mass value="0.0"/>'),
+    ),
+    BadURDF(
+        "misspelled_inertial",
+        InertialParameterError,
+        "link 'torso': the base body has mass 0 kg; .*misspelled <inertial>",
+        text=lambda: _edit("</inertial>", "</inertail>")().replace("<inertial>", "<inertail>", 1),
     ),
     BadURDF(
         "negative_mass",

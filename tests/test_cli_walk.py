@@ -16,6 +16,12 @@ STEP_KEYS = {"index", "duration", "cycle_error", "step_error", "max_abs_torque",
              "torso_rate_after_impact"}
 
 
+def test_one_step_says_why_it_has_no_mean_speed(capsys):
+    assert main(["walk", "--steps", "1", "--no-reach-check"]) == 0
+    assert ("walk succeeded: 1 step, mean speed n/a (it needs two steps or more)"
+            in capsys.readouterr().out)
+
+
 def test_walk_writes_json_plots_record_and_html(tmp_path, capsys):
     js, npz, html = tmp_path / "w.json", tmp_path / "w.npz", tmp_path / "w.html"
     rc = main(["walk", "--steps", "2", "--json", str(js), "--save", str(npz),
@@ -23,7 +29,7 @@ def test_walk_writes_json_plots_record_and_html(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     # two steps: walked, but the second's cycle error (5.7e-5) says it is still converging
-    assert "walk succeeded: 2 steps" in out
+    assert "walk succeeded: 2 steps, mean speed 0.1320 m/s over the last 1 of them" in out
     assert "; not at a cycle yet (cycle error 5.66e-05 at the last step, not below 1e-06)" in out
     summary = json.loads(js.read_text())
     assert KEYS <= summary.keys()

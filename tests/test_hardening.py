@@ -148,6 +148,25 @@ def test_the_sample_bound_is_exactly_n_max() -> None:
         GaitParameters(step_time=1.205, sample_time=0.005)  # N = 241
 
 
+@pytest.mark.parametrize(("sample_time", "suggested"), [(0.07, (17, 18)), (0.045, (26, 27)),
+                                                       (0.9, (2,))])
+def test_a_sample_time_that_does_not_divide_the_step_names_ones_that_do(
+        sample_time: float, suggested: tuple[int, ...]) -> None:
+    with pytest.raises(ParameterError, match="must be an integer of at least 2") as info:
+        GaitParameters(step_time=1.2, sample_time=sample_time)
+    for N in suggested:  # each one suggested, and accepted
+        assert f"{1.2 / N:.12g} s" in str(info.value)
+        assert GaitParameters(step_time=1.2, sample_time=float(f"{1.2 / N:.12g}")
+                              ).samples_per_step == N
+
+
+def test_the_torso_rate_is_refused_in_the_unit_it_was_typed_in(tmp_path: Path) -> None:
+    done = run_cli("walk", "--torso-rate", "1e3", "--steps", "1", cwd=tmp_path)
+    done.assert_one_error_line(r"--torso-rate=1000\.0: must be at most 360°/s in magnitude")
+    done = run_cli("walk", "--torso-rate", "nan", "--steps", "1", cwd=tmp_path)
+    done.assert_one_error_line(r"--torso-rate=nan: must be a finite number \[°/s\]")
+
+
 def test_walk_with_a_1ms_sample_time_is_refused_at_once(tmp_path: Path) -> None:
     done = run_cli("walk", "--sample-time", "0.001", "--steps", "1", cwd=tmp_path)
     done.assert_one_error_line(r"step_time/sample_time=1200\.0: at most 240 .*at least 0\.005 s")

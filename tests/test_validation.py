@@ -84,4 +84,6 @@ def test_the_initial_torso_rate_is_bounded_by_a_turn_a_second(capsys) -> None:
     # the command: one line and exit 2, before anything is computed (it was a traceback)
     assert main(["walk", "--torso-rate", "5000", "--steps", "1"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("rabbit-pin: error: initial_torso_rate=")
+    # refused in °/s, the unit of --torso-rate
+    assert err.count("\n") == 1 and err.startswith("rabbit-pin: error: --torso-rate=5000.0: "
+                                                    "must be at most 360°/s")

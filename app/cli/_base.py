@@ -255,8 +255,19 @@ def gait_from(args: argparse.Namespace, biped: Biped) -> DerivedGait:
     ParameterError
         A value the gait refuses.
     """
+    from rabbit_pin.gait import MAX_INITIAL_TORSO_RATE
     from rabbit_pin.scaling import derive_gait
 
+    # refused in the unit it was typed in (the gait's is rad/s)
+    if args.torso_rate is not None and not math.isfinite(args.torso_rate):
+        raise ParameterError("--torso-rate", args.torso_rate, "must be a finite number [°/s]")
+    if args.torso_rate is not None and not abs(args.torso_rate) <= math.degrees(
+            MAX_INITIAL_TORSO_RATE):
+        raise ParameterError(
+            "--torso-rate", args.torso_rate,
+            f"must be at most {math.degrees(MAX_INITIAL_TORSO_RATE):g}°/s in magnitude: "
+            "faster, the torso passes the 45° fall limit within 0.125 s",
+        )
     torso_rate = None if args.torso_rate is None else math.radians(args.torso_rate)
     return derive_gait(
         biped,
