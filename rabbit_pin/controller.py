@@ -206,6 +206,7 @@ class _StepPlan:
     reference: StepReference
     xc_ref: np.ndarray  # (N+1, 4) reference positions at the samples
     v_ref: np.ndarray  # (N, 4) mean reference accelerations over each sample
+    target: np.ndarray  # (N, 10) Z̄ of the cost at Z_1 … Z_N: (0, Xc_ref, 0), and Zf at Z_N
     instants: _Instants
     residual: np.ndarray  # (N,) torso residual per hold [rad/s²]
     V: np.ndarray | None = None  # the last plan: the input of every hold from its sample on
@@ -557,7 +558,11 @@ class ChemoriController:
         ref = StepReference.between(z, self.final_state.z, g.step_time, g.swing_knee_bump)
         ts = np.arange(N + 1) * g.sample_time
         v_ref = np.diff(ref.velocity(ts), axis=0) / g.sample_time
-        plan = _StepPlan(stance=stance, reference=ref, xc_ref=ref.position(ts), v_ref=v_ref,
+        xc_ref = ref.position(ts)
+        target = np.zeros((N, _NX))
+        target[:, 1:NZ1] = xc_ref[1:]
+        target[-1] = self.final_state.z
+        plan = _StepPlan(stance=stance, reference=ref, xc_ref=xc_ref, v_ref=v_ref, target=target,
                          instants=_Instants.empty(N), residual=np.zeros(N))
         if step == 0:
             plan.v_before = np.zeros(_NU)  # the walk starts from a robot held still
@@ -653,12 +658,8 @@ class ChemoriController:
         return k if (k > 0 or plan.v_before is not None) else self.N
 
     def _linear_cost(self, k: int, index: int, free: np.ndarray, plan: _StepPlan) -> np.ndarray:
-        n = self.N - k
-        target = np.zeros((n, _NX))
-        target[:, 1:NZ1] = plan.xc_ref[k + 1 :]
-        target[-1] = self.final_state.z
         return self.cost.linear_term(
-            index, free, target.reshape(-1), plan.v_ref[k:].reshape(-1), plan.v_before
+            index, free, plan.target[k:].reshape(-1), plan.v_ref[k:].reshape(-1), plan.v_before
         )
 
     def _solve_sample(

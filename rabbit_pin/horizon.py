@@ -170,11 +170,14 @@ class Segments:
         Absolute hold indices ``[start, stop)`` of each segment, shape (s,).
     of_hold
         Segment of each hold ``k … N−1``, shape (n,).
+    offsets
+        ``start − k``: each segment's first hold among the holds ``k … N−1``, shape (s,).
     """
 
     start: np.ndarray
     stop: np.ndarray
     of_hold: np.ndarray
+    offsets: np.ndarray
 
     @classmethod
     def at(cls, k: int, N: int) -> Segments:
@@ -185,9 +188,10 @@ class Segments:
         cuts += [int(e) for e in edges if e > max(k + 1, block_end)]
         start, stop = np.array(cuts[:-1]), np.array(cuts[1:])
         of_hold = np.repeat(np.arange(start.size), stop - start)
-        for arr in (start, stop, of_hold):
+        offsets = start - k
+        for arr in (start, stop, of_hold, offsets):
             arr.flags.writeable = False
-        return cls(start=start, stop=stop, of_hold=of_hold)
+        return cls(start=start, stop=stop, of_hold=of_hold, offsets=offsets)
 
     @property
     def count(self) -> int:
@@ -205,8 +209,7 @@ class Segments:
 
     def gather(self, V: np.ndarray) -> np.ndarray:
         """Segment inputs (4s,) from per-hold inputs (n, 4): each segment's first hold's."""
-        k = int(self.start[0])
-        return V[self.start - k].reshape(-1)
+        return V[self.offsets].reshape(-1)
 
 
 def blocked_sensitivity(prediction: Prediction, seg: Segments, k: int, N: int) -> np.ndarray:
@@ -335,7 +338,7 @@ class HorizonCost:
             The input applied before (``None`` after an impact).
         """
         seg = self.segments[index]
-        per_segment = np.add.reduceat(v_ref.reshape(-1, _NU), seg.start - seg.start[0], axis=0)
+        per_segment = np.add.reduceat(v_ref.reshape(-1, _NU), seg.offsets, axis=0)
         weighted = self.weights[index] * (target - free)
         c = -(self.sensitivity[index].T @ weighted) - self.w_input * per_segment.reshape(-1)
         if v_before is not None:

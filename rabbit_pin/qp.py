@@ -20,7 +20,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import piqp
@@ -672,29 +672,14 @@ def polish(
     assert solution.z_lower is not None and solution.z_upper is not None
     Y = solve_P(G.T)
     Q = G @ Y
-    return _exact_step(0.5 * (Q + Q.T), G @ x_u, Y, x_u, G @ solution.x, solution.z_lower,
-                       solution.z_upper, h_l, h_u, tol, max_rounds)
-
-
-def _exact_step(
-    Q: np.ndarray, g0: np.ndarray, Y: np.ndarray, x_u: np.ndarray, g: np.ndarray,
-    z_l: np.ndarray, z_u: np.ndarray, h_l: np.ndarray, h_u: np.ndarray, tol: float,
-    max_rounds: int,
-) -> np.ndarray | None:
-    """The minimiser ``x_u − Y_a μ`` on the active set found from an answer (:func:`polish`).
-
-    ``g``: the rows' values at the answer, ``z_l``/``z_u`` its multipliers: a row is taken
-    as active where its multiplier exceeds its slack. ``None`` when the search does not
-    settle or the result is not finite.
-    """
-    fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
-    upper = fin_u & (z_u > h_u - g)
-    lower = fin_l & (z_l > g - h_l) & ~upper
-    found = _active_set(Q, g0, h_l, h_u, upper, lower, tol, max_rounds, (fin_l, fin_u))
-    if found is None:
+    b = _Bounds.of(0.5 * (Q + Q.T), G @ x_u, h_l, h_u)
+    nu = b.upper
+    w = np.concatenate((solution.z_upper[b.rows[:nu]], solution.z_lower[b.rows[nu:]]))
+    slack = b.sign * (b.h - (G @ solution.x)[b.rows])  # the solver's own, at its x
+    exact = _exact_multipliers(b, w, slack, tol, max_rounds)
+    if exact is None:
         return None
-    active, mu = found
-    x = x_u - Y[:, active] @ mu
+    x = x_u - (Y[:, b.rows] * b.sign) @ exact
     return x if np.isfinite(x).all() else None
 
 
@@ -711,55 +696,69 @@ def _cholesky_solver(P: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None
     return solve_P
 
 
-def _active_set(
-    Q: np.ndarray,
-    g0: np.ndarray,
-    h_l: np.ndarray,
-    h_u: np.ndarray,
-    upper: np.ndarray,
-    lower: np.ndarray,
-    tol: float,
-    max_rounds: int,
-    finite: tuple[np.ndarray, np.ndarray] | None = None,
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """The exact active set and multipliers, in the space of the rows.
+class _Bounds(NamedTuple):
+    r"""The finite bounds of the rows of ``h_l ≤ G x ≤ h_u`` as one-sided rows, uppers first.
 
-    With ``x = x_u − P⁻¹Gᵀy`` the row values are ``g = g0 − Q y`` (``g0 = G x_u``,
-    ``Q = G P⁻¹ Gᵀ``). Starting from the rows ``upper``/``lower`` taken as active, solve
-    ``Q_aa μ = g0_a − h_a``, add the rows the answer breaks and drop the rows whose
-    multiplier has the wrong sign (an upper-active row needs ``μ ≥ 0``, a lower-active one
-    ``μ ≤ 0``), until neither happens. Returns (active row indices, ``μ``) or ``None``.
-    ``finite``: ``isfinite(h_l)``, ``isfinite(h_u)`` if the caller has them.
+    Bound ``i`` of row ``rows[i]`` reads ``sign_i G_{rows_i} x ≤ sign_i h_i``. With
+    ``x = x_u − P^{-1} G_b^T w`` (``G_b`` the signed rows, ``w ≥ 0`` one multiplier per
+    bound) its slack is ``q + H w``: ``H = G_b P^{-1} G_b^T`` and ``q`` the slacks at
+    ``x_u``; ``½ wᵀHw + qᵀw`` over ``w ≥ 0`` is the QP's Lagrange dual.
     """
-    fin_l, fin_u = (np.isfinite(h_l), np.isfinite(h_u)) if finite is None else finite
-    scale = 1.0 + np.maximum(np.abs(np.where(fin_l, h_l, 0.0)), np.abs(np.where(fin_u, h_u, 0.0)))
-    above, below = h_u + tol * scale, h_l - tol * scale  # beyond these a row is broken
-    gesv = _GESV
+
+    rows: np.ndarray
+    sign: np.ndarray  # +1 for an upper bound, −1 for a lower one
+    upper: int  # the first ``upper`` bounds are upper bounds
+    h: np.ndarray  # each bound's value
+    H: np.ndarray
+    q: np.ndarray
+    scale: np.ndarray  # 1 + |h|: the tolerances' scale of each bound
+
+    @classmethod
+    def of(cls, Q: np.ndarray, g0: np.ndarray, h_l: np.ndarray, h_u: np.ndarray) -> _Bounds:
+        """From ``Q = G P⁻¹ Gᵀ``, the rows' values ``g0 = G x_u`` and the bounds."""
+        up, down = np.flatnonzero(np.isfinite(h_u)), np.flatnonzero(np.isfinite(h_l))
+        rows = np.concatenate((up, down))
+        sign = np.ones(rows.size)
+        sign[up.size :] = -1.0
+        h = np.concatenate((h_u[up], h_l[down]))
+        H = Q[rows[:, None], rows] * (sign[:, None] * sign)
+        return cls(rows=rows, sign=sign, upper=up.size, h=h, H=H,
+                   q=sign * (h - g0[rows]), scale=1.0 + np.abs(h))
+
+
+def _exact_multipliers(
+    b: _Bounds, w: np.ndarray, slack: np.ndarray, tol: float, max_rounds: int
+) -> np.ndarray | None:
+    """The dual's exact minimiser near an answer ``w`` with slacks ``slack``, by active sets.
+
+    A bound is taken as active where its multiplier exceeds its slack. Then: solve
+    ``H_aa w_a = −q_a`` (the active bounds met exactly), add the bounds the answer breaks
+    (slack below ``−tol·scale``) and drop those whose multiplier is negative (below
+    ``−tol·(1 + max|w_a|)``), until neither happens: the KKT conditions hold to rounding.
+    Returns ``w`` (zero off the active set), or ``None`` when the search does not settle
+    within ``max_rounds`` or meets a singular ``H_aa`` (dependent bounds active together).
+    """
+    H, q = b.H, b.q
+    active = w > slack
+    floor = -tol * b.scale  # a slack below this is a broken bound
     for _ in range(max_rounds):
-        active = (upper | lower).nonzero()[0]
-        if active.size:
-            up_a = upper[active]
-            bound = np.where(up_a, h_u[active], h_l[active])
-            Qa = Q[:, active]
-            _, _, mu, info = gesv(Qa[active], g0[active] - bound)
-            if info != 0:  # singular: dependent rows active together
+        idx = np.flatnonzero(active)
+        if idx.size:
+            Ha = H[:, idx]
+            _, _, wa, info = _GESV(Ha[idx], -q[idx])
+            if info != 0:
                 return None
-            g = g0 - Qa @ mu
-            # an upper-active row needs μ ≥ 0, a lower-active one μ ≤ 0
-            signed = np.where(up_a, mu, -mu)
-            bad = signed < -tol * (1.0 + float(np.abs(mu).max()))
+            slack = q + Ha @ wa
+            bad = wa < -tol * (1.0 + float(np.abs(wa).max()))
         else:
-            mu = np.zeros(0)
-            g = g0
-            bad = np.zeros(0, dtype=bool)
-        over = ~upper & (g > above)
-        under = ~lower & (g < below)
-        if not (bad.any() or (over | under).any()):
-            return active, mu
-        wrong = np.zeros(g0.size, dtype=bool)
-        wrong[active[bad]] = True
-        upper = (upper & ~wrong) | over
-        lower = (lower & ~wrong) | under
+            wa, slack, bad = np.zeros(0), q, np.zeros(0, dtype=bool)
+        broken = ~active & (slack < floor)
+        if not (bad.any() or broken.any()):
+            out = np.zeros(q.size)
+            out[idx] = wa
+            return out
+        active[idx[bad]] = False
+        active |= broken
     return None
 
 
@@ -784,9 +783,9 @@ def solve_through_dual(
     with one variable per finite bound: as many as the rows, where the primal has the
     horizon's ``4(N−k)`` unknowns. PIQP solves it (a dual unbounded below is a primal
     infeasible), ``x`` follows, and the exact active-set search of :func:`polish`, done
-    in the rows' space with ``Q``, makes it the minimiser to rounding. Strong duality holds
-    (a strictly convex QP with linear rows), so this is the QP's solution, not an
-    approximation of it.
+    on the dual's own variables (:class:`_Bounds`), makes it the minimiser to rounding.
+    Strong duality holds (a strictly convex QP with linear rows), so this is the QP's
+    solution, not an approximation of it.
 
     Parameters
     ----------
@@ -816,27 +815,20 @@ def solve_through_dual(
         return done, x_u
     Y = solve_P(G.T)
     Q = G @ Y
-    Q = 0.5 * (Q + Q.T)
-    g0 = G @ x_u
-    up, down = np.flatnonzero(np.isfinite(h_u)), np.flatnonzero(np.isfinite(h_l))
-    nu = up.size
-    rows = np.concatenate((up, down))
-    sign = np.ones(rows.size)
-    sign[nu:] = -1.0
-    H = Q[rows[:, None], rows] * (sign[:, None] * sign)
-    q = -sign * g0[rows] + np.concatenate((h_u[up], -h_l[down]))
+    b = _Bounds.of(0.5 * (Q + Q.T), G @ x_u, h_l, h_u)
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0
-    d = 1.0 / np.sqrt(np.maximum(H.diagonal(), _TINY))
-    dual = workspace.solve_nonnegative(H * (d[:, None] * d), q * d)
+    d = 1.0 / np.sqrt(np.maximum(b.H.diagonal(), _TINY))
+    dual = workspace.solve_nonnegative(b.H * (d[:, None] * d), b.q * d)
     w = d * dual.x
+    nu = b.upper
     z_u = np.zeros(m)
     z_l = np.zeros(m)
-    z_u[up] = w[:nu]
-    z_l[down] = w[nu:]
-    y = z_u - z_l  # y = y_u − y_l (a row may have both bounds)
-    x = x_u - Y @ y
+    z_u[b.rows[:nu]] = w[:nu]
+    z_l[b.rows[nu:]] = w[nu:]
+    Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
+    x = x_u - Yb @ w
     status = dual.status
     if status == "PIQP_DUAL_INFEASIBLE":  # the dual is unbounded: no x meets the rows
         status = "PIQP_PRIMAL_INFEASIBLE"
@@ -847,8 +839,11 @@ def solve_through_dual(
     )
     if not dual.found:
         return solution, None
-    return solution, _exact_step(Q, g0, Y, x_u, g0 - Q @ y, z_l, z_u, h_l, h_u, tol,
-                                 max_rounds)
+    exact = _exact_multipliers(b, w, b.q + b.H @ w, tol, max_rounds)
+    if exact is None:
+        return solution, None
+    x = x_u - Yb @ exact
+    return solution, (x if np.isfinite(x).all() else None)
 
 
 def solve_qp(
