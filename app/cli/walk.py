@@ -73,8 +73,10 @@ def _run(args: argparse.Namespace) -> int:
     try:
         if args.json is not None:
             args.json.write_text(json.dumps(w.summary, indent=2) + "\n")
+            print(f"wrote {args.json}")
         if args.save is not None:
             w.result.save(args.save)
+            print(f"wrote {args.save}")
     except OSError as exc:
         raise ResultFileError(f"cannot write output: {exc}") from None
     if args.plots is not None:
