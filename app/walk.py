@@ -409,8 +409,9 @@ def format_table(summary: dict[str, Any]) -> str:
     speed = summary["mean_speed"]
     speed_txt = "n/a" if speed is None else f"{speed:.4f} m/s"
     if summary["status"] == "ok":
-        over = (f"over the last {min(MEAN_SPEED_STEPS, n - 1)} of them" if speed is not None
-                else "(it needs two steps or more)")
+        last = min(MEAN_SPEED_STEPS, n - 1)
+        over = ("(it needs two steps or more)" if speed is None
+                else "over the last step" if last == 1 else f"over the last {last} steps")
         line = f"walk succeeded: {steps_txt}, mean speed {speed_txt} {over}"
         errors = [s["cycle_error"] for s in summary["steps"] if s["cycle_error"] is not None]
         if errors and not errors[-1] < CONVERGED_CYCLE_ERROR:

@@ -10,7 +10,8 @@ from __future__ import annotations
 import importlib as _importlib
 import os as _os
 import sys as _sys
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
 
 # Every matrix here is small (at most a few hundred rows): BLAS threads only add latency,
 # and on a busy machine a 100 x 100 solve took 90 ms with two OpenBLAS threads against
@@ -60,7 +61,10 @@ _EXPORTS = {
     "urdf_path": "resources",
 }
 
-if TYPE_CHECKING:
+#: The submodules ``import rabbit_pin`` used to load (attributes on first use).
+_SUBMODULES = frozenset(_EXPORTS.values())
+
+if _TYPE_CHECKING:
     from .conventions import Z_RELABEL, labeling, pinned_configuration, state_from_z, z_from_state
     from .dynamics import BipedDynamics
     from .exceptions import RabbitPinError
@@ -69,13 +73,15 @@ if TYPE_CHECKING:
     from .resources import urdf_path
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _Any:
     module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(_importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value  # the next lookup is a plain attribute
-    return value
+    if module is not None:
+        value = getattr(_importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value  # the next lookup is a plain attribute
+        return value
+    if name in _SUBMODULES:  # rabbit_pin.model after a bare ``import rabbit_pin``, as before
+        return _importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__() -> list[str]:

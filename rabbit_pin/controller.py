@@ -535,7 +535,7 @@ class ChemoriController:
 
     def _store(self, plan: _StepPlan, index: np.ndarray, block: RowBlock, pts: PointData,
                first: int = 0) -> None:
-        """Keep the rows of the instants ``index`` and their torso residuals.
+        """Keep the rows of the instants ``index`` (increasing) and their torso residuals.
 
         The instants are the points ``first, first + 1, …`` of ``block`` and ``pts``.
         """

@@ -170,7 +170,8 @@ class GaitParameters:
                 f"{self.step_time / MAX_SAMPLES_PER_STEP:.4g} s for step_time {self.step_time:g} s",
             )
         if abs(ratio - round(ratio)) > _INTEGER_TOL * max(1.0, ratio) or round(ratio) < 2:
-            near = sorted({max(2, math.floor(ratio)), max(2, math.ceil(ratio))})
+            near = sorted({min(max(2, N), MAX_SAMPLES_PER_STEP)
+                           for N in (math.floor(ratio), math.ceil(ratio))})
             raise ParameterError(
                 "step_time/sample_time",
                 ratio,

@@ -629,15 +629,17 @@ def polish(
 
     An interior-point solver stops a little inside its bounds, and along directions of
     small curvature its answer can be far from the minimiser while its residuals already
-    meet the tolerances. Starting from the rows the answer makes active (a row whose
-    multiplier exceeds its slack), this solves the equality-constrained problem
+    meet the tolerances. Starting from the rows the answer makes active (a bound whose
+    multiplier exceeds its slack, at most one of a row's two), this solves the
+    equality-constrained problem
 
     .. math:: \min_x \tfrac12 x^T P x + c^T x \quad\text{s.t.}\quad G_a x = h_a
 
     exactly through the Schur complement of ``P`` (``x = x_u − P^{-1}G_a^Tμ``,
     ``G_a P^{-1} G_a^T μ = G_a x_u − h_a``, ``x_u = −P^{-1}c``), then adds the rows it
     breaks and drops the rows whose multipliers have the wrong sign, until neither
-    happens (the KKT conditions hold to rounding) or ``max_rounds`` is reached. The
+    happens (the KKT conditions hold to rounding) or ``max_rounds`` is reached; the search
+    runs on one multiplier per finite bound (:func:`_exact_multipliers`). The
     answer is a piecewise-smooth function of the data, accurate to machine precision.
 
     Parameters
@@ -711,19 +713,33 @@ class _Bounds(NamedTuple):
     h: np.ndarray  # each bound's value
     H: np.ndarray
     q: np.ndarray
-    scale: np.ndarray  # 1 + |h|: the tolerances' scale of each bound
+    scale: np.ndarray  # 1 + max(|h_l|, |h_u|) of its row: the tolerances' scale
+    # the rows with both bounds finite: their upper bound's index and their lower one's
+    pair_u: np.ndarray
+    pair_l: np.ndarray
 
     @classmethod
     def of(cls, Q: np.ndarray, g0: np.ndarray, h_l: np.ndarray, h_u: np.ndarray) -> _Bounds:
         """From ``Q = G P⁻¹ Gᵀ``, the rows' values ``g0 = G x_u`` and the bounds."""
-        up, down = np.flatnonzero(np.isfinite(h_u)), np.flatnonzero(np.isfinite(h_l))
+        fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
+        up, down = np.flatnonzero(fin_u), np.flatnonzero(fin_l)
         rows = np.concatenate((up, down))
         sign = np.ones(rows.size)
         sign[up.size :] = -1.0
         h = np.concatenate((h_u[up], h_l[down]))
         H = Q[rows[:, None], rows] * (sign[:, None] * sign)
-        return cls(rows=rows, sign=sign, upper=up.size, h=h, H=H,
-                   q=sign * (h - g0[rows]), scale=1.0 + np.abs(h))
+        both = fin_u & fin_l
+        if both.any():
+            _, pair_u, pair_l = np.intersect1d(up, down, assume_unique=True,
+                                               return_indices=True)
+            pair_l += up.size
+            limit = np.maximum(np.abs(np.where(fin_u, h_u, 0.0)), np.abs(np.where(fin_l, h_l, 0.0)))
+            scale = 1.0 + limit[rows]
+        else:
+            pair_u = pair_l = np.zeros(0, dtype=np.intp)
+            scale = 1.0 + np.abs(h)
+        return cls(rows=rows, sign=sign, upper=up.size, h=h, H=H, q=sign * (h - g0[rows]),
+                   scale=scale, pair_u=pair_u, pair_l=pair_l)
 
 
 def _exact_multipliers(
@@ -731,15 +747,20 @@ def _exact_multipliers(
 ) -> np.ndarray | None:
     """The dual's exact minimiser near an answer ``w`` with slacks ``slack``, by active sets.
 
-    A bound is taken as active where its multiplier exceeds its slack. Then: solve
-    ``H_aa w_a = −q_a`` (the active bounds met exactly), add the bounds the answer breaks
-    (slack below ``−tol·scale``) and drop those whose multiplier is negative (below
-    ``−tol·(1 + max|w_a|)``), until neither happens: the KKT conditions hold to rounding.
-    Returns ``w`` (zero off the active set), or ``None`` when the search does not settle
-    within ``max_rounds`` or meets a singular ``H_aa`` (dependent bounds active together).
+    A bound is taken as active where its multiplier exceeds its slack; of a row's two
+    bounds at most one is (the upper, as an equality row's interior-point multipliers can
+    both be large: the two would make ``H_aa`` singular). Then: solve ``H_aa w_a = −q_a``
+    (the active bounds met exactly), add the bounds the answer breaks (slack below
+    ``−tol·scale``; a row's broken bound replaces its other one) and drop those whose
+    multiplier is negative (below ``−tol·(1 + max|w_a|)``), until neither happens: the
+    KKT conditions hold to rounding. Returns ``w`` (zero off the active set), or ``None``
+    when the search does not settle within ``max_rounds`` or LAPACK finds ``H_aa``
+    singular (dependent rows active together; a nearly singular one is not detected).
     """
     H, q = b.H, b.q
     active = w > slack
+    pair_u, pair_l = b.pair_u, b.pair_l
+    active[pair_l] &= ~active[pair_u]
     floor = -tol * b.scale  # a slack below this is a broken bound
     for _ in range(max_rounds):
         idx = np.flatnonzero(active)
@@ -759,6 +780,8 @@ def _exact_multipliers(
             return out
         active[idx[bad]] = False
         active |= broken
+        active[pair_l] &= ~broken[pair_u]
+        active[pair_u] &= ~broken[pair_l]
     return None
 
 

@@ -117,7 +117,7 @@ class PointData:
 
 @dataclass(frozen=True, eq=False)
 class RowBlock:
-    """Rows ``lo ≤ a + G (Z, v)`` at ``P`` points, in the layout :data:`ROW_NAMES`.
+    """Rows ``lo ≤ a + G (Z, v) ≤ hi`` at ``P`` points, in the layout :data:`ROW_NAMES`.
 
     Attributes
     ----------
@@ -192,8 +192,6 @@ class ConstraintRows:
         self.finite = np.isfinite(lo) | np.isfinite(hi)
         self.limits = limits
         self.weight = float(weight)
-        # the rows after the dynamics ones at every point: clearance (filled per point)
-        # and the joint ranges Xc = Z[1:5], exactly
         # every point's rows start from these: the joint ranges Xc = Z[1:5] exactly, the
         # bounds of the layout (the clearance's set per point)
         self._G = np.zeros((1, N_ROWS, NZ + 4))

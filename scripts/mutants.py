@@ -414,7 +414,8 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        QP, "the active-set step keeps multipliers of the wrong sign"),
     _m("dual-linear-sign", "rabbit_pin/qp.py",
        "q=sign * (h - g0[rows])", "q=sign * (h + g0[rows])",
-       QP, "the dual's linear term with the rows' values at the free optimum negated"),
+       QP, "the bounds' slacks at the free optimum with its row values negated (the dual's "
+       "linear term, and the polish of a primal answer)"),
     _m("dual-infeasible-unmapped", "rabbit_pin/qp.py",
        'if status == "PIQP_DUAL_INFEASIBLE":', 'if status == "PIQP_PRIMAL_INFEASIBLE":',
        QP, "an unbounded dual is not reported as an infeasible QP"),

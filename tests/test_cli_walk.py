@@ -29,7 +29,7 @@ def test_walk_writes_json_plots_record_and_html(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out
     # two steps: walked, but the second's cycle error (5.7e-5) says it is still converging
-    assert "walk succeeded: 2 steps, mean speed 0.1320 m/s over the last 1 of them" in out
+    assert "walk succeeded: 2 steps, mean speed 0.1320 m/s over the last step" in out
     assert f"wrote {js}\n" in out and f"wrote {npz}\n" in out and f"wrote {html}\n" in out
     assert "; not at a cycle yet (cycle error 5.66e-05 at the last step, not below 1e-06)" in out
     summary = json.loads(js.read_text())

@@ -149,11 +149,12 @@ def test_the_sample_bound_is_exactly_n_max() -> None:
 
 
 @pytest.mark.parametrize(("sample_time", "suggested"), [(0.07, (17, 18)), (0.045, (26, 27)),
-                                                       (0.9, (2,))])
+                                                       (0.9, (2,)), (1.2 / 240.3, (240,))])
 def test_a_sample_time_that_does_not_divide_the_step_names_ones_that_do(
         sample_time: float, suggested: tuple[int, ...]) -> None:
     with pytest.raises(ParameterError, match="must be an integer of at least 2") as info:
         GaitParameters(step_time=1.2, sample_time=sample_time)
+    assert f"(N = {' or '.join(map(str, suggested))})" in str(info.value)
     for N in suggested:  # each one suggested, and accepted
         assert f"{1.2 / N:.12g} s" in str(info.value)
         assert GaitParameters(step_time=1.2, sample_time=float(f"{1.2 / N:.12g}")

@@ -348,3 +348,42 @@ def test_without_rows_the_dual_route_is_the_cholesky_solve():
                                 np.zeros((0, 5)), np.zeros(0), np.zeros(0))
     assert sol.found and ws.setup_count == 0
     np.testing.assert_allclose(x, np.linalg.solve(P, -c), atol=1e-12)
+
+
+@pytest.mark.parametrize("width", [0.0, 1e-9, 1e-7, 1e-5])
+def test_rows_whose_bounds_meet_are_polished_to_the_minimiser(width):
+    """An equality row (h_l = h_u) or a narrow band: the dual is flat along the row's two
+    multipliers and PIQP returns both large; the exact step keeps one of them active (two
+    would make its system singular) and lands on the minimiser, on both routes."""
+    import scipy.linalg
+
+    from rabbit_pin.qp import polish, solve_through_dual
+
+    rng = np.random.default_rng(21)
+    for _ in range(20):
+        qp = _random_qp(rng, n=10, m=8)
+        h_l, h_u = qp.h_l.copy(), qp.h_u.copy()
+        h_l[:3] = -0.2
+        h_u[:3] = -0.2 + width  # three rows squeezed to the band
+        qp = QuadraticProgram(P=qp.P, c=qp.c, G=qp.G, h_l=h_l, h_u=h_u)
+        factor = scipy.linalg.cho_factor(qp.P)
+        sol, x = solve_through_dual(QPWorkspace(eps_abs=1e-7, eps_rel=1e-7),
+                                    lambda r, f=factor: scipy.linalg.cho_solve(f, r), qp.c,
+                                    qp.G, qp.h_l, qp.h_u)
+        assert sol.found and x is not None
+        polished = polish(qp, QPWorkspace(eps_abs=1e-7, eps_rel=1e-7).solve(qp))
+        assert polished is not None
+        np.testing.assert_allclose(polished, x, atol=1e-9)
+        # KKT, each row at the nearer of its bounds (np.isclose's relative tolerance would
+        # take a narrow band's row as at both)
+        g = qp.G @ x
+        to_u, to_l = qp.h_u - g, g - qp.h_l
+        assert min(to_u.min(), to_l.min()) >= -1e-10
+        at_u, at_l = to_u <= 1e-12, (to_l <= 1e-12) & (to_l < to_u)
+        active = at_u | at_l
+        assert active[:3].all()
+        mu, *_ = np.linalg.lstsq(qp.G[active].T, -(qp.P @ x + qp.c), rcond=None)
+        stationarity = np.abs(qp.P @ x + qp.c + qp.G[active].T @ mu).max()
+        assert stationarity <= 1e-9 * (1.0 + np.abs(qp.c).max())
+        if width > 0.0:  # an equality row's multiplier has either sign
+            assert np.all(mu[at_u[active]] >= -1e-9) and np.all(mu[at_l[active]] <= 1e-9)
