@@ -728,16 +728,12 @@ class _Bounds(NamedTuple):
         sign[up.size :] = -1.0
         h = np.concatenate((h_u[up], h_l[down]))
         H = Q[rows[:, None], rows] * (sign[:, None] * sign)
-        both = fin_u & fin_l
-        if both.any():
-            _, pair_u, pair_l = np.intersect1d(up, down, assume_unique=True,
-                                               return_indices=True)
-            pair_l += up.size
-            limit = np.maximum(np.abs(np.where(fin_u, h_u, 0.0)), np.abs(np.where(fin_l, h_l, 0.0)))
-            scale = 1.0 + limit[rows]
-        else:
-            pair_u = pair_l = np.zeros(0, dtype=np.intp)
-            scale = 1.0 + np.abs(h)
+        scale = 1.0 + np.abs(h)
+        both = np.flatnonzero(fin_u & fin_l)
+        pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
+        pair_l = up.size + np.searchsorted(down, both)
+        if both.size:  # the row's scale for both of its bounds
+            scale[pair_u] = scale[pair_l] = np.maximum(scale[pair_u], scale[pair_l])
         return cls(rows=rows, sign=sign, upper=up.size, h=h, H=H, q=sign * (h - g0[rows]),
                    scale=scale, pair_u=pair_u, pair_l=pair_l)
 
