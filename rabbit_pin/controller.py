@@ -102,7 +102,7 @@ FULL_REFRESH = 4
 #: from its linearisation point than (positions [rad], velocities [rad/s], inputs [rad/s²]).
 REFRESH_TOLERANCE = (1e-3, 1e-2, 1.0)
 #: per entry of (Z1, Z2, v)
-_REFRESH_ZV = np.concatenate([np.repeat(REFRESH_TOLERANCE[:2], NZ1), [REFRESH_TOLERANCE[2]] * 4])
+_REFRESH_ZV = np.repeat(REFRESH_TOLERANCE, (NZ1, NZ1, 4))
 #: A swing foot lower than this [m] and slower upwards than this [m/s] at the start of a
 #: step rests on the ground: the first input must lift it (its vertical acceleration ≥ 0).
 LIFT_HEIGHT = 1e-4
@@ -254,8 +254,8 @@ class _Rows:
     ``hold``: the applied hold's collocation points, ``Z = hold_z0 + Γ v_k``;
     ``start``/``end``: the sample instants ``Z_{k+j} = free_j + Ψ_j ṽ``, ``j = 1 … n``, with
     the input of hold ``j`` (start, ``j ≤ n−1``) or of hold ``j−1`` (end, ``j ≥ 2``);
-    ``ahead``: the interior collocation points of the next hold ``k+1``,
-    ``Z = ahead_z0 + ahead_S ṽ``, with its input.
+    ``ahead``: the interior collocation points of the next hold ``k+1``, at states affine
+    in ``ṽ`` (:meth:`ChemoriController._ahead_states`), with its input.
 
     The hold's and the next hold's rows are also kept as affine forms of the unknowns
     (``hold_c + hold_G v_k``, ``ahead_c + ahead_G ṽ``): what :meth:`values_all` and
@@ -275,8 +275,6 @@ class _Rows:
     hold_times: np.ndarray  # (C,) step time of the hold's points [s]
     later_times: np.ndarray  # (n,) step time of Z_{k+1} … Z_N [s]
     ahead: RowBlock  # (A, R) interior points of hold k + 1 (A = 0 in the last hold)
-    ahead_z0: np.ndarray  # (A, 10)
-    ahead_S: np.ndarray  # (A, 10, 4s)
     ahead_mask: np.ndarray  # (A, R)
     ahead_times: np.ndarray  # (A,) [s]
     hold_c: np.ndarray  # (C, R)
@@ -902,7 +900,7 @@ class ChemoriController:
             later=later, start_mask=start_mask, end_mask=end_mask,
             free3=free3, S_v3=lay.S_v3, of_hold=lay.of_hold,
             hold_times=lay.hold_times, later_times=lay.later_times,
-            ahead=ahead, ahead_z0=ahead_z0, ahead_S=ahead_S, ahead_mask=ahead_mask,
+            ahead=ahead, ahead_mask=ahead_mask,
             ahead_times=ahead_times, hold_c=hold_c, hold_G=hold_G, ahead_c=ahead_c,
             ahead_G=ahead_G,
             lo_all=lo_all, hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),

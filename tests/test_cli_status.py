@@ -12,6 +12,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from rabbit_pin.app import cli
 
 
@@ -97,9 +99,6 @@ def test_the_package_s_names_load_on_first_use() -> None:
     assert set(rabbit_pin.__all__) <= set(dir(rabbit_pin))
     for name in rabbit_pin.__all__:
         assert getattr(rabbit_pin, name) is not None
-    try:
+    with pytest.raises(AttributeError, match="no_such_name"):
         rabbit_pin.no_such_name  # noqa: B018
-    except AttributeError as err:
-        assert "no_such_name" in str(err)
-    else:
-        raise AssertionError("an unknown name must raise AttributeError")
+    assert rabbit_pin.model.load_biped is rabbit_pin.load_biped  # submodules, as before
