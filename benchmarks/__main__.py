@@ -238,6 +238,7 @@ def table(results: dict[str, Any]) -> str:
     lines.append(f"right-hand side / forwardDynamics: {_fmt(ratio(rhs, fd))}")
     qp = results["qp"]
     p = summarise(qp["project_per_instance"])
+    du = summarise(qp["dual_per_instance"])
     pr = summarise(qp["primal_per_instance"])
     n = summarise(qp["naive_per_instance"])
     s = summarise(qp["slsqp_per_instance"])
@@ -245,8 +246,12 @@ def table(results: dict[str, Any]) -> str:
         "",
         f"QP (54): {qp['instances']} instances with rows ({qp['n']} unknowns in the first, "
         f"median {qp['rows_median']} rows), time per instance",
-        f"  project (PIQP on the dual + exact step) {_fmt(p['median'], 1e3):>8s} ms "
-        f"[{_fmt(p['min'], 1e3)} – {_fmt(p['max'], 1e3)}]",
+        f"  project (exact start, else PIQP dual)   {_fmt(p['median'], 1e3):>8s} ms "
+        f"[{_fmt(p['min'], 1e3)} – {_fmt(p['max'], 1e3)}]  (the exact start solved "
+        f"{qp['project_exact_starts']} without PIQP)",
+        f"  PIQP on the dual + exact step, always   {_fmt(du['median'], 1e3):>8s} ms "
+        f"[{_fmt(du['min'], 1e3)} – {_fmt(du['max'], 1e3)}]  "
+        f"×{_fmt(ratio(du['median'], p['median']))}  (the same points: ≤ 1e-9)",
         f"  PIQP on the primal, reused + polish     {_fmt(pr['median'], 1e3):>8s} ms "
         f"[{_fmt(pr['min'], 1e3)} – {_fmt(pr['max'], 1e3)}]  "
         f"×{_fmt(ratio(pr['median'], p['median']))}  (max distance "

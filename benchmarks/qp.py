@@ -5,9 +5,12 @@ The instances are captured by wrapping the controller's ``_solve_problem`` durin
 factor the horizon keeps). Only instances with rows are kept (the others are one
 Cholesky solve). They are solved
 
-* ``project``: as the controller does, by PIQP on the dual through one reused
-  :class:`rabbit_pin.qp.QPWorkspace`, then the exact active-set step
-  (:func:`rabbit_pin.qp.solve_through_dual`);
+* ``project``: as the controller does (:func:`rabbit_pin.qp.solve_through_dual` with
+  :data:`rabbit_pin.controller.EXACT_START_ROUNDS`): the exact active-set search from the
+  unconstrained minimiser, and where it does not settle PIQP on the dual through one
+  reused :class:`rabbit_pin.qp.QPWorkspace`, then the exact active-set step;
+* ``dual``: PIQP on the dual for every instance, then the exact step (the controller
+  before the exact start);
 * ``primal``: PIQP on the primal (``4(N−k)`` unknowns) through a reused workspace, then
   polished on its active set (:func:`rabbit_pin.qp.polish`), as the controller did
   before;
@@ -44,7 +47,7 @@ from scipy.optimize import minimize
 
 from rabbit_pin import load_biped
 from rabbit_pin.app import walk
-from rabbit_pin.controller import ChemoriController
+from rabbit_pin.controller import EXACT_START_ROUNDS, ChemoriController
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.horizon import HorizonCost
 from rabbit_pin.qp import QPWorkspace, QuadraticProgram, polish, solve_through_dual
@@ -134,12 +137,16 @@ def compare(
     problems, cost = captured
     settings = dict(ChemoriController(load_biped(), GaitParameters()).workspace._settings)
     dual_ws, primal_ws = QPWorkspace(**settings), QPWorkspace(**settings)
-    times: dict[str, list[list[float]]] = {"project": [], "primal": [], "naive": []}
+    dual_only_ws = QPWorkspace(**settings)
+    times: dict[str, list[list[float]]] = {"project": [], "dual": [], "primal": [],
+                                           "naive": []}
+    settled = 0
     solutions: list[np.ndarray] = []
     worst = {"primal": 0.0, "primal_raw": 0.0, "naive": 0.0, "naive_loose": 0.0}
     unpolished = 0
     for p in range(passes):
         dual_ws.reset()
+        dual_only_ws.reset()
         primal_ws.reset()
         row: dict[str, list[float]] = {key: [] for key in times}
         for i, (problem, index) in enumerate(problems):
@@ -150,10 +157,18 @@ def compare(
 
             t0 = time.perf_counter()
             sol, x = solve_through_dual(dual_ws, solve_P, problem.c, problem.G, problem.h_l,
-                                        problem.h_u)
+                                        problem.h_u, start_rounds=EXACT_START_ROUNDS)
             row["project"].append(time.perf_counter() - t0)
             if x is None:
                 raise AssertionError(f"instance {i}: the project's solve failed ({sol.status})")
+            settled += p == 0 and sol.status == "EXACT_ACTIVE_SET"
+            t0 = time.perf_counter()
+            _, x_dual = solve_through_dual(dual_only_ws, solve_P, problem.c, problem.G,
+                                           problem.h_l, problem.h_u)
+            row["dual"].append(time.perf_counter() - t0)
+            if x_dual is None or distance(x_dual, x) > EXACT:
+                raise AssertionError(f"instance {i}: the exact start and PIQP on the dual "
+                                     "reach different points")
             t0 = time.perf_counter()
             primal = primal_ws.solve(problem)
             x_primal = polish(problem, primal, solve_P) if primal.found else None
@@ -207,6 +222,8 @@ def compare(
         "rows": first.n_ineq if first else None,
         "rows_median": statistics.median(p.n_ineq for p, _ in problems) if problems else None,
         "project_per_instance": per_instance(times["project"]),
+        "project_exact_starts": settled,
+        "dual_per_instance": per_instance(times["dual"]),
         "primal_per_instance": per_instance(times["primal"]),
         "naive_per_instance": per_instance(times["naive"]),
         "slsqp_per_instance": slsqp_t,

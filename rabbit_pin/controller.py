@@ -27,9 +27,12 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   known drift, one value per hold.
 * **Only the rows that can bind enter PIQP.** A row is kept when the plan comes within
   :data:`SCREEN_MARGIN` of it; every other row is checked at the solution and added if
-  broken (then the QP is solved again). PIQP solves the QP's dual, whose unknowns are the
-  few rows' multipliers (:func:`rabbit_pin.qp.solve_through_dual`), and the answer is
-  polished on its active set to machine precision.
+  broken (then the QP is solved again). An exact active-set search from the unconstrained
+  minimiser is tried first (:data:`EXACT_START_ROUNDS`); where it meets the KKT
+  conditions, that is the minimiser and PIQP is not called (``stats.exact_starts``).
+  Otherwise PIQP solves the QP's dual, whose unknowns are the few rows' multipliers
+  (:func:`rabbit_pin.qp.solve_through_dual`), and the answer is polished on its active
+  set to machine precision.
 * **The QP follows the shrinking horizon**: ``4(N−k)`` unknowns at sample ``k``; PIQP keeps
   one solver per size (:class:`~rabbit_pin.qp.QPWorkspace`), set up once and updated.
 * **Smooth starts and ends**: the change of input between samples is penalised, the
@@ -95,6 +98,9 @@ MAX_PASSES = 4
 #: Smallest half-width of the trust region on ``v_k`` of a re-linearisation [rad/s²].
 TRUST_FLOOR = 0.05
 MAX_ROW_ROUNDS = 4
+#: Rounds of the exact active-set search from the unconstrained minimiser before PIQP is
+#: called (:func:`rabbit_pin.qp.solve_through_dual`); 0: PIQP solves every QP with rows.
+EXACT_START_ROUNDS = 3
 #: With this many samples left, every later sample instant is re-linearised at every
 #: sample (the last holds decide how well ``Zf`` is met).
 FULL_REFRESH = 4
@@ -157,6 +163,7 @@ class ControllerStats:
     passes: int = 0
     polished: int = 0
     unconstrained: int = 0  # QPs with no row to hold: the Cholesky solve alone
+    exact_starts: int = 0  # QPs with rows that the exact active-set start solved, no PIQP
     replans: int = 0
     softened: int = 0
     fallbacks: int = 0
@@ -450,6 +457,8 @@ class ChemoriController:
         self._labels = {s: labeling(biped, s) for s in (0, 1)}
         self.rows = {s: ConstraintRows(g, self.limits[s], weight) for s in (0, 1)}
         self.workspace = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7, max_iter=200)
+        #: :data:`EXACT_START_ROUNDS` for this controller (0: PIQP solves every QP with rows)
+        self.exact_start_rounds = EXACT_START_ROUNDS
         # softened QPs are large (a slack per row) and rare: keep few of their solvers
         self.soft_workspace = QPWorkspace(eps_abs=1e-9, eps_rel=1e-10, max_iter=400,
                                           max_solvers=4)
@@ -1034,12 +1043,14 @@ class ChemoriController:
         if 2 * rows <= problem.n or (np.count_nonzero(np.isfinite(problem.h_l))
                                      + np.count_nonzero(np.isfinite(problem.h_u))) <= problem.n:
             sol, exact = solve_through_dual(self.workspace, solve_P, problem.c, problem.G,
-                                            problem.h_l, problem.h_u)
+                                            problem.h_l, problem.h_u,
+                                            start_rounds=self.exact_start_rounds)
         if sol is None or not sol.found:  # the primal, also before calling it infeasible
             sol = self.workspace.solve(problem)
             exact = polish(problem, sol, solve_P) if sol.found else None
         self.stats.solves += 1
         self.stats.unconstrained += int(rows == 0)
+        self.stats.exact_starts += int(sol.status == "EXACT_ACTIVE_SET")
         self.stats.iterations += sol.iterations
         self.stats.solve_time += sol.solve_time
         if sol.found:

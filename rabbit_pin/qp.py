@@ -38,6 +38,8 @@ _TINY = float(np.finfo(float).tiny)
 #: What each PIQP status means for the caller.
 _STATUS_DETAIL: dict[str, str] = {
     "PIQP_SOLVED": "",
+    # not PIQP's: solve_through_dual's exact active-set start met the KKT conditions
+    "EXACT_ACTIVE_SET": "",
     "PIQP_MAX_ITER_REACHED": (
         "the iteration limit was reached before convergence: raise max_iter or loosen "
         "eps_abs/eps_rel"
@@ -66,7 +68,8 @@ def status_detail(status: str) -> str:
     Returns
     -------
     str
-        What the status means for the caller; empty for ``"PIQP_SOLVED"``.
+        What the status means for the caller; empty for ``"PIQP_SOLVED"`` and for
+        ``"EXACT_ACTIVE_SET"`` (:func:`solve_through_dual` solved it without PIQP).
     """
     return _STATUS_DETAIL.get(status, f"unknown solver status {status}")
 
@@ -730,10 +733,13 @@ class _Bounds(NamedTuple):
         H = Q[rows[:, None], rows] * (sign[:, None] * sign)
         scale = 1.0 + np.abs(h)
         both = np.flatnonzero(fin_u & fin_l)
-        pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
-        pair_l = up.size + np.searchsorted(down, both)
-        if both.size:  # the row's scale for both of its bounds
+        if both.size:
+            pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
+            pair_l = up.size + np.searchsorted(down, both)
+            # the row's scale for both of its bounds
             scale[pair_u] = scale[pair_l] = np.maximum(scale[pair_u], scale[pair_l])
+        else:
+            pair_u = pair_l = both
         return cls(rows=rows, sign=sign, upper=up.size, h=h, H=H, q=sign * (h - g0[rows]),
                    scale=scale, pair_u=pair_u, pair_l=pair_l)
 
@@ -781,6 +787,16 @@ def _exact_multipliers(
     return None
 
 
+def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The multipliers ``w`` of the bounds ``b`` as those of the ``m`` rows' upper and lower."""
+    nu = b.upper
+    z_u = np.zeros(m)
+    z_l = np.zeros(m)
+    z_u[b.rows[:nu]] = w[:nu]
+    z_l[b.rows[nu:]] = w[nu:]
+    return z_u, z_l
+
+
 def solve_through_dual(
     workspace: QPWorkspace,
     solve_P: Callable[[np.ndarray], np.ndarray],
@@ -790,6 +806,7 @@ def solve_through_dual(
     h_u: np.ndarray,
     tol: float = 1e-9,
     max_rounds: int = 8,
+    start_rounds: int = 0,
 ) -> tuple[QPSolution, np.ndarray | None]:
     r"""Solve ``min ½xᵀPx + cᵀx s.t. h_l ≤ Gx ≤ h_u`` (``P ≻ 0``) through its dual, by PIQP.
 
@@ -806,6 +823,13 @@ def solve_through_dual(
     Strong duality holds (a strictly convex QP with linear rows), so this is the QP's
     solution, not an approximation of it.
 
+    With ``start_rounds > 0`` that active-set search is first run from the unconstrained
+    minimiser ``x_u`` (the bounds it breaks as the active set) for at most
+    ``start_rounds`` rounds. Where it settles, the KKT conditions hold to rounding and
+    ``x`` is the minimiser: PIQP is not called (status ``"EXACT_ACTIVE_SET"``, no
+    iterations). Where it does not, PIQP solves the dual as above. An infeasible problem
+    never settles (KKT would give a feasible ``x``).
+
     Parameters
     ----------
     workspace
@@ -816,6 +840,8 @@ def solve_through_dual(
         The problem; rows with both bounds infinite are not allowed.
     tol, max_rounds
         As in :func:`polish`.
+    start_rounds
+        Rounds of the exact start before PIQP; 0: PIQP always.
 
     Returns
     -------
@@ -835,18 +861,23 @@ def solve_through_dual(
     Y = solve_P(G.T)
     Q = G @ Y
     b = _Bounds.of(0.5 * (Q + Q.T), G @ x_u, h_l, h_u)
+    Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
+    if start_rounds > 0:
+        w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
+        x = x_u - Yb @ w0 if w0 is not None else x_u
+        if w0 is not None and np.isfinite(x).all():
+            z_u, z_l = _row_multipliers(b, w0, m)
+            done = QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
+                              primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
+                              solve_time=0.0, z_lower=z_l, z_upper=z_u)
+            return done, x
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0
     d = 1.0 / np.sqrt(np.maximum(b.H.diagonal(), _TINY))
     dual = workspace.solve_nonnegative(b.H * (d[:, None] * d), b.q * d)
     w = d * dual.x
-    nu = b.upper
-    z_u = np.zeros(m)
-    z_l = np.zeros(m)
-    z_u[b.rows[:nu]] = w[:nu]
-    z_l[b.rows[nu:]] = w[nu:]
-    Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
+    z_u, z_l = _row_multipliers(b, w, m)
     x = x_u - Yb @ w
     status = dual.status
     if status == "PIQP_DUAL_INFEASIBLE":  # the dual is unbounded: no x meets the rows

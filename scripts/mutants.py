@@ -419,6 +419,12 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
     _m("dual-infeasible-unmapped", "rabbit_pin/qp.py",
        'if status == "PIQP_DUAL_INFEASIBLE":', 'if status == "PIQP_PRIMAL_INFEASIBLE":',
        QP, "an unbounded dual is not reported as an infeasible QP"),
+    _m("exact-start-ignores-multipliers", "rabbit_pin/qp.py",
+       "x = x_u - Yb @ w0 if w0 is not None else x_u", "x = x_u",
+       QP, "a QP the exact start settles is answered with the unconstrained minimiser"),
+    _m("exact-start-off", "rabbit_pin/controller.py",
+       "self.exact_start_rounds = EXACT_START_ROUNDS", "self.exact_start_rounds = 0",
+       WALK, "the controller never tries the exact start: PIQP solves every QP with rows"),
     # --- rabbit_pin/slp.py --------------------------------------------------------------------
     _m("slp-no-shrink", "rabbit_pin/slp.py",
        "            radius *= 0.25", "            radius *= 1.0",

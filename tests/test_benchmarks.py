@@ -36,7 +36,8 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
         "integrator restarts",
         "controller update: p99",
         "controller torque law: per call",
-        "project (PIQP on the dual + exact step)",
+        "project (exact start, else PIQP dual)",
+        "PIQP on the dual + exact step, always",
         "PIQP on the primal, reused + polish",
         "naive (primal PIQP set up each time)",
         "scipy SLSQP (preconditioned)",
@@ -64,6 +65,7 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
     assert qp["slsqp_max_distance"] is None or qp["slsqp_max_distance"] <= 1e-6
     assert qp["naive_max_distance"] <= 1e-6
     assert 0 <= qp["slsqp_failed"] <= qp["slsqp_tried"]
+    assert 0 <= qp["project_exact_starts"] <= qp["instances"]
     rows = results["horizon"]["rows"]
     assert [r["N"] for r in rows] == [24, 48]
     assert results["horizon"]["exponent"] is not None

@@ -387,3 +387,55 @@ def test_rows_whose_bounds_meet_are_polished_to_the_minimiser(width):
         assert stationarity <= 1e-9 * (1.0 + np.abs(qp.c).max())
         if width > 0.0:  # an equality row's multiplier has either sign
             assert np.all(mu[at_u[active]] >= -1e-9) and np.all(mu[at_l[active]] <= 1e-9)
+
+
+def test_the_exact_start_solves_without_piqp_where_it_settles():
+    """The active-set search from the unconstrained minimiser: where it settles, the KKT
+    conditions hold to rounding, PIQP is never set up, and the answer is the dual route's
+    with PIQP; where it does not (within its rounds), PIQP solves as before."""
+    import scipy.linalg
+
+    from rabbit_pin.qp import solve_through_dual
+
+    rng = np.random.default_rng(8)
+    settled = fell_back = 0
+    for _ in range(40):
+        qp = _random_qp(rng, n=12, m=int(rng.integers(2, 10)))
+        factor = scipy.linalg.cho_factor(qp.P)
+
+        def solve_P(r, f=factor):
+            return scipy.linalg.cho_solve(f, r)
+
+        ws = QPWorkspace(eps_abs=1e-7, eps_rel=1e-7)
+        sol, x = solve_through_dual(ws, solve_P, qp.c, qp.G, qp.h_l, qp.h_u, start_rounds=3)
+        _, reference = solve_through_dual(QPWorkspace(eps_abs=1e-7, eps_rel=1e-7), solve_P,
+                                          qp.c, qp.G, qp.h_l, qp.h_u)
+        assert sol.found and x is not None and reference is not None
+        if sol.status == "EXACT_ACTIVE_SET":
+            settled += 1
+            assert ws.setup_count == 0 and sol.iterations == 0
+            feasibility, stationarity, sign, _ = _kkt_residuals(qp, x)
+            scale = 1.0 + np.abs(qp.c).max()
+            assert feasibility <= 1e-10 and stationarity <= 1e-9 * scale and sign <= 1e-9
+            # the rows' multipliers are those of the KKT conditions
+            y = sol.z_upper - sol.z_lower
+            np.testing.assert_allclose(qp.P @ x + qp.c + qp.G.T @ y, 0.0,
+                                       atol=1e-9 * scale)
+        else:
+            fell_back += 1
+            assert sol.status == "PIQP_SOLVED" and ws.setup_count == 1
+        np.testing.assert_allclose(x, reference, atol=1e-9 * (1.0 + np.abs(reference).max()))
+    assert settled >= 10 and fell_back >= 3, (settled, fell_back)
+
+
+def test_an_infeasible_qp_is_not_settled_by_the_exact_start():
+    import scipy.linalg
+
+    from rabbit_pin.qp import solve_through_dual
+
+    G = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    factor = scipy.linalg.cho_factor(np.eye(3))
+    sol, x = solve_through_dual(QPWorkspace(), lambda r: scipy.linalg.cho_solve(factor, r),
+                                np.zeros(3), G, np.array([1.0, -np.inf]),
+                                np.array([np.inf, 0.0]), start_rounds=8)
+    assert not sol.found and x is None and sol.status == "PIQP_PRIMAL_INFEASIBLE"

@@ -47,12 +47,15 @@ def test_default_walk_converges_to_a_cycle(default_walk, biped):
 
 
 def test_qp_is_set_up_once_per_size_and_updated(default_walk):
-    """PIQP solves the dual of each QP (54) that has rows (one unknown per finite bound),
-    with a solver per size set up once and updated at every later solve of that size;
-    a QP without rows is the Cholesky solve alone."""
+    """PIQP solves the dual of each QP (54) that has rows (one unknown per finite bound)
+    and that the exact active-set start does not settle, with a solver per size set up
+    once and updated at every later solve of that size; a QP without rows is the
+    Cholesky solve alone (measured: 60 without rows, 165 settled, 9 set-ups, 18 updates)."""
     ws, stats = default_walk.controller.workspace, default_walk.controller.stats
-    assert ws.setup_count + ws.update_count == stats.solves - stats.unconstrained
-    assert ws.setup_count < 0.4 * stats.solves, (ws.setup_count, stats.solves)
+    assert stats.exact_starts > 0
+    assert (ws.setup_count + ws.update_count
+            == stats.solves - stats.unconstrained - stats.exact_starts)
+    assert ws.setup_count < ws.update_count, (ws.setup_count, ws.update_count)
     assert stats.polished == stats.solves  # every answer made exact on its active set
 
 
@@ -172,3 +175,20 @@ def test_the_fast_torque_path_changes_nothing(biped):
     assert protocol_calls[0] == 0 and protocol_calls[1] > 100, protocol_calls
     for name in ("time", "q", "v", "torque", "contact_force"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+
+
+def test_the_exact_start_leaves_the_walk_as_piqp_alone_gives_it(biped, monkeypatch):
+    """The QPs that the exact active-set start solves (no PIQP call) have the minimiser
+    PIQP's route reaches: both end in the same exact step on the same active set, so two
+    steps walked either way agree to rounding (measured: bit for bit)."""
+    import rabbit_pin.controller as controller
+
+    fast = walk(biped, GaitParameters(), steps=2)
+    monkeypatch.setattr(controller, "EXACT_START_ROUNDS", 0)
+    piqp_only = walk(biped, GaitParameters(), steps=2)
+    assert fast.controller.stats.exact_starts > 0
+    assert piqp_only.controller.stats.exact_starts == 0
+    assert fast.controller.stats.solves == piqp_only.controller.stats.solves
+    a, b = fast.result, piqp_only.result
+    np.testing.assert_allclose(a.touchdowns, b.touchdowns, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(a.z[-1], b.z[-1], rtol=0.0, atol=1e-12)
