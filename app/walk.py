@@ -320,6 +320,9 @@ def summarize(
         },
         "controller": {
             "qp_solves": stats.solves,
+            # the QPs with rows that the exact active-set start solved (no PIQP call);
+            # iterations and time are PIQP's, over the others
+            "qp_exact_starts": stats.exact_starts,
             "qp_iterations": stats.iterations,
             "qp_time": stats.solve_time,
             "replans": stats.replans,

@@ -79,7 +79,7 @@ WALK_FIGURES = (
     ("update_median", "controller update: median", "ms", 1e3),
     ("update_p99", "controller update: p99", "ms", 1e3),
     ("torque_per_call", "controller torque law: per call", "µs", 1e6),
-    ("qp_solve_median", "QP (54) solve in the walk (PIQP + exact step): median", "ms", 1e3),
+    ("qp_solve_median", "QP (54) solve in the walk (exact start or PIQP): median", "ms", 1e3),
     ("piqp_median", "PIQP call in the walk: median", "ms", 1e3),
 )
 

@@ -156,8 +156,8 @@ class ControllerStats:
 
     updates: int = 0
     solves: int = 0
-    iterations: int = 0
-    solve_time: float = 0.0
+    iterations: int = 0  # PIQP's, over the QPs that reached it
+    solve_time: float = 0.0  # PIQP's set-up/update and solve calls [s]
     rows: int = 0
     row_rounds: int = 0
     passes: int = 0

@@ -376,17 +376,20 @@ class QPSolution:
     x
         Primal solution, shape (n,). Meaningless when ``found`` is false.
     found
-        Whether the solver reported ``PIQP_SOLVED``.
+        Whether the solver reported ``PIQP_SOLVED``, or :func:`solve_through_dual` solved
+        the problem without PIQP (status ``"EXACT_ACTIVE_SET"``).
     status
         Solver status name, for example ``"PIQP_SOLVED"``.
     iterations
-        Number of interior-point iterations.
+        Number of interior-point iterations (0 where PIQP was not called).
     primal_residual, dual_residual
-        Final absolute residuals reported by the solver.
+        Final absolute residuals reported by the solver (0 where PIQP was not called:
+        the exact answer meets its rows to rounding).
     objective
         :math:`½ x^T P x + c^T x` at ``x``.
     solve_time
-        Wall-clock time of the ``setup``/``update`` and ``solve`` calls [s].
+        Wall-clock time of PIQP's ``setup``/``update`` and ``solve`` calls [s] (0 where
+        PIQP was not called).
     z_lower, z_upper
         Multipliers of the rows of ``G`` at their lower and upper bounds (≥ 0), shape
         (m,); zero for rows that were dropped (both bounds infinite).
@@ -787,6 +790,26 @@ def _exact_multipliers(
     return None
 
 
+def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: float) -> bool:
+    """Whether ``x`` meets every bound ``b`` of the rows ``G``, and the active ones exactly.
+
+    Each bound's slack is recomputed from ``G x``: the slacks ``q + H w`` that the
+    active-set search tracks lose their accuracy when ``w`` is huge (nearly dependent
+    rows active together, which LAPACK does not detect), and an infeasible QP can then
+    look solved. The tolerance follows the row's size, ``tol·(|h| + ‖G_i‖₁·max(1,
+    ‖x‖∞))``, so that a row with small coefficients is held as tightly as a large one.
+    Stationarity holds by construction (``x = x_u − P⁻¹G_bᵀw``), and the multipliers'
+    signs were checked by the search.
+    """
+    if not np.isfinite(x).all():
+        return False
+    size = np.abs(G).sum(axis=1)[b.rows]
+    allow = tol * (np.abs(b.h) + size * max(1.0, float(np.abs(x).max())))
+    slack = b.sign * (b.h - (G @ x)[b.rows])
+    active = w > 0.0
+    return bool((slack >= -allow).all() and (np.abs(slack[active]) <= allow[active]).all())
+
+
 def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     """The multipliers ``w`` of the bounds ``b`` as those of the ``m`` rows' upper and lower."""
     nu = b.upper
@@ -827,8 +850,9 @@ def solve_through_dual(
     minimiser ``x_u`` (the bounds it breaks as the active set) for at most
     ``start_rounds`` rounds. Where it settles, the KKT conditions hold to rounding and
     ``x`` is the minimiser: PIQP is not called (status ``"EXACT_ACTIVE_SET"``, no
-    iterations). Where it does not, PIQP solves the dual as above. An infeasible problem
-    never settles (KKT would give a feasible ``x``).
+    iterations). Where it does not, PIQP solves the dual as above. Either answer is
+    kept only when ``G x`` itself meets every bound, and the active ones exactly
+    (:func:`_meets_rows`): an infeasible problem is not answered by the start.
 
     Parameters
     ----------
@@ -865,7 +889,7 @@ def solve_through_dual(
     if start_rounds > 0:
         w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
         x = x_u - Yb @ w0 if w0 is not None else x_u
-        if w0 is not None and np.isfinite(x).all():
+        if w0 is not None and _meets_rows(b, G, x, w0, tol):
             z_u, z_l = _row_multipliers(b, w0, m)
             done = QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
                               primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
@@ -893,7 +917,7 @@ def solve_through_dual(
     if exact is None:
         return solution, None
     x = x_u - Yb @ exact
-    return solution, (x if np.isfinite(x).all() else None)
+    return solution, (x if _meets_rows(b, G, x, exact, tol) else None)
 
 
 def solve_qp(

@@ -422,6 +422,16 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
     _m("exact-start-ignores-multipliers", "rabbit_pin/qp.py",
        "x = x_u - Yb @ w0 if w0 is not None else x_u", "x = x_u",
        QP, "a QP the exact start settles is answered with the unconstrained minimiser"),
+    _m("rows-not-rechecked", "rabbit_pin/qp.py",
+       "    if not np.isfinite(x).all():\n        return False\n    size",
+       "    if True:\n        return bool(np.isfinite(x).all())\n    size",
+       QP, "an exact step's answer is not checked against G x: nearly dependent active "
+       "rows make an infeasible QP look solved"),
+    _m("rows-tolerance-unscaled", "rabbit_pin/qp.py",
+       "allow = tol * (np.abs(b.h) + size * max(1.0, float(np.abs(x).max())))",
+       "allow = tol * (1.0 + np.abs(b.h))",
+       QP, "the rows' check in the units of h: a row with small coefficients is held "
+       "loosely"),
     _m("exact-start-off", "rabbit_pin/controller.py",
        "self.exact_start_rounds = EXACT_START_ROUNDS", "self.exact_start_rounds = 0",
        WALK, "the controller never tries the exact start: PIQP solves every QP with rows"),

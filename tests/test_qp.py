@@ -439,3 +439,82 @@ def test_an_infeasible_qp_is_not_settled_by_the_exact_start():
                                 np.zeros(3), G, np.array([1.0, -np.inf]),
                                 np.array([np.inf, 0.0]), start_rounds=8)
     assert not sol.found and x is None and sol.status == "PIQP_PRIMAL_INFEASIBLE"
+
+
+def test_nearly_parallel_rows_do_not_make_an_infeasible_qp_look_solved():
+    """``g·x ≥ 1`` and ``s·g·x ≤ 0`` (s > 0) cannot both hold. Their dual system is
+    singular, which LAPACK does not detect once ``P ≠ I`` rounds it: the search's own
+    slacks (``q + H w``, with multipliers near 1e15) then pass. The answer is kept only
+    when ``G x`` meets the rows (before that check: 697 of 2000 such QPs were answered)."""
+    import scipy.linalg
+
+    from rabbit_pin.qp import solve_through_dual
+
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        A = rng.standard_normal((3, 3))
+        P = A @ A.T + 0.1 * np.eye(3)
+        g = rng.standard_normal(3)
+        G = np.vstack([g, rng.uniform(0.5, 8.0) * g])
+        factor = scipy.linalg.cho_factor(P)
+        for rounds in (0, 3):
+            sol, x = solve_through_dual(QPWorkspace(),
+                                        lambda r, f=factor: scipy.linalg.cho_solve(f, r),
+                                        np.zeros(3), G, np.array([1.0, -np.inf]),
+                                        np.array([np.inf, 0.0]), start_rounds=rounds)
+            assert not sol.found and x is None, (rounds, sol.status, x)
+
+
+def test_the_exact_start_keeps_nearly_parallel_rows_to_the_minimiser():
+    """Rows 1 and 2 differ by about 2e-9 (cond(H_aa) ~ 1e33 on the start's active set):
+    the start once returned |x| = 4e5, a row broken by 1.78; the minimiser is
+    objective −0.589186 (PIQP on the primal at 1e-10 agrees)."""
+    import scipy.linalg
+
+    from rabbit_pin.qp import solve_through_dual
+
+    P = np.array([[3.7184920541996833, 0.0569357254716162, 2.692375477294261,
+                   -2.9118242297661205],
+                  [0.0569357254716162, 8.885957384003333, 5.319525051890071,
+                   -0.2989184527481129],
+                  [2.692375477294261, 5.319525051890071, 5.4218689267458196,
+                   -1.3550364580919674],
+                  [-2.9118242297661205, -0.2989184527481129, -1.3550364580919674,
+                   5.039675161248559]])
+    c = np.array([-4.3210711416564305, -1.520392489201855, 0.5614092198381433,
+                  2.0368199168883176])
+    G = np.array([[1.0259622246729179, 0.365482655154326, -0.442423065171735,
+                   -0.24125273750274215],
+                  [0.44768296230823773, -0.9507619641414655, 0.22280542589194577,
+                   -0.009390821415572409],
+                  [0.4476829600718241, -0.9507619656246075, 0.22280543093188393,
+                   -0.0093908226284091]])
+    h_l = np.array([-0.7480368111550877, -1.0599602428814365, -0.40187261507616157])
+    h_u = np.array([0.15147917509443992, -0.028807410253951476, -0.15977722998729124])
+    factor = scipy.linalg.cho_factor(P)
+    reference = QPWorkspace(eps_abs=1e-10, eps_rel=1e-10).solve(
+        QuadraticProgram(P=P, c=c, G=G, h_l=h_l, h_u=h_u))
+    assert reference.found
+    best = 0.5 * reference.x @ P @ reference.x + c @ reference.x
+    for rounds in (0, 3):
+        sol, x = solve_through_dual(QPWorkspace(), lambda r: scipy.linalg.cho_solve(factor, r),
+                                    c, G, h_l, h_u, start_rounds=rounds)
+        assert sol.found and x is not None
+        g = G @ x
+        assert np.all(g <= h_u + 1e-12) and np.all(g >= h_l - 1e-12)
+        assert 0.5 * x @ P @ x + c @ x == pytest.approx(best, abs=1e-9)
+
+
+def test_a_row_with_small_coefficients_is_held_as_tightly_as_a_large_one():
+    """``−1e-8·x1 ≥ −0.45e-8`` (x1 ≤ 0.45) is broken by only 5e-10 at x = (0.5, 0.5), in
+    its own units, within a tolerance of 1e-9·(1 + |h|): the start once stopped there.
+    The rows are held to ``tol·(|h| + ‖G_i‖₁ max(1, ‖x‖∞))``: the answer is (0.45, 0.45)."""
+    from rabbit_pin.qp import solve_through_dual
+
+    G = np.array([[1.0, -1.0], [0.0, -1e-8]])
+    h_l, h_u = np.array([-np.inf, -0.45e-8]), np.array([0.0, np.inf])
+    for rounds in (0, 3):
+        sol, x = solve_through_dual(QPWorkspace(), lambda r: r.copy(), np.array([-1.0, 0.0]),
+                                    G, h_l, h_u, start_rounds=rounds)
+        assert sol.found and x is not None
+        np.testing.assert_allclose(x, [0.45, 0.45], atol=1e-9)
