@@ -239,7 +239,7 @@ def summarize(
     wall_time: float,
     source: DerivedGait | None = None,
 ) -> dict[str, Any]:
-    """The JSON summary of a walk (keys listed in the README).
+    """The JSON summary of a walk (the README's "The JSON summary" lists its parts).
 
     ``gait.source`` says how the gait was made: the fields derived from the robot's size
     and those given (``source``, a :class:`~rabbit_pin.scaling.DerivedGait`), or
@@ -249,6 +249,12 @@ def summarize(
     gait's period: one step when the legs are the same in the sagittal plane, two when they
     differ (:func:`rabbit_pin.symmetry.leg_symmetry`; ``cycle`` says which, and why);
     ``step_error`` is always the change since the step before.
+
+    ``controller`` counts the QPs (54): ``qp_solves`` every solve (a sample's QP after
+    each added round of rows counts again), ``qp_without_rows`` those with no row to hold
+    (the Cholesky solve alone), ``qp_exact_starts`` those with rows that the exact
+    active-set start solved without PIQP; ``qp_iterations`` and ``qp_time`` [s] are
+    PIQP's over the others (its set-up/update and solve calls, not the whole solve).
     """
     dyn = controller.dyn
     symmetry = leg_symmetry(biped)
@@ -320,8 +326,7 @@ def summarize(
         },
         "controller": {
             "qp_solves": stats.solves,
-            # the QPs with rows that the exact active-set start solved (no PIQP call);
-            # iterations and time are PIQP's, over the others
+            "qp_without_rows": stats.unconstrained,
             "qp_exact_starts": stats.exact_starts,
             "qp_iterations": stats.iterations,
             "qp_time": stats.solve_time,

@@ -154,14 +154,14 @@ class ControllerEvent:
 class ControllerStats:
     """Counters of the controller's work (per walk)."""
 
-    updates: int = 0
-    solves: int = 0
+    updates: int = 0  # calls of update, coasts included
+    solves: int = 0  # QPs (54) solved: one per round of rows, per pass
     iterations: int = 0  # PIQP's, over the QPs that reached it
     solve_time: float = 0.0  # PIQP's set-up/update and solve calls [s]
-    rows: int = 0
-    row_rounds: int = 0
-    passes: int = 0
-    polished: int = 0
+    rows: int = 0  # rows that entered a QP, summed over the samples
+    row_rounds: int = 0  # re-solves because the answer broke a row left out
+    passes: int = 0  # linearisations of the applied hold (one, plus re-linearisations)
+    polished: int = 0  # answers that are exact: the exact start's or PIQP's, polished
     unconstrained: int = 0  # QPs with no row to hold: the Cholesky solve alone
     exact_starts: int = 0  # QPs with rows that the exact active-set start solved, no PIQP
     replans: int = 0
@@ -413,6 +413,11 @@ class ChemoriController:
         ``τ`` [s] (the simulator's sampling period for :meth:`update`).
     workspace
         The PIQP solvers of the QP (54), one per size.
+    exact_start_rounds
+        Rounds of the exact active-set start before PIQP (:data:`EXACT_START_ROUNDS`,
+        read when the controller is built; 0: PIQP solves every QP with rows). A walk
+        through :func:`rabbit_pin.app.walk` builds its controller: set the module's
+        :data:`EXACT_START_ROUNDS` before it.
     events
         Softened or fallback solves, coasts and torque clips.
     stats

@@ -35,7 +35,7 @@ import numpy as np
 
 from .controller import LIFT_ROW, ChemoriController
 from .conventions import state_from_z, z_from_state
-from .rows import ROW_NAMES, ROW_UNITS
+from .rows import ROW_DESCRIPTIONS, ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
 
@@ -215,7 +215,8 @@ def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str
                                          f"(missed by {at.condition_miss():.3g})")
     i = int(np.argmax(violation))
     k = int(at.kind[i])
-    name, unit = ("swing-foot lift", "m/s²") if k == LIFT_ROW else (ROW_NAMES[k], ROW_UNITS[k])
+    name, unit = (("swing-foot lift", "m/s²") if k == LIFT_ROW
+                  else (ROW_DESCRIPTIONS[k], ROW_UNITS[k]))
     side = "short" if at.g[i] < at.lo[i] else "over"
     return (np.inf, float(at.time[i])), (f"the {name} row at t = {at.time[i]:.3f} s "
                                          f"({side} by {violation[i] * scale[k]:.3g} {unit})")

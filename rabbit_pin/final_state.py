@@ -125,8 +125,9 @@ def final_pose(dyn: BipedDynamics, gait: GaitParameters) -> np.ndarray:
     kappa = gait.knee_flexion
     if s >= 1.9 * L:
         raise InfeasibleGaitError(
-            "step length reachable with both feet on the ground",
-            f"step {s:.3f} m = speed x step_time, legs {L:.3f} m long",
+            "the step is beyond the legs' reach with both feet on the ground",
+            f"step {s:.3f} m = speed x step_time; at most {1.9 * L:.3f} m (1.9 leg lengths) "
+            f"for legs {L:.3f} m long: lower the speed or the step time",
         )
     guess = math.asin(min(0.95, s / (2 * L)))
     z1 = np.array([0.0, guess + kappa / 2, -guess - kappa / 2, kappa, kappa])

@@ -174,7 +174,7 @@ class GaitParameters:
                            for N in (math.floor(ratio), math.ceil(ratio))})
             raise ParameterError(
                 "step_time/sample_time",
-                ratio,
+                float(f"{ratio:.12g}"),
                 "must be an integer of at least 2 (t_f = N·τ, eq. 53); for step_time "
                 f"{self.step_time:g} s use a sample_time of "
                 + " or ".join(f"{self.step_time / N:.12g} s" for N in near)

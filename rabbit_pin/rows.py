@@ -52,6 +52,21 @@ ROW_NAMES = (
     "range_knee_sw",
 )
 N_ROWS = len(ROW_NAMES)
+#: What each row holds, in words (for messages).
+ROW_DESCRIPTIONS = (
+    "friction cone (λt ≤ αμ0·λn)",
+    "friction cone (−λt ≤ αμ0·λn)",
+    "minimum normal force (λn ≥ λ_min)",
+    "stance hip torque limit",
+    "swing hip torque limit",
+    "stance knee torque limit",
+    "swing knee torque limit",
+    "swing-foot clearance",
+    "stance hip range",
+    "swing hip range",
+    "stance knee range",
+    "swing knee range",
+)
 #: The unit of each row's value times its scale (:attr:`RowSet.scale`).
 ROW_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m", "N·m", "m", "rad", "rad", "rad", "rad")
 #: Rows that depend on the dynamics outputs ``y`` (the first seven).
