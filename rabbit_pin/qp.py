@@ -645,8 +645,9 @@ def polish(
     ``G_a P^{-1} G_a^T μ = G_a x_u − h_a``, ``x_u = −P^{-1}c``), then adds the rows it
     breaks and drops the rows whose multipliers have the wrong sign, until neither
     happens (the KKT conditions hold to rounding) or ``max_rounds`` is reached; the search
-    runs on one multiplier per finite bound (:func:`_exact_multipliers`). The
-    answer is a piecewise-smooth function of the data, accurate to machine precision.
+    runs on one multiplier per finite bound (:func:`_exact_multipliers`), and its answer
+    is kept only when ``G x`` meets the rows (:func:`_meets_rows`). The answer is a
+    piecewise-smooth function of the data, accurate to machine precision.
 
     Parameters
     ----------
@@ -688,7 +689,7 @@ def polish(
     if exact is None:
         return None
     x = x_u - (Y[:, b.rows] * b.sign) @ exact
-    return x if np.isfinite(x).all() else None
+    return x if _meets_rows(b, G, x, exact, tol) else None
 
 
 def _cholesky_solver(P: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None:
@@ -760,7 +761,8 @@ def _exact_multipliers(
     multiplier is negative (below ``−tol·(1 + max|w_a|)``), until neither happens: the
     KKT conditions hold to rounding. Returns ``w`` (zero off the active set), or ``None``
     when the search does not settle within ``max_rounds`` or LAPACK finds ``H_aa``
-    singular (dependent rows active together; a nearly singular one is not detected).
+    singular (dependent rows active together; a nearly singular one is not detected
+    here, so every caller checks the answer against ``G x``: :func:`_meets_rows`).
     """
     H, q = b.H, b.q
     active = w > slack
@@ -888,13 +890,15 @@ def solve_through_dual(
     Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
     if start_rounds > 0:
         w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
-        x = x_u - Yb @ w0 if w0 is not None else x_u
-        if w0 is not None and _meets_rows(b, G, x, w0, tol):
-            z_u, z_l = _row_multipliers(b, w0, m)
-            done = QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
-                              primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
-                              solve_time=0.0, z_lower=z_l, z_upper=z_u)
-            return done, x
+        if w0 is not None:
+            x = x_u - Yb @ w0
+            if _meets_rows(b, G, x, w0, tol):
+                z_u, z_l = _row_multipliers(b, w0, m)
+                done = QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
+                                  primal_residual=0.0, dual_residual=0.0,
+                                  objective=float("nan"), solve_time=0.0, z_lower=z_l,
+                                  z_upper=z_u)
+                return done, x
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0

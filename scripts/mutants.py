@@ -420,7 +420,7 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        'if status == "PIQP_DUAL_INFEASIBLE":', 'if status == "PIQP_PRIMAL_INFEASIBLE":',
        QP, "an unbounded dual is not reported as an infeasible QP"),
     _m("exact-start-ignores-multipliers", "rabbit_pin/qp.py",
-       "x = x_u - Yb @ w0 if w0 is not None else x_u", "x = x_u",
+       "            x = x_u - Yb @ w0\n", "            x = x_u\n",
        QP, "a QP the exact start settles is answered with the unconstrained minimiser"),
     _m("rows-not-rechecked", "rabbit_pin/qp.py",
        "    if not np.isfinite(x).all():\n        return False\n    size",

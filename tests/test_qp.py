@@ -471,7 +471,7 @@ def test_the_exact_start_keeps_nearly_parallel_rows_to_the_minimiser():
     objective −0.589186 (PIQP on the primal at 1e-10 agrees)."""
     import scipy.linalg
 
-    from rabbit_pin.qp import solve_through_dual
+    from rabbit_pin.qp import polish, solve_through_dual
 
     P = np.array([[3.7184920541996833, 0.0569357254716162, 2.692375477294261,
                    -2.9118242297661205],
@@ -496,10 +496,13 @@ def test_the_exact_start_keeps_nearly_parallel_rows_to_the_minimiser():
         QuadraticProgram(P=P, c=c, G=G, h_l=h_l, h_u=h_u))
     assert reference.found
     best = 0.5 * reference.x @ P @ reference.x + c @ reference.x
-    for rounds in (0, 3):
-        sol, x = solve_through_dual(QPWorkspace(), lambda r: scipy.linalg.cho_solve(factor, r),
-                                    c, G, h_l, h_u, start_rounds=rounds)
-        assert sol.found and x is not None
+    answers = [solve_through_dual(QPWorkspace(), lambda r: scipy.linalg.cho_solve(factor, r),
+                                  c, G, h_l, h_u, start_rounds=rounds)[1] for rounds in (0, 3)]
+    # and the primal route's polish, which shares the search and its check
+    problem = QuadraticProgram(P=P, c=c, G=G, h_l=h_l, h_u=h_u)
+    answers.append(polish(problem, QPWorkspace(eps_abs=1e-7, eps_rel=1e-7).solve(problem)))
+    for x in answers:
+        assert x is not None
         g = G @ x
         assert np.all(g <= h_u + 1e-12) and np.all(g >= h_l - 1e-12)
         assert 0.5 * x @ P @ x + c @ x == pytest.approx(best, abs=1e-9)
