@@ -232,9 +232,10 @@ class _Layout:
     of the next hold's points included); ``held`` (n,), the hold whose input is held from
     each later instant on (the last instant: the last hold's); the times of the applied
     hold's points (C,), of the later instants (n,) and of the next hold's interior points
-    (A,) [s]; and the next
-    hold's interior states ``ahead_phi Z_{k+1} + ahead_gamma v_{k+1} + ahead_drift +
-    ahead_residual r_{k+1}``, and ``ahead_S`` their sensitivity to the segment inputs ``x``.
+    (A,) [s], and the clearance profile at the first and the last
+    (:meth:`ChemoriController._clearance_profile`); and the next hold's interior states
+    ``ahead_phi Z_{k+1} + ahead_gamma v_{k+1} + ahead_drift + ahead_residual r_{k+1}``,
+    and ``ahead_S`` their sensitivity to the segment inputs ``x``.
     """
 
     S_v3: np.ndarray
@@ -252,6 +253,8 @@ class _Layout:
     ahead_gamma: np.ndarray
     ahead_S: np.ndarray
     ahead_times: np.ndarray
+    hold_profile: np.ndarray
+    ahead_profile: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -456,6 +459,8 @@ class ChemoriController:
         w[:-1] += dw
         w[1:] += dw
         self._hold_mean = w
+        #: the clearance profile at the sample instants 0 … N
+        self._instant_profile = self._clearance_profile(np.arange(self.N + 1) * g.sample_time)
         self.cost = HorizonCost.build(self.prediction, g)
         weight = biped.total_mass * biped.gravity
         self.limits = {s: xc_limits(biped, s) for s in (0, 1)}
@@ -476,26 +481,30 @@ class ChemoriController:
         self._layouts: dict[tuple[int, int], _Layout] = {}
 
     # --- helpers ---------------------------------------------------------------------------
-    def _clearance(self, t: np.ndarray, foot_x: np.ndarray) -> np.ndarray:
-        """Required swing-foot height [m] at step times ``t``; ``-inf`` where none applies.
+    def _clearance_profile(self, t: np.ndarray) -> np.ndarray:
+        """The swing-foot clearance ``c·sin²(πt/t_f)`` [m] at step times ``t``, inside the step.
 
-        ``foot_x`` is the swing foot's distance ahead of the stance foot [m]. The profile
-        ``c·sin²(πt/t_f)`` holds while the swing foot is less than half a step ahead: a
-        ground contact there is a scuff (the simulator's touchdown rule); farther ahead
-        the foot is landing.
+        ``-inf`` at the step's ends and when the gait asks for none. :meth:`_points`
+        applies it where the swing foot is less than half a step ahead.
         """
         g = self.gait
         tf = g.step_time
         c = g.swing_clearance * np.sin(np.pi * t / tf) ** 2
         inside = (t > 1e-9) & (t < tf - 1e-9) & (g.swing_clearance > 0.0)
-        inside &= foot_x < 0.5 * g.step_length
         return np.where(inside, c, -np.inf)
 
-    def _points(self, chain: PinnedChain, zv: np.ndarray, t: np.ndarray) -> PointData:
-        """Linearise at states and inputs ``zv`` (P, 14) (:func:`_stack`), step times ``t``."""
+    def _points(self, chain: PinnedChain, zv: np.ndarray, profile: np.ndarray) -> PointData:
+        """Linearise at states and inputs ``zv`` (P, 14) (:func:`_stack`).
+
+        ``profile``: :meth:`_clearance_profile` at the points' step times. The required
+        swing-foot height is that profile while the swing foot is less than half a step
+        ahead of the stance foot: a ground contact there is a scuff (the simulator's
+        touchdown rule); farther ahead the foot is landing (``-inf``: no clearance row).
+        """
         y, y_zv, foot, hz = chain.linearize_points(zv[:, :_NX], zv[:, _NX:])
+        need = np.where(foot[:, 0] < 0.5 * self.gait.step_length, profile, -np.inf)
         return PointData(zv=zv, y=y, y_zv=y_zv, height=foot[:, 1], height_z1=hz,
-                         clearance=self._clearance(t, foot[:, 0]))
+                         clearance=need)
 
     def _z(self, q: np.ndarray, v: np.ndarray, stance: int) -> np.ndarray:
         """``Z`` (eq. 41) of a Pinocchio state, as :func:`~rabbit_pin.conventions.z_from_state`.
@@ -542,7 +551,7 @@ class ChemoriController:
         """Re-linearise the sample instants ``index`` at states ``z`` and inputs ``v``."""
         if not index.size:
             return
-        pts = self._points(self.chains[plan.stance], _stack(z, v), index * self.gait.sample_time)
+        pts = self._points(self.chains[plan.stance], _stack(z, v), self._instant_profile[index])
         self._store(plan, index, self.rows[plan.stance].block(pts), pts)
 
     def _store(self, plan: _StepPlan, index: np.ndarray, block: RowBlock, pts: PointData,
@@ -679,7 +688,7 @@ class ChemoriController:
     ) -> np.ndarray | None:
         """The QP (54) at sample ``k``; ``soften=False``: ``None`` if the hard QP is infeasible."""
         N, n = self.N, self.N - k
-        g, pr = self.gait, self.prediction
+        pr = self.prediction
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
         x_guess = seg.gather(self._planned_inputs(k, plan))
@@ -704,17 +713,15 @@ class ChemoriController:
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         CA = C + A
         zvs = np.empty((CA + fresh.size, _NX + _NU))
-        ts = np.empty(CA + fresh.size)
         zvs[:C, :_NX] = pr.hold_states(z, v_lin, plan.residual[k])
         zvs[:C, _NX:] = v_lin
-        ts[:C] = t_hold = (k + self.fractions) * g.sample_time
         if A:
             zvs[C:CA, :_NX] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
             zvs[C:CA, _NX:] = V[1]
-            ts[C:CA] = lay.ahead_times
         zvs[CA:] = later[fresh - k - 1]
-        ts[CA:] = fresh * g.sample_time
-        pts = self._points(self.chains[plan.stance], zvs, ts)
+        profile = np.concatenate((lay.hold_profile, lay.ahead_profile,
+                                  self._instant_profile[fresh]))
+        pts = self._points(self.chains[plan.stance], zvs, profile)
         block = self.rows[plan.stance].block(pts)
         self._store(plan, fresh, block, pts, CA)
         hold_pts, hold_block = pts.take(slice(0, C)), block.part(slice(0, C))
@@ -725,7 +732,8 @@ class ChemoriController:
             self.stats.passes += 1
             if attempt:  # re-linearise the applied hold at the input found
                 z_hold = pr.hold_states(z, v_lin, plan.residual[k])
-                hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v_lin), t_hold)
+                hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v_lin),
+                                        lay.hold_profile)
                 hold_block = self.rows[plan.stance].block(hold_pts)
             rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan, ahead)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
@@ -762,7 +770,7 @@ class ChemoriController:
         Segments`); the plan's instants and torso residuals are left along ``x``.
         ``ahead=False``: without the next hold's interior points (an empty ``ahead`` set).
         """
-        N, pr, g = self.N, self.prediction, self.gait
+        N, pr = self.N, self.prediction
         n = N - k
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
@@ -774,15 +782,14 @@ class ChemoriController:
                       np.vstack([V[1:], V[-1:]]))
         v0 = V[0]
         z_hold = pr.hold_states(z, v0, plan.residual[k])
-        hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v0),
-                                (k + self.fractions) * g.sample_time)
-        hold_block = self.rows[plan.stance].block(hold_pts)
         lay = self._layout(k, index)
+        hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v0), lay.hold_profile)
+        hold_block = self.rows[plan.stance].block(hold_pts)
         A = lay.ahead_S.shape[0] if ahead else 0  # without the next hold: none of its points
         z_ahead = self._ahead_states(lay, k, z_pred[:_NX], V[1], plan) if A else np.zeros((0, _NX))
         ahead_pts = self._points(self.chains[plan.stance],
                                  _stack(z_ahead, V[1] if A else np.zeros(_NU)),
-                                 lay.ahead_times[:A])
+                                 lay.ahead_profile[:A])
         return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan,
                           self.rows[plan.stance].block(ahead_pts))
 
@@ -948,6 +955,9 @@ class ChemoriController:
             ahead_residual=pr.hold_residual[inner], ahead_gamma=pr.hold_gamma[inner],
             ahead_S=ahead_S,
             ahead_times=(k + 1 + self.fractions[inner]) * g.sample_time,
+            hold_profile=self._clearance_profile((k + self.fractions) * g.sample_time),
+            ahead_profile=self._clearance_profile((k + 1 + self.fractions[inner])
+                                                  * g.sample_time),
         )
         for value in vars(lay).values():
             value.flags.writeable = False

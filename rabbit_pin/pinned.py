@@ -222,6 +222,7 @@ class PinnedChain:
         self._TTzv[:n, :NZ1] = self._Tq.T
         self._TTzv[n : 2 * n, NZ1 : 2 * NZ1] = self._Tq.T
         self._TTzv[2 * n :, 2 * NZ1 :] = self._T1q.T
+        self._TTzv3 = np.ascontiguousarray(self._TTzv.reshape(3, n, -1))  # per derivative
         # y from the reaction model's rows (λn, λt, τ (5)): u = T1ᵀ τ; q̈1 set apart
         W = np.zeros((N_OUTPUTS, offset + NZ1))
         W[LAM_N, 0] = W[LAM_T, 1] = 1.0
@@ -330,35 +331,41 @@ class PinnedChain:
         q = z[:, :NZ1] @ self._Tq
         qd = z[:, NZ1:] @ self._Tq
         qdd = v @ self._T1q
-        # per point: ∂(λn, λt, τ)/∂(q, q̇, q̈) side by side (the last is the mass matrix),
-        # and the values
-        K = np.empty((P, n, 3 * n))
+        # per point: ∂(λn, λt, τ)/∂q, ∂/∂q̇ and ∂/∂q̈ (the mass matrix), the values, and the
+        # swing foot's Jacobian
+        K = np.empty((P, 3, n, n))
         f = np.empty((P, n))
         qdd1 = np.empty(P)
-        foot = np.empty((P, 3))
-        foot_jz = np.empty((P, n))
-        fid, n2 = self._r_foot, 2 * n
+        J = np.empty((P, 6, n))
+        fid = self._r_foot
         rnea, crba, rnea_d = pin.rnea, pin.crba, pin.computeRNEADerivatives
-        jac, place = pin.getFrameJacobian, pin.updateFramePlacement
-        for i, (qi, qdi, ai, Ki) in enumerate(zip(q, qd, qdd, K, strict=True)):
-            q1 = -rnea(model, data, qi, qdi, ai)[R] / crba(model, data, qi)[R, R]
-            qdd1[i] = q1
+        jac = pin.getFrameJacobian
+        # q̈1 from the chain itself (the sliders held at rest add nothing to the torso row)
+        chain, cdata = self.model, self.data
+        for i in range(P):
+            qi, qdi, ai = q[i], qd[i], qdd[i]
+            th, thd = qi[R:], qdi[R:]
+            qdd1[i] = q1 = -rnea(chain, cdata, th, thd, ai[R:])[0] / crba(chain, cdata, th)[0, 0]
             ai[R] += q1
-            Ki[:, :n], Ki[:, n:n2], Ki[:, n2:] = rnea_d(model, data, qi, qdi, ai)
+            K[i] = rnea_d(model, data, qi, qdi, ai)  # views of data: copied here
             f[i] = data.tau
             # the joint Jacobians are those RNEA's derivatives have just computed at qi
-            foot_jz[i] = jac(model, data, fid, _LWA)[2]
-            foot[i] = place(model, data, fid).translation
+            J[i] = jac(model, data, fid, _LWA)
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
-        Kzv = K @ self._TTzv  # (P, 7, 14): ∂/∂Z, then ∂/∂v
-        A0 = K[:, :, n2 + R]  # (P, 7): ∂/∂q̈1
+        Kzv = (K @ self._TTzv3).sum(axis=1)  # (P, 7, 14): ∂/∂Z, then ∂/∂v
+        A0 = K[:, 2, :, R]  # (P, 7): ∂/∂q̈1
         q_zv = Kzv[:, R] / -A0[:, R, None]
         y_zv = self._Wr @ (Kzv + A0[:, :, None] * q_zv[:, None, :])
         y_zv[:, QDD1] = q_zv
         y = f @ self._Wr.T
         y[:, QDD1] = qdd1
-        return y, y_zv, foot[:, 0:3:2], foot_jz @ self._Tq.T
+        # the pivot turns about +y at the origin: its Jacobian column at the foot p is
+        # e_y × p = (p_z, 0, −p_x)
+        foot = np.empty((P, 2))
+        foot[:, 0] = -J[:, 2, R]
+        foot[:, 1] = J[:, 0, R]
+        return y, y_zv, foot, J[:, 2] @ self._Tq.T
 
     # --- kinematics ----------------------------------------------------------------------
     def swing_foot(self, z1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

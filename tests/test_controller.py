@@ -46,7 +46,8 @@ def test_rows_are_the_physical_quantities_at_their_linearisation_point(started, 
     rng = np.random.default_rng(4)
     z = np.concatenate([0.1 * rng.standard_normal(NZ1), 0.3 * rng.standard_normal(NZ1)])
     v = rng.standard_normal(4)
-    pts = ctl._points(ctl.chains[stance], np.concatenate([z, v])[None], np.array([0.3]))
+    pts = ctl._points(ctl.chains[stance], np.concatenate([z, v])[None],
+                      ctl._clearance_profile(np.array([0.3])))
     block = rows.block(pts)
     values = block.values(z[None], v[None])[0]
     q, K_prime = pinned_configuration(ctl.biped, dyn.data, z[:NZ1], stance, 0.0)
@@ -73,12 +74,13 @@ def test_rows_are_first_order_in_the_state(started):
     z = np.concatenate([0.1 * rng.standard_normal(NZ1), 0.3 * rng.standard_normal(NZ1)])
     v = rng.standard_normal(4)
     direction = rng.standard_normal(2 * NZ1)
-    pts = ctl._points(chain, np.concatenate([z, v])[None], np.array([0.3]))
+    pts = ctl._points(chain, np.concatenate([z, v])[None], ctl._clearance_profile(np.array([0.3])))
     block = rows.block(pts)
     errors = []
     for eps in (1e-2, 5e-3):
         zz = z + eps * direction
-        exact = ctl._points(chain, np.concatenate([zz, v])[None], np.array([0.3]))
+        exact = ctl._points(chain, np.concatenate([zz, v])[None],
+                           ctl._clearance_profile(np.array([0.3])))
         exact_values = rows.block(exact).values(zz[None], v[None])[0]
         errors.append(np.abs(block.values(zz[None], v[None])[0] - exact_values)[:8].max())
     assert errors[1] / errors[0] < 0.3, errors
