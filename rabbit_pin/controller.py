@@ -529,7 +529,7 @@ class ChemoriController:
         sl = slice(k + 1, k + 1 + zv.shape[0])
         # each difference against its own tolerance, in one comparison
         far = (np.abs(zv - plan.instants.zv[sl]) > _REFRESH_ZV).any(axis=1)
-        return k + 1 + np.flatnonzero(far)
+        return k + 1 + far.nonzero()[0]
 
     @staticmethod
     def _ahead_states(lay: _Layout, k: int, z_next: np.ndarray, v_next: np.ndarray,
@@ -648,7 +648,7 @@ class ChemoriController:
         """:meth:`torque` at the controller state ``Z`` (eq. 41) of the stance leg ``stance``."""
         u = self.chains[stance].torques(z, command)
         lim = self.limits[stance].effort
-        if (np.abs(u) > lim).any():
+        if np.count_nonzero(np.abs(u) > lim):
             if not self._clipped:  # one record per sample, however often the law is called
                 self._clipped = True
                 self.stats.saturations += 1
@@ -1028,7 +1028,7 @@ class ChemoriController:
             values = rows.values_all(x)
             broken = mask & ~chosen & ((values < lo - ROW_TOLERANCE)
                                        | (values > hi + ROW_TOLERANCE))
-            if not broken.any():
+            if not np.count_nonzero(broken):
                 break
             self.stats.row_rounds += 1
             chosen = chosen | broken

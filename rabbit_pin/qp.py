@@ -34,6 +34,9 @@ _SYMMETRY_RTOL = 1e-10
 _GESV = lapack.dgesv
 #: Smallest positive normal float (a floor for diagonals before a square root).
 _TINY = float(np.finfo(float).tiny)
+#: The signs of an upper and of a lower bound (:class:`_Bounds`).
+_SIGNS = np.array([1.0, -1.0])
+_NO_PAIRS = np.zeros(0, dtype=np.intp)
 
 #: What each PIQP status means for the caller.
 _STATUS_DETAIL: dict[str, str] = {
@@ -718,6 +721,7 @@ class _Bounds(NamedTuple):
     sign: np.ndarray  # +1 for an upper bound, −1 for a lower one
     upper: int  # the first ``upper`` bounds are upper bounds
     h: np.ndarray  # each bound's value
+    h_abs: np.ndarray  # |h|
     H: np.ndarray
     q: np.ndarray
     scale: np.ndarray  # 1 + max(|h_l|, |h_u|) of its row: the tolerances' scale
@@ -727,25 +731,29 @@ class _Bounds(NamedTuple):
 
     @classmethod
     def of(cls, Q: np.ndarray, g0: np.ndarray, h_l: np.ndarray, h_u: np.ndarray) -> _Bounds:
-        """From ``Q = G P⁻¹ Gᵀ``, the rows' values ``g0 = G x_u`` and the bounds."""
+        """From ``Q = G P⁻¹ Gᵀ``, the rows' values ``g0 = G x_u`` and the bounds.
+
+        ``Q`` is symmetric up to rounding; ``H`` is made symmetric exactly.
+        """
         fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
-        up, down = np.flatnonzero(fin_u), np.flatnonzero(fin_l)
+        up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
         rows = np.concatenate((up, down))
-        sign = np.ones(rows.size)
-        sign[up.size :] = -1.0
+        sign = np.repeat(_SIGNS, (up.size, down.size))
         h = np.concatenate((h_u[up], h_l[down]))
-        H = Q[rows[:, None], rows] * (sign[:, None] * sign)
-        scale = 1.0 + np.abs(h)
-        both = np.flatnonzero(fin_u & fin_l)
-        if both.size:
+        Qb = Q[rows[:, None], rows]
+        H = (Qb + Qb.T) * (0.5 * sign[:, None] * sign)
+        h_abs = np.abs(h)
+        scale = 1.0 + h_abs
+        if np.count_nonzero(fin_l[up]):  # rows with both bounds finite
+            both = (fin_u & fin_l).nonzero()[0]
             pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
             pair_l = up.size + np.searchsorted(down, both)
             # the row's scale for both of its bounds
             scale[pair_u] = scale[pair_l] = np.maximum(scale[pair_u], scale[pair_l])
         else:
-            pair_u = pair_l = both
-        return cls(rows=rows, sign=sign, upper=up.size, h=h, H=H, q=sign * (h - g0[rows]),
-                   scale=scale, pair_u=pair_u, pair_l=pair_l)
+            pair_u = pair_l = _NO_PAIRS
+        return cls(rows=rows, sign=sign, upper=up.size, h=h, h_abs=h_abs, H=H,
+                   q=sign * (h - g0[rows]), scale=scale, pair_u=pair_u, pair_l=pair_l)
 
 
 def _exact_multipliers(
@@ -767,10 +775,12 @@ def _exact_multipliers(
     H, q = b.H, b.q
     active = w > slack
     pair_u, pair_l = b.pair_u, b.pair_l
-    active[pair_l] &= ~active[pair_u]
+    paired = pair_u.size > 0
+    if paired:
+        active[pair_l] &= ~active[pair_u]
     floor = -tol * b.scale  # a slack below this is a broken bound
     for _ in range(max_rounds):
-        idx = np.flatnonzero(active)
+        idx = active.nonzero()[0]
         if idx.size:
             Ha = H[:, idx]
             _, _, wa, info = _GESV(Ha[idx], -q[idx])
@@ -778,17 +788,25 @@ def _exact_multipliers(
                 return None
             slack = q + Ha @ wa
             bad = wa < -tol * (1.0 + float(np.abs(wa).max()))
+            if np.count_nonzero(bad):
+                broken = ~active & (slack < floor)
+            else:
+                broken = slack < floor
+                broken &= ~active
+                if not np.count_nonzero(broken):
+                    out = np.zeros(q.size)
+                    out[idx] = wa
+                    return out
         else:
-            wa, slack, bad = np.zeros(0), q, np.zeros(0, dtype=bool)
-        broken = ~active & (slack < floor)
-        if not (bad.any() or broken.any()):
-            out = np.zeros(q.size)
-            out[idx] = wa
-            return out
+            bad = np.zeros(0, dtype=bool)
+            broken = q < floor  # nothing active: every bound is inactive
+            if not np.count_nonzero(broken):
+                return np.zeros(q.size)
         active[idx[bad]] = False
         active |= broken
-        active[pair_l] &= ~broken[pair_u]
-        active[pair_u] &= ~broken[pair_l]
+        if paired:
+            active[pair_l] &= ~broken[pair_u]
+            active[pair_u] &= ~broken[pair_l]
     return None
 
 
@@ -803,13 +821,15 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
     Stationarity holds by construction (``x = x_u − P⁻¹G_bᵀw``), and the multipliers'
     signs were checked by the search.
     """
-    if not np.isfinite(x).all():
+    x_max = float(np.abs(x).max(initial=0.0))
+    if not np.isfinite(x_max):
         return False
     size = np.abs(G).sum(axis=1)[b.rows]
-    allow = tol * (np.abs(b.h) + size * max(1.0, float(np.abs(x).max())))
+    allow = tol * (b.h_abs + size * max(1.0, x_max))
     slack = b.sign * (b.h - (G @ x)[b.rows])
-    active = w > 0.0
-    return bool((slack >= -allow).all() and (np.abs(slack[active]) <= allow[active]).all())
+    # every bound met, and the active ones (w > 0) exactly: -allow ≤ slack ≤ allow there
+    top = np.where(w > 0.0, allow, np.inf)
+    return np.count_nonzero((slack >= -allow) & (slack <= top)) == slack.size
 
 
 def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
