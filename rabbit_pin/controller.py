@@ -257,7 +257,7 @@ class _Layout:
     ahead_profile: np.ndarray
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False)  # not frozen: built at every sample, and a frozen one costs twice as much
 class _Rows:
     """Every row the QP at one sample may hold (module docstring), in four sets.
 
@@ -1121,7 +1121,7 @@ class ChemoriController:
         """
         h = rows.hold
         near = rows.hold_mask & _DYNAMIC & (np.minimum(vh - h.lo, h.hi - vh) < CHECK_MARGIN)
-        if not near.any():
+        if not np.count_nonzero(near):
             return 0.0
         points = np.flatnonzero(near.any(axis=1))
         v_k = x[:_NU]

@@ -172,12 +172,15 @@ class Segments:
         Segment of each hold ``k … N−1``, shape (n,).
     offsets
         ``start − k``: each segment's first hold among the holds ``k … N−1``, shape (s,).
+    single
+        Whether every segment is one hold (then :meth:`expand` and :meth:`gather` copy).
     """
 
     start: np.ndarray
     stop: np.ndarray
     of_hold: np.ndarray
     offsets: np.ndarray
+    single: bool = False
 
     @classmethod
     def at(cls, k: int, N: int) -> Segments:
@@ -191,7 +194,8 @@ class Segments:
         offsets = start - k
         for arr in (start, stop, of_hold, offsets):
             arr.flags.writeable = False
-        return cls(start=start, stop=stop, of_hold=of_hold, offsets=offsets)
+        return cls(start=start, stop=stop, of_hold=of_hold, offsets=offsets,
+                   single=start.size == N - k)
 
     @property
     def count(self) -> int:
@@ -205,10 +209,14 @@ class Segments:
 
     def expand(self, x: np.ndarray) -> np.ndarray:
         """Per-hold inputs (n, 4) of segment inputs ``x`` (4s,)."""
+        if self.single:
+            return x.reshape(-1, _NU).copy()
         return x.reshape(-1, _NU)[self.of_hold]
 
     def gather(self, V: np.ndarray) -> np.ndarray:
         """Segment inputs (4s,) from per-hold inputs (n, 4): each segment's first hold's."""
+        if self.single and V.shape[0] == self.offsets.size:
+            return V.flatten()
         return V[self.offsets].reshape(-1)
 
 
@@ -338,7 +346,10 @@ class HorizonCost:
             The input applied before (``None`` after an impact).
         """
         seg = self.segments[index]
-        per_segment = np.add.reduceat(v_ref.reshape(-1, _NU), seg.offsets, axis=0)
+        if seg.single:
+            per_segment = v_ref
+        else:
+            per_segment = np.add.reduceat(v_ref.reshape(-1, _NU), seg.offsets, axis=0)
         weighted = self.weights[index] * (target - free)
         c = -(self.sensitivity[index].T @ weighted) - self.w_input * per_segment.reshape(-1)
         if v_before is not None:

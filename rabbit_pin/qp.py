@@ -242,9 +242,8 @@ class QuadraticProgram:
         checked once, when it is built); a wrong shape here surfaces in PIQP.
         """
         problem = object.__new__(cls)
-        for name, value in (("P", P), ("c", c), ("A", None), ("b", None), ("G", G),
-                            ("h_l", h_l), ("h_u", h_u), ("x_l", None), ("x_u", None)):
-            object.__setattr__(problem, name, value)
+        vars(problem).update(P=P, c=c, A=None, b=None, G=G, h_l=h_l, h_u=h_u, x_l=None,
+                             x_u=None)
         return problem
 
     @property

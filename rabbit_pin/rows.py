@@ -218,7 +218,8 @@ class ConstraintRows:
     def block(self, pts: PointData) -> RowBlock:
         """The rows at every point of ``pts``, linearised there."""
         P = pts.zv.shape[0]
-        G = np.repeat(self._G, P, axis=0)
+        G = np.empty((P, N_ROWS, NZ + 4))
+        G[:] = self._G
         a = np.zeros((P, N_ROWS))  # the joint ranges' constants are 0
         # dynamics rows: C (y + (y_z, y_v) ((Z, v) − (z̄, v̄)))
         G[:, OUTPUT_ROWS] = self.C @ pts.y_zv
@@ -229,7 +230,9 @@ class ConstraintRows:
         a[:, CLEARANCE] = (
             pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.zv[:, :NZ1])
         ) / CLEARANCE_SCALE
-        lo = np.repeat(self._lo, P, axis=0)
+        lo = np.empty((P, N_ROWS))
+        lo[:] = self._lo
         lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
-        hi = np.repeat(self._hi, P, axis=0)
+        hi = np.empty((P, N_ROWS))
+        hi[:] = self._hi
         return RowBlock(a=a, G=G, lo=lo, hi=hi)
