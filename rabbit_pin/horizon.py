@@ -289,11 +289,20 @@ class HorizonCost:
             k = 0 if index == N else index
             n = N - k
             seg = segs[0] if index == N else Segments.at(k, N)
-            S_v = sens[0] if index == N else blocked_sensitivity(prediction, seg, k, N)
+            if index == N:
+                S_v = sens[0]
+            elif k and seg.single and segs[0].single:
+                # the system is time invariant: with one hold per segment, index k's is the
+                # trailing block of index 0's, the same numbers (a view: one matrix stays
+                # in cache from sample to sample)
+                S_v = sens[0][_NX * k :, _NU * k :]
+            else:
+                S_v = blocked_sensitivity(prediction, seg, k, N)
             W = np.tile(w, (n, 1))
             W[-1] = W[-1] + w_final
             W = W.reshape(-1)
-            WS = S_v * W[:, None]
+            S_c = np.ascontiguousarray(S_v)
+            WS = S_c * W[:, None]
             m = _NU * seg.count
             # Σ over holds of ‖v − v_ref‖²: each segment counts its holds; the smoothness
             # compares consecutive segments (equal inside one), the first with the input before
@@ -301,7 +310,7 @@ class HorizonCost:
             if index == N:
                 D = D[_NU:]
             reg = np.diag(np.repeat(seg.lengths, _NU).astype(float))
-            P = S_v.T @ WS + w_input * reg + w_smooth * (D.T @ D)
+            P = S_c.T @ WS + w_input * reg + w_smooth * (D.T @ D)
             P = 0.5 * (P + P.T)
             L = scipy.linalg.cholesky(P, lower=True)
             for arr in (S_v, P, L, W):

@@ -197,3 +197,21 @@ def test_blocked_sensitivity_is_the_prediction_of_the_expanded_inputs(lm, tau):
         S_v = pred.transitions.stacked(k).S_v
         np.testing.assert_allclose(blocked_sensitivity(pred, seg, k, N) @ x,
                                    S_v @ seg.expand(x).reshape(-1), atol=1e-12)
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.1])
+def test_one_hold_segments_share_index_0s_sensitivity_exactly(lm, tau):
+    """With one hold per segment (N ≤ 24) the system's time invariance makes index k's
+    ``∂(Z_{k+1} … Z_N)/∂x`` the trailing block of index 0's: the cost keeps views of that
+    one matrix, and they equal the blocked sensitivity computed for k, to the last bit."""
+    from rabbit_pin.horizon import blocked_sensitivity
+
+    gait = GaitParameters(sample_time=tau)
+    pred = Prediction.build(lm, gait)
+    cost = HorizonCost.build(pred, gait)
+    N = gait.samples_per_step
+    for k in range(1, N):
+        S = cost.sensitivity[k]
+        assert S.base is not None and np.shares_memory(S, cost.sensitivity[0])
+        assert np.array_equal(S, blocked_sensitivity(pred, cost.segments[k], k, N))
+        assert not S.flags.writeable
