@@ -222,7 +222,6 @@ class PinnedChain:
         self._TTzv[:n, :NZ1] = self._Tq.T
         self._TTzv[n : 2 * n, NZ1 : 2 * NZ1] = self._Tq.T
         self._TTzv[2 * n :, 2 * NZ1 :] = self._T1q.T
-        self._TTzv3 = np.ascontiguousarray(self._TTzv.reshape(3, n, -1))  # per derivative
         # y from the reaction model's rows (λn, λt, τ (5)): u = T1ᵀ τ; q̈1 set apart
         W = np.zeros((N_OUTPUTS, offset + NZ1))
         W[LAM_N, 0] = W[LAM_T, 1] = 1.0
@@ -353,7 +352,8 @@ class PinnedChain:
             J[i] = jac(model, data, fid, _LWA)
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
-        Kzv = (K @ self._TTzv3).sum(axis=1)  # (P, 7, 14): ∂/∂Z, then ∂/∂v
+        # (P, 7, 14): ∂/∂Z, then ∂/∂v; one product, each point's three blocks side by side
+        Kzv = (K.transpose(0, 2, 1, 3).reshape(P * n, 3 * n) @ self._TTzv).reshape(P, n, -1)
         A0 = K[:, 2, :, R]  # (P, 7): ∂/∂q̈1
         q_zv = Kzv[:, R] / -A0[:, R, None]
         y_zv = self._Wr @ (Kzv + A0[:, :, None] * q_zv[:, None, :])
