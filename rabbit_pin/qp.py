@@ -682,8 +682,7 @@ def polish(
         return x_u
     assert solution.z_lower is not None and solution.z_upper is not None
     Y = solve_P(G.T)
-    Q = G @ Y
-    b = _Bounds.of(0.5 * (Q + Q.T), G @ x_u, h_l, h_u)
+    b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
     nu = b.upper
     w = np.concatenate((solution.z_upper[b.rows[:nu]], solution.z_lower[b.rows[nu:]]))
     slack = b.sign * (b.h - (G @ solution.x)[b.rows])  # the solver's own, at its x
@@ -904,8 +903,7 @@ def solve_through_dual(
                           solve_time=0.0, z_lower=np.zeros(0), z_upper=np.zeros(0))
         return done, x_u
     Y = solve_P(G.T)
-    Q = G @ Y
-    b = _Bounds.of(0.5 * (Q + Q.T), G @ x_u, h_l, h_u)
+    b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
     Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
     if start_rounds > 0:
         w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
