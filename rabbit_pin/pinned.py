@@ -353,7 +353,8 @@ class PinnedChain:
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
         # (P, 7, 14): ∂/∂Z, then ∂/∂v; one product, each point's three blocks side by side
-        Kzv = (K.transpose(0, 2, 1, 3).reshape(P * n, 3 * n) @ self._TTzv).reshape(P, n, -1)
+        TT = self._TTzv
+        Kzv = (K.transpose(0, 2, 1, 3).reshape(P * n, 3 * n) @ TT).reshape(P, n, TT.shape[1])
         A0 = K[:, 2, :, R]  # (P, 7): ∂/∂q̈1
         q_zv = Kzv[:, R] / -A0[:, R, None]
         y_zv = self._Wr @ (Kzv + A0[:, :, None] * q_zv[:, None, :])

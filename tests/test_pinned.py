@@ -163,3 +163,11 @@ def test_the_torque_law_is_the_torques_of_the_outputs(biped):
         for _ in range(5):
             z, v = 0.3 * rng.standard_normal(10), rng.standard_normal(4)
             np.testing.assert_array_equal(chain.torques(z, v), chain.outputs(z, v)[TORQUES])
+
+
+def test_an_empty_batch_gives_empty_arrays_of_the_right_shapes(biped):
+    # the re-planning rows ask for no next-hold points (``ahead=False``): zero points
+    chain = PinnedChain(biped, 0)
+    y, y_zv, foot, foot_z1 = chain.linearize_points(np.zeros((0, 2 * NZ1)), np.zeros((0, 4)))
+    assert (y.shape, y_zv.shape, foot.shape, foot_z1.shape) == ((0, 7), (0, 7, 14), (0, 2),
+                                                               (0, NZ1))
