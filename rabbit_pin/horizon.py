@@ -369,9 +369,12 @@ class HorizonCost:
     def estimated_bytes(gait: GaitParameters) -> int:
         """Memory the matrices of :meth:`build` and of :class:`Prediction` take [bytes]."""
         N = gait.samples_per_step
+        single = Segments.at(0, N).single
         per_index = 0
         for k in range(N):
-            n, s = N - k, Segments.at(k, N).count
-            per_index += 2 * (4 * s) ** 2 + 10 * n * 4 * s + 10 * n
+            seg = Segments.at(k, N)
+            n, s = N - k, seg.count
+            shared = k > 0 and single and seg.single  # a view of index 0's sensitivity
+            per_index += 2 * (4 * s) ** 2 + (0 if shared else 10 * n * 4 * s) + 10 * n
         transitions = (N + 1) * (_NX * _NX + _NX * 4 * N + _NX + _NX * N)
         return 8 * (per_index * 17 // 16 + transitions)
