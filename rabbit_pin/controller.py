@@ -943,6 +943,7 @@ class ChemoriController:
         if A:
             ahead_S[:, :, _NU * of_hold[1] + np.arange(_NU)] += pr.hold_gamma[inner]
         hold_mask, start_mask, end_mask = self._masks(n)
+        ahead_times = (k + 1 + self.fractions[inner]) * g.sample_time
         lay = _Layout(
             S_v3=S_v3, of_hold=of_hold, hold_mask=hold_mask, start_mask=start_mask,
             end_mask=end_mask,
@@ -954,10 +955,9 @@ class ChemoriController:
             ahead_phi=pr.hold_phi[inner], ahead_drift=pr.hold_drift[inner],
             ahead_residual=pr.hold_residual[inner], ahead_gamma=pr.hold_gamma[inner],
             ahead_S=ahead_S,
-            ahead_times=(k + 1 + self.fractions[inner]) * g.sample_time,
+            ahead_times=ahead_times,
             hold_profile=self._clearance_profile((k + self.fractions) * g.sample_time),
-            ahead_profile=self._clearance_profile((k + 1 + self.fractions[inner])
-                                                  * g.sample_time),
+            ahead_profile=self._clearance_profile(ahead_times),
         )
         for value in vars(lay).values():
             value.flags.writeable = False

@@ -20,7 +20,7 @@ _INTEGER_TOL = 1e-9
 #: The QP (54) keeps at most ``4·24`` unknowns whatever ``N`` (move blocking beyond 24
 #: samples, :class:`rabbit_pin.horizon.Segments`), and the controller keeps, per sample,
 #: its Hessian and the blocked prediction ``∂Z/∂x`` (10n × 4s): memory grows as ``N²``
-#: (:meth:`rabbit_pin.horizon.HorizonCost.estimated_bytes`: 3 MiB at ``N = 24``, 202 MiB at
+#: (:meth:`rabbit_pin.horizon.HorizonCost.estimated_bytes`: 1.7 MiB at ``N = 24``, 202 MiB at
 #: the bound), within the controller's 1 GiB budget. At the bound, 240 (τ = 5 ms at
 #: t_f = 1.2 s, ten times the paper's rate), the controller builds in about 0.4 s, and the
 #: longest walk's record (600 s) stays within ``MAX_RECORD_SAMPLES``.

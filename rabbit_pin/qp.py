@@ -827,7 +827,7 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
     slack = b.sign * (b.h - (G @ x)[b.rows])
     # every bound met, and the active ones (w > 0) exactly: -allow ≤ slack ≤ allow there
     top = np.where(w > 0.0, allow, np.inf)
-    return np.count_nonzero((slack >= -allow) & (slack <= top)) == slack.size
+    return bool(np.count_nonzero((slack >= -allow) & (slack <= top)) == slack.size)
 
 
 def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:

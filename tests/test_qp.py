@@ -521,3 +521,62 @@ def test_a_row_with_small_coefficients_is_held_as_tightly_as_a_large_one():
                                     G, h_l, h_u, start_rounds=rounds)
         assert sol.found and x is not None
         np.testing.assert_allclose(x, [0.45, 0.45], atol=1e-9)
+
+
+def test_the_bounds_dual_hessian_is_exactly_symmetric_and_signed():
+    """``H = S G P⁻¹ Gᵀ S`` on the finite bounds (uppers first, then lowers, ``S`` their
+    signs), symmetrised exactly from a ``Q`` that is symmetric only to rounding."""
+    from rabbit_pin.qp import _Bounds
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((4, 4))
+    Q = A @ A.T
+    Q[0, 1] += 1e-13  # rounding of G P⁻¹ Gᵀ
+    h_l = np.array([-1.0, -np.inf, -2.0, -np.inf])
+    h_u = np.array([1.0, 0.5, np.inf, np.inf])
+    b = _Bounds.of(Q, np.zeros(4), h_l, h_u)
+    assert b.rows.tolist() == [0, 1, 0, 2] and b.sign.tolist() == [1.0, 1.0, -1.0, -1.0]
+    assert np.array_equal(b.H, b.H.T)
+    S = np.diag(b.sign)
+    np.testing.assert_allclose(b.H, S @ (0.5 * (Q + Q.T))[np.ix_(b.rows, b.rows)] @ S,
+                               rtol=0, atol=1e-15)
+    assert b.pair_u.tolist() == [0] and b.pair_l.tolist() == [2]
+    np.testing.assert_array_equal(b.h_abs, np.abs(b.h))
+
+
+def test_the_rows_check_wants_every_bound_met_and_the_active_ones_exactly():
+    """``_meets_rows``: a bound broken by more than its tolerance fails; an active bound
+    (multiplier > 0) must hold with equality to that tolerance, an inactive one need not;
+    the tolerance grows with ``|h|`` whatever the bound's sign."""
+    from rabbit_pin.qp import _Bounds, _meets_rows
+
+    G = np.array([[1.0, 0.0], [0.0, 1.0]])
+    h_l = np.array([-1e6, -np.inf])
+    h_u = np.array([np.inf, 1.0])
+    b = _Bounds.of(G @ G.T, np.zeros(2), h_l, h_u)  # bounds: row 1 upper, row 0 lower
+    tol = 1e-9
+    w_none, w_upper, w_lower = np.zeros(2), np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    assert _meets_rows(b, G, np.array([0.0, 0.5]), w_none, tol)
+    assert not _meets_rows(b, G, np.array([0.0, 1.0 + 1e-6]), w_none, tol)  # broken
+    assert _meets_rows(b, G, np.array([0.0, 1.0]), w_upper, tol)  # active and exact
+    assert not _meets_rows(b, G, np.array([0.0, 0.5]), w_upper, tol)  # active, not tight
+    # x0 = −1e6 − 1e-4 breaks x0 ≥ −1e6 by 1e-10 relative: within tol·|h|, met
+    assert _meets_rows(b, G, np.array([-1e6 - 1e-4, 0.0]), w_lower, tol)
+    assert not _meets_rows(b, G, np.array([np.nan, 0.0]), w_none, tol)
+
+
+def test_the_active_set_search_from_the_unconstrained_minimiser():
+    """From ``w = 0`` (the unconstrained minimiser) the bounds it breaks are the first
+    active set: ``min ½‖x‖² − x₀ s.t. x₀ ≤ 0.25`` has the multiplier 0.75 on that bound;
+    with no bound broken, none is active."""
+    from rabbit_pin.qp import _Bounds, _exact_multipliers
+
+    G = np.array([[1.0, 0.0]])
+    x_u = np.array([1.0, 0.0])  # P = I, c = (−1, 0)
+    b = _Bounds.of(G @ G.T, G @ x_u, np.array([-np.inf]), np.array([0.25]))
+    w = _exact_multipliers(b, np.zeros(1), b.q, 1e-9, 3)
+    assert w is not None
+    np.testing.assert_allclose(w, [0.75], rtol=1e-15)
+    # nothing broken: nothing active, no multiplier
+    b = _Bounds.of(G @ G.T, G @ x_u, np.array([-np.inf]), np.array([2.0]))
+    np.testing.assert_array_equal(_exact_multipliers(b, np.zeros(1), b.q, 1e-9, 3), [0.0])
