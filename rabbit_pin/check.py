@@ -147,7 +147,7 @@ def check_robot(
     paper
         Check the paper's literal gait instead of the one derived from the robot's size.
     reach
-        Also run the reach check of ``rabbit-pin walk`` (about 2 s for RABBIT); ``False``:
+        Also run the reach check of ``rabbit-pin walk`` (about 1.5 s for RABBIT); ``False``:
         usable once the final state exists.
 
     Returns

@@ -289,7 +289,7 @@ def format_reach(reach: dict[str, dict[str, float | str | None]]) -> str:
 
 def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None = None,
                ) -> Reach:
-    """:class:`Reach` of the controller's gait on its robot (about 2 s for RABBIT).
+    """:class:`Reach` of the controller's gait on its robot (about 1.5 s for RABBIT).
 
     ``stop_beyond``: a gait whose limits the first step is judged by
     (:meth:`PeakEffort.binding`); when the first step is already beyond them, the cycle's

@@ -19,7 +19,7 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-reach-check",
         action="store_true",
-        help="skip the reach check of 'rabbit-pin walk' (about 1 s): usable once the gait "
+        help="skip the reach check of 'rabbit-pin walk' (about 1.5 s): usable once the gait "
         "has a final state",
     )
 
