@@ -181,6 +181,10 @@ class PinnedChain:
         self._T = np.asarray(CHAIN_FROM_Z1)
         self._T0 = self._T[:, 0].copy()
         assert np.array_equal(self._T0, np.eye(NZ1)[0])  # linearize_points relies on it
+        # and on the pivot turning about +y at the origin (the swing foot from its Jacobian)
+        pivot = model.jointPlacements[1]
+        assert np.array_equal(pivot.translation, np.zeros(3)), pivot
+        assert model.joints[1].shortname() == "JointModelRY"
         self._T1 = self._T[:, 1:].copy()
         self._build_reaction_model()
 

@@ -786,20 +786,15 @@ def _exact_multipliers(
                 return None
             slack = q + Ha @ wa
             bad = wa < -tol * (1.0 + float(np.abs(wa).max()))
-            if np.count_nonzero(bad):
-                broken = ~active & (slack < floor)
-            else:
-                broken = slack < floor
-                broken &= ~active
-                if not np.count_nonzero(broken):
-                    out = np.zeros(q.size)
-                    out[idx] = wa
-                    return out
+            broken = slack < floor
+            broken &= ~active
         else:
-            bad = np.zeros(0, dtype=bool)
+            wa, bad = q[:0], np.zeros(0, dtype=bool)
             broken = q < floor  # nothing active: every bound is inactive
-            if not np.count_nonzero(broken):
-                return np.zeros(q.size)
+        if not (np.count_nonzero(bad) or np.count_nonzero(broken)):
+            out = np.zeros(q.size)
+            out[idx] = wa
+            return out
         active[idx[bad]] = False
         active |= broken
         if paired:
