@@ -21,7 +21,10 @@ run. It prints a table and writes JSON (``--json``, default ``benchmarks/results
   the integrator's restarts; ``update`` median and p99 and the torque law per call (the
   controller instance's methods wrapped with timers).
 * **rhs**: one swing-dynamics evaluation without the torque law (a constant law) and a
-  bare ``pinocchio.forwardDynamics`` on the same state, the floor.
+  bare ``pinocchio.forwardDynamics`` on the same state, the floor. Every figure scales
+  with the host's speed, which that bare call measures; ``update`` is also given in
+  those calls (its median over the bare call's, each repeat's own), a figure that holds
+  across hosts and moments of one host to some 10 %.
 * **qp**: the QP (54) instances of a walk, solved as the controller does (PIQP on the
   dual), by PIQP on the primal (reused, polished), by a from-scratch PIQP setup per
   instance and by SLSQP (:mod:`benchmarks.qp`); the routes must agree.
@@ -78,6 +81,8 @@ WALK_FIGURES = (
     ("restarts", "integrator restarts in the walk", "", 1.0),
     ("update_median", "controller update: median", "ms", 1e3),
     ("update_p99", "controller update: p99", "ms", 1e3),
+    ("update_in_forward_dynamics", "controller update median / bare forwardDynamics", "×",
+     1.0),
     ("torque_per_call", "controller torque law: per call", "µs", 1e6),
     ("qp_solve_median", "QP (54) solve in the walk (exact start or PIQP): median", "ms", 1e3),
     ("piqp_median", "PIQP call in the walk: median", "ms", 1e3),
@@ -177,6 +182,13 @@ def summarise(values: list[Any]) -> dict[str, Any]:
     return {"median": statistics.median(kept), "min": min(kept), "max": max(kept), "values": kept}
 
 
+def _in_forward_dynamics(row: dict[str, Any]) -> dict[str, Any]:
+    """``row`` with ``update`` median in bare ``forwardDynamics`` calls of its own repeat."""
+    update, fd = row.get("update_median"), row.get("forward_dynamics_us")
+    row["update_in_forward_dynamics"] = ratio(None if update is None else 1e6 * update, fd)
+    return row
+
+
 def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> dict[str, Any]:
     """The walk figures, current tree and baseline interleaved repeat by repeat."""
     runs: dict[str, list[dict[str, Any]]] = {"current": [], "baseline": []}
@@ -184,7 +196,7 @@ def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> d
         cwd = Path(work)
         for r in range(cfg.repeats):
             print(f"repeat {r + 1}/{cfg.repeats}: walk (current)", flush=True)
-            row = run_probe(sys.executable, cfg, cwd)
+            row = _in_forward_dynamics(run_probe(sys.executable, cfg, cwd))
             row.update(run_cli(current_cli(), cfg, cwd))
             # the walk alone: without the check, before walking, that the gait is in reach
             row.update(run_cli(current_cli(), cfg, cwd, "--no-reach-check", prefix="cli_walk"))
@@ -192,7 +204,7 @@ def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> d
             if baseline is not None:
                 python, cli, _ = baseline
                 print(f"repeat {r + 1}/{cfg.repeats}: walk (baseline)", flush=True)
-                row = run_probe(python, cfg, cwd)
+                row = _in_forward_dynamics(run_probe(python, cfg, cwd))
                 row.update(run_cli(cli, cfg, cwd) if cli else {})
                 runs["baseline"].append(row)
     out: dict[str, Any] = {}

@@ -35,6 +35,7 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
         "evaluations per simulated s",
         "integrator restarts",
         "controller update: p99",
+        "controller update median / bare forwardDynamics",
         "controller torque law: per call",
         "project (exact start, else PIQP dual)",
         "PIQP on the dual + exact step, always",
@@ -53,11 +54,17 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
     for key in (
         "real_time_factor", "walk_wall", "cli_real_time_factor", "cli_wall", "simulator_share",
         "rhs_us", "forward_dynamics_us", "evaluations_per_second", "restarts", "update_median",
-        "update_p99", "torque_per_call", "qp_solve_median", "piqp_median",
+        "update_p99", "update_in_forward_dynamics", "torque_per_call", "qp_solve_median",
+        "piqp_median",
     ):  # fmt: skip
         figure = current[key]
         assert figure["min"] <= figure["median"] <= figure["max"], key
         assert figure["median"] > 0, key
+    # update in bare forwardDynamics calls: each repeat's own two figures
+    for update, fd, calls in zip(current["update_median"]["values"],
+                                 current["forward_dynamics_us"]["values"],
+                                 current["update_in_forward_dynamics"]["values"], strict=True):
+        assert calls == 1e6 * update / fd
     qp = results["qp"]
     # the exact routes agree to rounding (asserted inside the benchmark, 1e-9), the naive
     # PIQP and SLSQP to 1e-6; what is recorded must say so
