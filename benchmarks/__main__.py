@@ -23,8 +23,10 @@ run. It prints a table and writes JSON (``--json``, default ``benchmarks/results
 * **rhs**: one swing-dynamics evaluation without the torque law (a constant law) and a
   bare ``pinocchio.forwardDynamics`` on the same state, the floor. Every figure scales
   with the host's speed, which that bare call measures; ``update`` is also given in
-  those calls (its median over the bare call's, each repeat's own), a figure that holds
-  across hosts and moments of one host to some 10 %.
+  those calls (its median over the bare call's, each repeat's own). On the 2-core
+  container it stayed within 163–196 calls while the bare call took 3.0–5.2 µs and
+  ``update`` 0.50–1.0 ms, except where the load changed between a repeat's walk and its
+  bare call (136 and 207 in one run).
 * **qp**: the QP (54) instances of a walk, solved as the controller does (PIQP on the
   dual), by PIQP on the primal (reused, polished), by a from-scratch PIQP setup per
   instance and by SLSQP (:mod:`benchmarks.qp`); the routes must agree.
