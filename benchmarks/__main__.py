@@ -9,7 +9,8 @@ Run from the repository root with the project's interpreter::
 Single-threaded: ``OMP_NUM_THREADS``, ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` are
 set to 1 before numpy is imported, here and in every subprocess. Every figure is the
 median over the repeats, with its min and max; a ratio is taken between medians of one
-run. It prints a table and writes JSON (``--json``, default ``benchmarks/results.json``).
+run (but ``update`` in bare ``forwardDynamics`` calls, each repeat's own). It prints a
+table and writes JSON (``--json``, default ``benchmarks/results.json``).
 
 * **walk**: the default 10-step walk through ``rabbit_pin.app.walk`` (in a fresh
   subprocess per repeat, after a 1-step warm-up) and through the ``rabbit-pin walk``
@@ -24,9 +25,9 @@ run. It prints a table and writes JSON (``--json``, default ``benchmarks/results
   bare ``pinocchio.forwardDynamics`` on the same state, the floor. Every figure scales
   with the host's speed, which that bare call measures; ``update`` is also given in
   those calls (its median over the bare call's, each repeat's own). On the 2-core
-  container it stayed within 163–196 calls while the bare call took 3.0–5.2 µs and
-  ``update`` 0.50–1.0 ms, except where the load changed between a repeat's walk and its
-  bare call (136 and 207 in one run).
+  container it took 163–196 calls while the bare call took 3.0–5.2 µs and ``update``
+  0.50–1.0 ms, the most on a busy host; 136 in a repeat whose load changed between the
+  walk and the bare call.
 * **qp**: the QP (54) instances of a walk, solved as the controller does (PIQP on the
   dual), by PIQP on the primal (reused, polished), by a from-scratch PIQP setup per
   instance and by SLSQP (:mod:`benchmarks.qp`); the routes must agree.
@@ -191,6 +192,17 @@ def _in_forward_dynamics(row: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+def summarise_walks(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Each walk figure of the repeats ``rows`` (:func:`summarise`), and their statuses.
+
+    A figure that is a ratio of two others (:func:`_in_forward_dynamics`) was taken in each
+    repeat: its median is that of the repeats' ratios, not the ratio of two medians.
+    """
+    out = {key: summarise([r.get(key) for r in rows]) for key, *_ in WALK_FIGURES}
+    out["status"] = sorted({str(r.get("status")) for r in rows})
+    return out
+
+
 def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> dict[str, Any]:
     """The walk figures, current tree and baseline interleaved repeat by repeat."""
     runs: dict[str, list[dict[str, Any]]] = {"current": [], "baseline": []}
@@ -212,8 +224,7 @@ def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> d
     out: dict[str, Any] = {}
     for side, rows in runs.items():
         if rows:
-            out[side] = {key: summarise([r.get(key) for r in rows]) for key, *_ in WALK_FIGURES}
-            out[side]["status"] = sorted({str(r.get("status")) for r in rows})
+            out[side] = summarise_walks(rows)
     return out
 
 

@@ -8,9 +8,12 @@ compared agree.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -64,7 +67,7 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
     for update, fd, calls in zip(current["update_median"]["values"],
                                  current["forward_dynamics_us"]["values"],
                                  current["update_in_forward_dynamics"]["values"], strict=True):
-        assert calls == 1e6 * update / fd
+        assert calls == pytest.approx(1e6 * update / fd, rel=1e-12)
     qp = results["qp"]
     # the exact routes agree to rounding (asserted inside the benchmark, 1e-9), the naive
     # PIQP and SLSQP to 1e-6; what is recorded must say so
@@ -76,3 +79,29 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
     rows = results["horizon"]["rows"]
     assert [r["N"] for r in rows] == [24, 48]
     assert results["horizon"]["exponent"] is not None
+
+
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def test_update_in_forward_dynamics_is_the_median_of_each_repeat_s_ratio(monkeypatch):
+    """Two repeats, (1 ms, 2 µs) and (2 ms, 10 µs): 500 and 200 calls, median 350.
+
+    The ratio of the two medians would be 1.5 ms / 6 µs = 250; a repeat without one of
+    the figures has no ratio (and no value), not a wrong one.
+    """
+    for var in THREAD_VARIABLES:  # importing the benchmark sets them: restored after
+        if var in os.environ:
+            monkeypatch.setenv(var, os.environ[var])
+        else:
+            monkeypatch.delenv(var, raising=False)
+    monkeypatch.syspath_prepend(str(ROOT))  # the benchmarks are not installed
+    from benchmarks.__main__ import _in_forward_dynamics, summarise_walks
+
+    rows = [_in_forward_dynamics({"update_median": 1e-3, "forward_dynamics_us": 2.0}),
+            _in_forward_dynamics({"update_median": 2e-3, "forward_dynamics_us": 10.0}),
+            _in_forward_dynamics({"update_median": 3e-3, "forward_dynamics_us": None})]
+    figure = summarise_walks(rows)["update_in_forward_dynamics"]
+    assert figure["values"] == pytest.approx([500.0, 200.0], rel=1e-15)
+    assert figure["median"] == pytest.approx(350.0, rel=1e-15)
+    assert (figure["min"], figure["max"]) == pytest.approx((200.0, 500.0), rel=1e-15)
