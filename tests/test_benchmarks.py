@@ -87,8 +87,8 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 def test_update_in_forward_dynamics_is_the_median_of_each_repeat_s_ratio(monkeypatch):
     """Two repeats, (1 ms, 2 µs) and (2 ms, 10 µs): 500 and 200 calls, median 350.
 
-    The ratio of the two medians would be 1.5 ms / 6 µs = 250; a repeat without one of
-    the figures has no ratio (and no value), not a wrong one.
+    The ratio of the two repeats' medians would be 1.5 ms / 6 µs = 250. A third repeat,
+    without its bare-call time, has no ratio (and no value), not a wrong one.
     """
     for var in THREAD_VARIABLES:  # importing the benchmark sets them: restored after
         if var in os.environ:
