@@ -34,8 +34,6 @@ _SYMMETRY_RTOL = 1e-10
 _GESV = lapack.dgesv
 #: Smallest positive normal float (a floor for diagonals before a square root).
 _TINY = float(np.finfo(float).tiny)
-#: The signs of an upper and of a lower bound (:class:`_Bounds`).
-_SIGNS = np.array([1.0, -1.0])
 _NO_PAIRS = np.zeros(0, dtype=np.intp)
 
 #: What each PIQP status means for the caller.
@@ -736,7 +734,8 @@ class _Bounds(NamedTuple):
         fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
         up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
         rows = np.concatenate((up, down))
-        sign = np.repeat(_SIGNS, (up.size, down.size))
+        sign = np.ones(rows.size)  # np.repeat would cost four times as much
+        sign[up.size :] = -1.0
         h = np.concatenate((h_u[up], h_l[down]))
         Qb = Q[rows[:, None], rows]
         H = (Qb + Qb.T) * (0.5 * sign[:, None] * sign)

@@ -172,6 +172,16 @@ class RowBlock:
         return RowBlock(a=self.a[sl], G=self.G[sl], lo=self.lo[sl], hi=self.hi[sl])
 
 
+def _stacked(row: np.ndarray, P: int) -> np.ndarray:
+    """``P`` copies of ``row`` (1, …) stacked, (P, …).
+
+    A broadcast copy: ``np.repeat`` costs several times as much on the per-sample path.
+    """
+    out = np.empty((P, *row.shape[1:]))
+    out[:] = row
+    return out
+
+
 class ConstraintRows:
     """The constant parts of the row layout for one stance leg.
 
@@ -218,8 +228,7 @@ class ConstraintRows:
     def block(self, pts: PointData) -> RowBlock:
         """The rows at every point of ``pts``, linearised there."""
         P = pts.zv.shape[0]
-        G = np.empty((P, N_ROWS, NZ + 4))
-        G[:] = self._G
+        G = _stacked(self._G, P)
         a = np.zeros((P, N_ROWS))  # the joint ranges' constants are 0
         # dynamics rows: C (y + (y_z, y_v) ((Z, v) − (z̄, v̄)))
         G[:, OUTPUT_ROWS] = self.C @ pts.y_zv
@@ -230,9 +239,7 @@ class ConstraintRows:
         a[:, CLEARANCE] = (
             pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.zv[:, :NZ1])
         ) / CLEARANCE_SCALE
-        lo = np.empty((P, N_ROWS))
-        lo[:] = self._lo
+        lo = _stacked(self._lo, P)
         lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
-        hi = np.empty((P, N_ROWS))
-        hi[:] = self._hi
+        hi = _stacked(self._hi, P)
         return RowBlock(a=a, G=G, lo=lo, hi=hi)
