@@ -45,6 +45,8 @@ from .model import Biped, load_biped, read_urdf
 from .resources import urdf_path
 from .robots import robot_spec
 from .scaling import REFERENCE_LEG_LENGTH, DerivedGait, derive_gait
+from .scenario import standing_start
+from .validation import require_path
 
 #: RABBIT's effort limits over its ``m g l`` (150 N·m / (32 kg · 9.81 m/s² · 0.8 m)):
 #: the torques of a dynamically similar gait scale as ``m g l``.
@@ -158,6 +160,8 @@ def check_robot(
 
     Raises
     ------
+    ParameterTypeError
+        ``urdf`` is not a path.
     ParameterError
         ``urdf`` and ``robot`` both given, or an unknown robot.
     """
@@ -172,7 +176,7 @@ def check_robot(
             return RobotCheck(f"robot {robot}", "", None, str(exc), type(exc).__name__)
         source = f"robot {robot} ({path})"
     else:
-        path = Path(urdf) if urdf is not None else urdf_path()
+        path = require_path(urdf, "urdf") if urdf is not None else urdf_path()
         source = str(path)
     try:
         inspection = _inspection(read_urdf(path))
@@ -197,6 +201,11 @@ def check_robot(
             f"final state: {exc}",
             type(exc).__name__, lm, gait,
         )
+    try:
+        standing_start(dyn, gait.gait)  # what the walk starts from, reach check or not
+    except InfeasibleGaitError as exc:
+        return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
+                          f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)
     if not reach:
         return RobotCheck(source, inspection, biped, None, None, lm, gait, fs,
                           reach_skipped=True)
@@ -240,7 +249,7 @@ def format_check(report: RobotCheck) -> str:
         )
         lines.append(
             f"linear torso model (20): a = {lm.a:.6g} 1/s^2 ({growth}), L0 = {_vector(lm.L0)} "
-            f"1/s^2, L2 = {_vector(lm.L2)}, c0 = {lm.c0:.4g} rad/s^2 at upright"
+            f"1/s^2, L2 = {_vector(lm.L2)}, c0 = {lm.c0 + 0.0:.4g} rad/s^2 at upright"
         )
     if report.gait is not None:
         lines.append(format_gait(report.gait))

@@ -157,6 +157,10 @@ class SimulationInputError(RabbitPinError, ValueError):
     """The simulator was given an invalid initial state, duration, tolerance or controller."""
 
 
+class SimulationInputTypeError(SimulationInputError, TypeError):
+    """The simulator was given an argument of the wrong type (a string as a duration)."""
+
+
 class IntegrationError(RabbitPinError):
     """The integrator stopped although the state and its derivative were finite.
 

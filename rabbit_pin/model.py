@@ -296,7 +296,11 @@ def _check_xml(text: str) -> None:
 
 
 def _read_safely(path: Path) -> _URDFText:
-    if not path.exists():
+    try:
+        found = path.exists()
+    except OSError as exc:  # a name too long for the file system, for example
+        raise URDFError(str(path)[:80], f"cannot be read ({exc.strerror or exc})") from None
+    if not found:
         raise URDFError(str(path), "file not found; give the path of an existing .urdf file")
     if not path.is_file():
         raise URDFError(str(path), "not a regular file")
@@ -324,6 +328,7 @@ def _read_safely(path: Path) -> _URDFText:
     if root.tag != "robot":
         raise URDFError(str(path), f"root element is <{root.tag}>, a URDF needs <robot>")
     _check_numbers(path, root)
+    _check_elements(path, root)
     return _URDFText(text=text, sha256=hashlib.sha256(data).hexdigest(), root=root)
 
 
@@ -359,6 +364,39 @@ def _check_numbers(path: Path, root: ET.Element) -> None:
                     if element.tag in ("mass", "inertia"):
                         raise InertialParameterError(name, what)
                     raise URDFError(str(path), f"{kind} {name!r}: {what}")
+
+
+def _check_elements(path: Path, root: ET.Element) -> None:
+    """The links' and joints' elements say what the model will do, or the file is refused.
+
+    Parsers drop what they do not model without a word: the second ``<inertial>`` of a link,
+    a ``<mass>`` left out of an ``<inertial>`` (yourdfpy reads ``None``, urdfdom 0 kg). A
+    ``<mimic>`` coupling is refused by :func:`_check_mimic` once the locked joints
+    are known. A joint range whose lower end is above its upper one would be
+    refused only later, as a standing start outside the range.
+    """
+    for link in root.findall("link"):
+        name = link.get("name", "?")
+        inertials = link.findall("inertial")
+        if len(inertials) > 1:
+            raise URDFError(str(path), f"link {name!r} has {len(inertials)} <inertial> "
+                            "elements; a link has at most one: merge them into one")
+        if inertials and inertials[0].find("mass") is None:
+            raise InertialParameterError(
+                name, "its <inertial> has no <mass value=...>; give the link's mass [kg]"
+            )
+    for joint in root.findall("joint"):
+        name, kind = joint.get("name", "?"), joint.get("type", "?")
+        limit = joint.find("limit")
+        if limit is None or kind not in ("revolute", "prismatic"):
+            continue
+        # the URDF's defaults, 0 for a missing end (the numbers are checked above)
+        lower, upper = float(limit.get("lower", 0.0)), float(limit.get("upper", 0.0))
+        if lower > upper:
+            raise URDFError(
+                str(path), f"joint {name!r}: <limit lower={lower:g} upper={upper:g}> has its "
+                "lower end above its upper one (a missing end is 0); give lower <= upper",
+            )
 
 
 @contextmanager
@@ -477,6 +515,44 @@ def _check_link_inertials(robot: Any) -> None:
                 link.name,
                 f"massless link with a negative inertia (eigenvalues {np.round(eig, 6)})",
             )
+
+
+def _check_mimic(robot: Any, model: pin.Model) -> None:
+    """Refuse a ``<mimic>`` coupling on a joint that ``model`` moves.
+
+    Pinocchio would move the joint on its own. ``robot`` is the yourdfpy reading; a joint
+    locked away (``model`` lacks it) may mimic another.
+    """
+    mimics = {j.name: j.mimic.joint for j in robot.robot.joints if j.mimic is not None}
+    for joint in model.names:
+        if joint in mimics:
+            raise NotAPlanarBipedError(
+                f"joint {joint!r} mimics joint {mimics[joint]!r} (<mimic>), a coupling the "
+                "planar-biped model does not have: remove the <mimic> element to make the "
+                "joint independent, or lock the joint"
+            )
+
+
+def _note_joint_friction(model: pin.Model) -> None:
+    """One line on stderr for joints with damping or dry friction: they are not simulated.
+
+    The URDF's ``<dynamics damping friction>`` (Pinocchio's ``model.damping`` and
+    ``model.friction``) are read but not used: the simulated joints are frictionless, so
+    that a walk is not taken for one with them.
+    """
+    lossy = []
+    for j in range(2, model.njoints):  # joint 1 is the planar root
+        i = model.joints[j].idx_v
+        damping, friction = float(model.damping[i]), float(model.friction[i])
+        if damping or friction:
+            lossy.append(f"{model.names[j]} (damping {damping:g} N m s/rad, friction "
+                         f"{friction:g} N m)")
+    if lossy:
+        sys.stderr.write(
+            "note: the joint damping and friction of " + ", ".join(lossy) + " are not "
+            "modelled: the simulated joints are frictionless ('rabbit-pin analyze mismatch "
+            "--damping' simulates a damped plant)\n"
+        )
 
 
 def _joint_link(joint: ET.Element, end: str) -> str | None:
@@ -602,8 +678,13 @@ def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
     jac = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.WORLD)[:, jm.idx_v]
     ang = jac[3:]
     if np.linalg.norm(ang) < _AXIS_TOL:
+        if jm.shortname().startswith(("JointModelP", "JointModelPrismatic")):
+            raise NotAPlanarBipedError(
+                f"joint {name!r} is prismatic; a planar biped has revolute hips and knees only"
+            )
         raise NotAPlanarBipedError(
-            f"joint {name!r} is prismatic; a planar biped has revolute hips and knees only"
+            f"joint {name!r} turns about a zero axis (<axis xyz=\"0 0 0\"/>, or an <axis> "
+            "without xyz); give it the axis \"0 1 0\" or \"0 -1 0\""
         )
     if abs(abs(ang[1]) - 1.0) > _AXIS_TOL or abs(ang[0]) > _AXIS_TOL or abs(ang[2]) > _AXIS_TOL:
         tilt = float(np.arctan2(np.hypot(ang[0], ang[2]), abs(ang[1])))
@@ -988,6 +1069,17 @@ def _model_source(model: pin.Model, geometry: pin.GeometryModel | None) -> _Sour
         raise NotAPlanarBipedError(
             f"model {model.name!r}: a joint or frame placement is not finite"
         )
+    for lower, upper, what in (
+        (model.lowerPositionLimit, model.upperPositionLimit, "position"),
+        (model.lowerEffortLimit, model.upperEffortLimit, "effort"),
+    ):
+        lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        if np.isnan(lo).any() or np.isnan(hi).any() or (lo > hi).any():
+            raise NotAPlanarBipedError(
+                f"model {model.name!r}: its {what} limits are NaN or have a lower end above "
+                f"the upper one (lower {lo.tolist()}, upper {hi.tolist()}); give limits "
+                "that are numbers, with lower <= upper"
+            )
     gravity = np.asarray(model.gravity.linear, dtype=float)
     if not np.allclose(gravity, [0.0, 0.0, -GRAVITY], rtol=0.0, atol=1e-12):
         raise NotAPlanarBipedError(
@@ -1168,7 +1260,10 @@ def load_biped(
         )
     dirs = _package_dirs(package_dirs)
     model, visual, locks = _lock_joints(source.model, source.geometry, locked)
-    # structure first: a non-biped is reported as such, not for a massless dummy link
+    # structure first: a non-biped is reported as such, not for a massless dummy link; a
+    # coupling Pinocchio would drop before the legs it would make look independent
+    if source.robot is not None:
+        _check_mimic(source.robot, model)
     legs = _identify_legs(model, feet)
     if source.robot is not None:
         _check_link_inertials(source.robot)
@@ -1187,6 +1282,7 @@ def load_biped(
     total_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
     if source.warnings:
         sys.stderr.write(source.warnings)  # urdfdom's warnings of a model that passed
+    _note_joint_friction(model)
     return Biped(
         name=model.name,
         urdf=source.path,

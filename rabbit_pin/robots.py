@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from .exceptions import ParameterError, RabbitPinError
+from .exceptions import ParameterError, ParameterTypeError, RabbitPinError
 from .model import Biped, load_biped, urdf_file_sha256
 from .resources import example_robot_data_file, shipped_urdfs, urdf_path
 
@@ -117,11 +117,16 @@ def robot_spec(name: str) -> RobotSpec:
 
     Raises
     ------
+    ParameterTypeError
+        ``name`` is not a string.
     ParameterError
         No robot has that name (the message lists them).
     """
     known = robots()
-    if not isinstance(name, str) or name not in known:
+    if not isinstance(name, str):
+        raise ParameterTypeError("robot", name, f"must be a robot name (str), got "
+                                 f"{type(name).__name__}; the robots: {', '.join(known)}")
+    if name not in known:
         raise ParameterError("robot", name, f"no such robot; the robots: {', '.join(known)}")
     return known[name]
 

@@ -234,14 +234,17 @@ def require_path(value: Any, name: str) -> Path:
     ParameterTypeError
         It is something else (a number, a list, bytes).
     ParameterError
-        It is empty or holds a NUL character.
+        It is empty, holds a NUL character, or is XML text (it starts with ``<``).
     """
     if isinstance(value, (str, os.PathLike)):
         path = Path(value)
         # the text as given: Path("") is Path("."), so str(path) is never empty
-        if os.fspath(value) and "\0" not in str(path):
-            return path
-        raise ParameterError(name, value, "must be a non-empty path without NUL characters")
+        if not os.fspath(value) or "\0" in str(path):
+            raise ParameterError(name, value, "must be a non-empty path without NUL characters")
+        if isinstance(value, str) and value.lstrip().startswith("<"):
+            raise ParameterError(name, value, "is XML text, not a path: write it to a file "
+                                 "and give the file's path")
+        return path
     raise ParameterTypeError(
         name, value, f"must be a path (str or os.PathLike), got {_type_name(value)}"
     )

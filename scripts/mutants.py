@@ -80,6 +80,9 @@ HARDENING = ("tests/test_hardening.py",)
 VALIDATION = ("tests/test_validation.py",)
 CLI = ("tests/test_cli_status.py", "tests/test_cli_walk.py")
 SUMMARY = ("tests/test_app_summary.py",)
+SIM_FAILURES_EARLY = ("tests/test_sim_failures.py",)
+BAD_URDF = ("tests/test_bad_urdf.py",)
+REFUSALS = ("tests/test_refusals.py",)
 
 
 def _m(name: str, path: str, original: str, replacement: str, tests: tuple[str, ...],
@@ -262,9 +265,13 @@ MUTATIONS: tuple[Mutation, ...] = (
        "if minimum is not None and number < minimum:",
        "if minimum is not None and number <= minimum:",
        VALIDATION + HARDENING, "an integer equal to its minimum refused (steps = 1)"),
+    _m("simulate-type-as-value", "sim/simulator.py",
+       "        raise SimulationInputTypeError(\n            f\"duration=",
+       "        raise SimulationInputError(\n            f\"duration=",
+       SIM_FAILURES_EARLY, "simulate(duration='1') not a TypeError"),
     _m("empty-path-accepted", "rabbit_pin/validation.py",
-       'if os.fspath(value) and "\\0" not in str(path):',
-       'if str(path) and "\\0" not in str(path):',
+       'if not os.fspath(value) or "\\0" in str(path):',
+       'if not str(path) or "\\0" in str(path):',
        VALIDATION, "an empty path accepted (Path('') is '.')"),
     # --- viewer/ ----------------------------------------------------------------------------------
     _m("viewer-frame-late", "viewer/player.py",
@@ -341,6 +348,23 @@ MUTATIONS: tuple[Mutation, ...] = (
     _m("touchdown-distance", "app/walk.py",
        '"min_step_length": 0.5 * gait.step_length', '"min_step_length": 1.5 * gait.step_length',
        CLI, "a touchdown must be 1.5 steps ahead: every real touchdown is a scuff"),
+    # --- what a parser drops, an output over an input (tests/test_refusals.py) ----------------
+    _m("range-order-unchecked", "rabbit_pin/model.py",
+       "        if lower > upper:", "        if lower > upper + math.inf:",
+       BAD_URDF, "a joint range with lower > upper loaded"),
+    _m("mimic-ignored", "rabbit_pin/model.py",
+       "        if joint in mimics:", "        if joint in ():",
+       BAD_URDF + REFUSALS, "a <mimic> coupling dropped without a word"),
+    _m("second-inertial-ignored", "rabbit_pin/model.py",
+       "        if len(inertials) > 1:", "        if len(inertials) > 2:",
+       BAD_URDF, "the second <inertial> of a link dropped"),
+    _m("output-over-input", "app/cli/_base.py",
+       "            if _same_file(path, source):", "            if path is source:",
+       REFUSALS, "--json over the robot's URDF written"),
+    _m("check-skips-the-standing-start", "rabbit_pin/check.py",
+       "        standing_start(dyn, gait.gait)  # what the walk",
+       "        (dyn, gait.gait)  # what the walk",
+       REFUSALS, "check says usable where walk refuses the standing start"),
 )
 
 #: Mutations of controller.py, rows.py, horizon.py, pinned.py, qp.py and the simulator

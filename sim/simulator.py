@@ -49,7 +49,7 @@ from scipy.optimize import brentq
 import rabbit_pin
 from rabbit_pin.conventions import z_from_state
 from rabbit_pin.dynamics import BipedDynamics
-from rabbit_pin.exceptions import IntegrationError, SimulationInputError
+from rabbit_pin.exceptions import IntegrationError, SimulationInputError, SimulationInputTypeError
 from rabbit_pin.impact import apply_impact
 from rabbit_pin.model import Biped
 
@@ -95,19 +95,21 @@ def _check_controller(controller: Any) -> str:
     name = type(controller).__name__
     missing = [m for m in ("sample_time", *_CONTROLLER_METHODS) if not hasattr(controller, m)]
     if missing:
-        raise SimulationInputError(
+        raise SimulationInputTypeError(
             f"controller {name} lacks {', '.join(missing)}; a controller needs sample_time, "
             "start_step, update and torque (see rabbit_pin.sim.controller.Controller)"
         )
     not_callable = [m for m in _CONTROLLER_METHODS if not callable(getattr(controller, m))]
     if not_callable:
-        raise SimulationInputError(f"controller {name}: {', '.join(not_callable)} not callable")
+        raise SimulationInputTypeError(
+            f"controller {name}: {', '.join(not_callable)} not callable"
+        )
     st = controller.sample_time
-    if (
-        isinstance(st, bool)
-        or not isinstance(st, (int, float))
-        or not (math.isfinite(st) and st > 0)
-    ):
+    if isinstance(st, bool) or not isinstance(st, (int, float)):
+        raise SimulationInputTypeError(
+            f"controller {name}: sample_time={st!r} must be a positive finite number [s]"
+        )
+    if not (math.isfinite(st) and st > 0):
         raise SimulationInputError(
             f"controller {name}: sample_time={st!r} must be a positive finite number [s]"
         )
@@ -119,7 +121,9 @@ def _check_vector(name: str, value: Any, n: int) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise SimulationInputError(f"{name} must be a numeric array of shape ({n},)") from None
+        raise SimulationInputTypeError(
+            f"{name} must be a numeric array of shape ({n},)"
+        ) from None
     if arr.shape != (n,):
         raise SimulationInputError(f"{name} must have shape ({n},), got {arr.shape}")
     if not np.isfinite(arr).all():
@@ -141,26 +145,25 @@ def _check_inputs(
     max_steps: Any,
 ) -> tuple[str, np.ndarray, np.ndarray, int, float]:
     if not isinstance(biped, Biped):
-        raise SimulationInputError(f"biped must be a rabbit_pin Biped, got {type(biped).__name__}")
+        raise SimulationInputTypeError(
+            f"biped must be a rabbit_pin Biped, got {type(biped).__name__}"
+        )
     if not isinstance(options, SimulationOptions):
-        raise SimulationInputError(
+        raise SimulationInputTypeError(
             f"options must be a SimulationOptions, got {type(options).__name__}"
         )
     name = _check_controller(controller)
     q = _check_vector("q0", q0, biped.nq)
     v = _check_vector("v0", v0, biped.nv)
-    if (
-        isinstance(stance, bool)
-        or not isinstance(stance, (int, np.integer))
-        or stance not in (0, 1)
-    ):
+    if isinstance(stance, bool) or not isinstance(stance, (int, np.integer)):
+        raise SimulationInputTypeError(f"stance must be 0 or 1 (true leg index), got {stance!r}")
+    if stance not in (0, 1):
         raise SimulationInputError(f"stance must be 0 or 1 (true leg index), got {stance!r}")
-    if (
-        isinstance(duration, bool)
-        or not isinstance(duration, (int, float))
-        or not math.isfinite(duration)
-        or duration <= 0
-    ):
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+        raise SimulationInputTypeError(
+            f"duration={duration!r} must be a positive finite time [s]"
+        )
+    if not math.isfinite(duration) or duration <= 0:
         raise SimulationInputError(f"duration={duration!r} must be a positive finite time [s]")
     if duration > MAX_DURATION:
         raise SimulationInputError(
@@ -182,8 +185,10 @@ def _check_inputs(
             f"(0, {duration!r}) s; push before the end of the run or simulate longer"
         )
     if max_steps is not None and (
-        isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1
+        isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
     ):
+        raise SimulationInputTypeError(f"max_steps={max_steps!r} must be None or an integer ≥ 1")
+    if max_steps is not None and max_steps < 1:
         raise SimulationInputError(f"max_steps={max_steps!r} must be None or an integer ≥ 1")
     dyn = BipedDynamics(biped)
     st = int(stance)
@@ -659,8 +664,8 @@ class _Run:
                 "scuff",
                 t,
                 step,
-                f"swing foot (leg {leg}) hit the ground {ahead:.4f} m ahead of the "
-                f"stance foot, not more than min_step_length = {thr.min_step_length:.4f} m",
+                f"swing foot (leg {leg}) hit the ground {ahead:.4g} m ahead of the "
+                f"stance foot, not more than min_step_length = {thr.min_step_length:.4g} m",
             )
             return None
         q_pre, v_pre = sw.q.copy(), sw.v.copy()

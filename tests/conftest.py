@@ -535,6 +535,51 @@ BAD_URDFS: tuple[BadURDF, ...] = (
         text=_massless_link_negative_inertia,
     ),
     BadURDF("ambiguous_foot", NotAPlanarBipedError, "ambiguous.*feet", text=_ambiguous_foot),
+    # what parsers would drop without a word, or refuse only later
+    BadURDF(
+        "inertial_without_mass",
+        InertialParameterError,
+        r"link 'torso': its <inertial> has no <mass value=\.\.\.>",
+        text=_edit('<mass value="12.0"/>', ""),
+    ),
+    BadURDF(
+        "two_inertials",
+        URDFError,
+        r"link 'torso' has 2 <inertial> elements; a link has at most one",
+        text=_edit("</inertial>", '</inertial>\n    <inertial><mass value="1"/>'
+                   '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>'),
+    ),
+    BadURDF(
+        "mimic_knee",
+        NotAPlanarBipedError,
+        r"joint 'right_knee' mimics joint 'left_knee' \(<mimic>\)",
+        text=_edit('<joint name="right_knee" type="revolute">',
+                   '<joint name="right_knee" type="revolute">\n    <mimic joint="left_knee"/>'),
+    ),
+    BadURDF(
+        "range_lower_above_upper",
+        URDFError,
+        r"joint 'left_hip': <limit lower=1\.2 upper=-1\.2> has its lower end above its upper",
+        text=_edit('lower="-1.2" upper="1.2"', 'lower="1.2" upper="-1.2"'),
+    ),
+    BadURDF(
+        "range_upper_missing",
+        URDFError,
+        r"joint 'left_hip': <limit lower=0\.1 upper=0> .*\(a missing end is 0\)",
+        text=_edit('lower="-1.2" upper="1.2"', 'lower="0.1"'),
+    ),
+    BadURDF(
+        "zero_axis",
+        NotAPlanarBipedError,
+        r"joint 'left_hip' turns about a zero axis",
+        text=_edit('<axis xyz="0 1 0"/>', '<axis xyz="0 0 0"/>'),
+    ),
+    BadURDF(
+        "axis_without_xyz",
+        NotAPlanarBipedError,
+        r"joint 'left_hip' turns about a zero axis",
+        text=_edit('<axis xyz="0 1 0"/>', "<axis/>"),
+    ),
     BadURDF(
         "bolt_unlocked",
         NotAPlanarBipedError,

@@ -116,7 +116,7 @@ def test_the_reach_check_is_reported_and_can_be_skipped(tmp_path, capsys):
     assert 0.0 < reach["cycle_step"]["friction_ratio"] < 0.6
     assert main(["walk", "--steps", "1", "--no-reach-check", "--json", str(js)]) == 0
     assert "within reach" not in capsys.readouterr().out
-    assert "reach" not in json.loads(js.read_text())
+    assert json.loads(js.read_text())["reach"] is None  # null: not checked
 
 
 def test_two_outputs_naming_one_file_are_refused_before_walking(tmp_path, capsys):

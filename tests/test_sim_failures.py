@@ -16,6 +16,7 @@ from rabbit_pin.exceptions import (
     ParameterTypeError,
     RabbitPinError,
     SimulationInputError,
+    SimulationInputTypeError,
 )
 from rabbit_pin.sim import (
     FAILURE_KINDS,
@@ -527,7 +528,20 @@ def _bad_cases(biped, q0, v0):
         "zero sample time": (dict(controller=Scripted([0] * 4, sample_time=0.0)), "sample_time"),
         "max_steps 0": (dict(max_steps=0, controller=ok), "max_steps=0"),
         "options type": (dict(options={"tolerance": 1e-10}), "options must be a SimulationOptions"),
+        "q0 strings": (dict(q0=["a"] * 7), r"q0 must be a numeric array of shape \(7,\)"),
+        "stance str": (dict(stance="0"), "stance must be 0 or 1"),
+        "duration str": (dict(duration="1"), "duration='1' must be a positive finite time"),
+        "max_steps float": (dict(max_steps=1.5, controller=ok), "max_steps=1.5"),
+        "controller None": (dict(controller=None), "controller NoneType lacks sample_time"),
+        "sample time str": (dict(controller=Scripted([0] * 4, sample_time="0.05")),
+                            "sample_time='0.05'"),
     }
+
+
+#: The cases of a wrong type: SimulationInputTypeError, also a TypeError.
+TYPE_CASES = {"stance float", "missing update", "not a controller", "options type",
+              "q0 strings", "stance str", "duration str", "max_steps float", "controller None",
+              "sample time str"}
 
 
 CASES = [
@@ -549,6 +563,12 @@ CASES = [
     "zero sample time",
     "max_steps 0",
     "options type",
+    "q0 strings",
+    "stance str",
+    "duration str",
+    "max_steps float",
+    "controller None",
+    "sample time str",
 ]
 
 
@@ -562,6 +582,13 @@ def test_bad_input(biped, stand, case):
         simulate(biped, **kwargs)
     assert isinstance(info.value, RabbitPinError)
     assert "\n" not in str(info.value)
+    assert isinstance(info.value, TypeError) == (case in TYPE_CASES)
+    assert isinstance(info.value, SimulationInputTypeError) == (case in TYPE_CASES)
+
+
+def test_a_biped_of_the_wrong_type_is_a_type_error(stand):
+    with pytest.raises(SimulationInputTypeError, match="biped must be a rabbit_pin Biped, got str"):
+        simulate("rabbit", ZeroTorque(), *stand, 0, 1.0)
 
 
 @pytest.mark.parametrize(

@@ -130,6 +130,23 @@ def largest_push(context: PushContext, params: Mapping[str, Any]) -> dict[str, A
     }
 
 
+def check_bisection(max_impulse: Any, tolerance: Any) -> tuple[float, float]:
+    """The bisection's range ``[0, max_impulse]`` and resolution, both [N·s], checked.
+
+    Raises
+    ------
+    ParameterError
+        Either is not a positive number, or the resolution is not below the range.
+    """
+    max_impulse = require_number(max_impulse, "max_impulse", "[N·s]", positive=True)
+    tolerance = require_number(tolerance, "tolerance", "[N·s]", positive=True)
+    if not tolerance < max_impulse:
+        raise ParameterError("tolerance", tolerance, f"must be smaller than max_impulse = "
+                             f"{max_impulse:g} N·s: it is the bisection's resolution in "
+                             "[0, max_impulse]")
+    return max_impulse, tolerance
+
+
 def push_sweep(
     setup: Setup,
     fixed_point: np.ndarray,
@@ -163,10 +180,10 @@ def push_sweep(
     Raises
     ------
     ParameterError
-        A phase outside ``(0, 1)``, a non-positive impulse or tolerance, an unknown direction.
+        A phase outside ``(0, 1)``, a non-positive impulse or tolerance, a tolerance not
+        below the impulse, an unknown direction.
     """
-    max_impulse = require_number(max_impulse, "max_impulse", "[N·s]", positive=True)
-    tolerance = require_number(tolerance, "tolerance", "[N·s]", positive=True)
+    max_impulse, tolerance = check_bisection(max_impulse, tolerance)
     steps_after = require_int(steps_after, "steps_after", minimum=1, maximum=100)
     if not (0.0 < phases.start and phases.stop < 1.0):
         raise ParameterError("phases", str(phases), "phases must lie in (0, 1)")

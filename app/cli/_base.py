@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
 
@@ -31,9 +32,9 @@ AddArguments = Callable[[argparse.ArgumentParser], None]
 Run = Callable[[argparse.Namespace], int]
 
 #: A command-line word that is a negative number: ``-3``, ``-0.5``, ``-.5``, ``-1e3``,
-#: ``-1.5E-2``, ``-inf``, ``-nan``.
+#: ``-1.5E-2``, ``-inf``, ``-nan``; or a range that starts with one, ``-1:0.5:3``.
 NEGATIVE_NUMBER = re.compile(
-    r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$", re.IGNORECASE
+    r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)(?::\S*)?$", re.IGNORECASE
 )
 
 
@@ -285,7 +286,8 @@ def add_view_options(p: argparse.ArgumentParser) -> None:
     """``--view``, ``--html FILE`` and ``--rate``, shared by ``walk`` and ``view``."""
     p.add_argument("--view", action="store_true", help="play the walk in Meshcat (127.0.0.1)")
     p.add_argument("--html", type=Path, metavar="FILE", help="write a self-contained HTML")
-    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    p.add_argument("--rate", type=float, default=None,
+                   help="playback speed factor of --view or --html (default 1)")
 
 
 def check_view_options(args: argparse.Namespace, duration: float) -> None:
@@ -301,11 +303,16 @@ def check_view_options(args: argparse.Namespace, duration: float) -> None:
     Raises
     ------
     ParameterError
-        ``--rate`` is not positive and finite, or the animation would have more than
-        ``rabbit_pin.viewer.MAX_FRAMES`` frames.
+        ``--rate`` is not positive and finite, or given with nothing to play, or the
+        animation would have more than ``rabbit_pin.viewer.MAX_FRAMES`` frames.
     """
     from rabbit_pin.viewer.frames import DEFAULT_FPS, check_rate, frame_count
 
+    if args.rate is None:
+        args.rate = 1.0
+    elif args.html is None and not args.view:
+        raise ParameterError("--rate", args.rate, "sets the playback speed of --view or "
+                             "--html; give one of them, or leave --rate out")
     check_rate(args.rate, DEFAULT_FPS)
     if args.html is not None or args.view:
         frame_count(duration, args.rate)
@@ -327,3 +334,52 @@ def writable(path: Path, what: str) -> None:
         raise ResultFileError(f"cannot write the {what} {str(path)!r}: {exc.strerror}") from None
     if not existed:
         target.unlink()
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` name one file: the same resolved path, or one file under two names."""
+    ra, rb = a.expanduser().resolve(), b.expanduser().resolve()
+    if ra == rb:
+        return True
+    try:
+        return ra.exists() and rb.exists() and os.path.samefile(ra, rb)
+    except OSError:
+        return False
+
+
+def check_outputs(
+    outputs: Sequence[tuple[Path | None, str, str]],
+    inputs: Sequence[tuple[Path | None, str]] = (),
+) -> None:
+    """Each output writable, no two outputs one file, and no output an input file.
+
+    Parameters
+    ----------
+    outputs
+        ``(path, what, option)``, e.g. ``(args.json, "JSON summary", "--json")``; a ``None``
+        path is an output not asked for.
+    inputs
+        ``(path, name)`` of the files read, e.g. ``(biped.urdf, "the robot's URDF")``.
+
+    Raises
+    ------
+    ResultFileError
+        An output cannot be written (:func:`writable`).
+    ParameterError
+        Two outputs name the same file, or an output names an input: writing it would
+        overwrite the other, or the file the run reads.
+    """
+    given = [(path, what, flag) for path, what, flag in outputs if path is not None]
+    read = [(path, name) for path, name in inputs if path is not None]
+    for i, (path, what, flag) in enumerate(given):
+        for source, name in read:
+            if _same_file(path, source):
+                raise ParameterError(
+                    flag, str(path), f"is {name}, which this command reads; writing "
+                    f"the {what} there would overwrite it: give the {what} another name",
+                )
+        writable(path, what)
+        for other, _, other_flag in given[:i]:
+            if _same_file(path, other):
+                raise ParameterError(f"{other_flag}, {flag}", str(path),
+                                     "two outputs name the same file; give each its own")

@@ -13,15 +13,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rabbit_pin.exceptions import ResultFileError
+from rabbit_pin.exceptions import ParameterError, ResultFileError
 
 from ._base import (
     Subcommand,
     add_gait_arguments,
     add_robot_arguments,
+    check_outputs,
     gait_from,
     robot_choice,
-    writable,
 )
 
 DEFAULT_WORKERS = 2
@@ -104,19 +104,27 @@ def _setup(args: argparse.Namespace) -> Any:
     return Setup(choice, gait_from(args, biped).gait)
 
 
-def _table(args: argparse.Namespace) -> Path:
-    """The result table's path, writable."""
+def _inputs(args: argparse.Namespace) -> tuple[tuple[Path | None, str], ...]:
+    """The files an analysis reads, that no output may overwrite: the robot's URDF."""
+    return ((args.urdf, "the robot's URDF"),)
+
+
+def _table(args: argparse.Namespace, *figure: tuple[Path, str, str]) -> Path:
+    """The result table's path, checked with its sidecar and ``figure`` (:func:`_outputs`)."""
     table: Path = args.table or Path(f"analysis-{args.analysis}.csv")
-    writable(table, "table")
+    sidecar = table.with_name(table.name + ".json")
+    check_outputs(((table, "table", "--table"), (sidecar, "table's sidecar", "--table"),
+                   *figure), _inputs(args))
     return table
 
 
 def _outputs(args: argparse.Namespace) -> tuple[Path, Path]:
-    """The table's path and the figure's, both writable."""
-    table = _table(args)
-    png = args.png or table.with_suffix(".png")
-    writable(png, "figure")
-    return table, png
+    """The table's path and the figure's: writable, and no two of them one file."""
+    default = args.table or Path(f"analysis-{args.analysis}.csv")
+    png = args.png or default.with_suffix(".png")
+    if png.suffix.lower() != ".png":
+        raise ParameterError("--png", str(png), "must name a .png file (the figure is a PNG)")
+    return _table(args, (png, "figure", "--png")), png
 
 
 def _check_executor(args: argparse.Namespace) -> None:
@@ -169,8 +177,7 @@ def _gait(args: argparse.Namespace) -> int:
     from ..analysis.fixed_point import EIGENVALUE_AGREEMENT, analyze_gait
 
     _check_executor(args)
-    if args.json is not None:
-        writable(args.json, "JSON")
+    check_outputs(((args.json, "JSON", "--json"),), _inputs(args))
     setup = _setup(args)
     biped = setup.biped()
     with open_executor(args.workers, args.dask) as executor:
@@ -252,11 +259,12 @@ def _mismatch(args: argparse.Namespace) -> int:
 
 def _push(args: argparse.Namespace) -> int:
     from ..analysis.plots import push_png
-    from ..analysis.push import push_sweep
+    from ..analysis.push import check_bisection, push_sweep
     from ..analysis.ranges import parse_range
 
     _check_executor(args)
     phases = parse_range(args.phases, "--phases")
+    check_bisection(args.max_impulse, args.tolerance)
     setup = _setup(args)
     table, png = _outputs(args)
 
@@ -279,6 +287,10 @@ def _speeds(args: argparse.Namespace) -> int:
     from ..analysis.speeds import speeds_sweep
 
     _check_executor(args)
+    for given, flag in ((args.speed, "--speed"), (args.step_time, "--step-time")):
+        if given is not None:
+            raise ParameterError(flag, given, "is set by the map's grid: give --speeds and "
+                                 "--step-times instead")
     speeds = parse_range(args.speeds, "--speeds")
     times = parse_range(args.step_times, "--step-times")
     require_cells("--speeds, --step-times", speeds, times)

@@ -16,9 +16,9 @@ from ._base import (
     Subcommand,
     add_robot_arguments,
     add_view_options,
+    check_outputs,
     check_view_options,
     load_robot_from,
-    writable,
 )
 
 if TYPE_CHECKING:
@@ -129,8 +129,8 @@ def _run(args: argparse.Namespace) -> int:
         args.view = True
     shown = drawable(result, 7)
     check_view_options(args, float(shown.time[-1] - shown.time[0]))
-    if args.html is not None:
-        writable(args.html, "HTML")
+    check_outputs(((args.html, "HTML", "--html"),),
+                  ((args.result, "the walk record to show"), (args.urdf, "the robot's URDF")))
     biped = record_robot(result, args)
     check_drawable(biped, args)
     show(biped, shown, args)

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from rabbit_pin.exceptions import ParameterError, ResultFileError
+from rabbit_pin.exceptions import ResultFileError
 
 from ._base import (
     EXIT_WALK_FAILED,
@@ -14,10 +14,10 @@ from ._base import (
     add_gait_arguments,
     add_robot_arguments,
     add_view_options,
+    check_outputs,
     check_view_options,
     gait_from,
     load_robot_from,
-    writable,
 )
 from .view import check_drawable, show
 
@@ -49,26 +49,21 @@ def _run(args: argparse.Namespace) -> int:
     gait = source.gait
     steps, duration = check_walk(gait, args.steps, simulation_options(gait))
     check_view_options(args, duration)
-    outputs = ((args.json, "JSON summary", "--json"), (args.save, "walk record", "--save"),
-               (args.html, "HTML", "--html"))
-    given = [(path, what, flag) for path, what, flag in outputs if path is not None]
-    for i, (path, what, flag) in enumerate(given):
-        writable(path, what)
-        for other, _, other_flag in given[:i]:  # one would overwrite the other
-            if path.expanduser().resolve() == other.expanduser().resolve():
-                raise ParameterError(f"{other_flag}, {flag}", str(path),
-                                     "two outputs name the same file; give each its own")
+    check_outputs(
+        ((args.json, "JSON summary", "--json"), (args.save, "walk record", "--save"),
+         (args.html, "HTML", "--html")),
+        ((biped.urdf, "the robot's URDF"),),
+    )
     if args.plots is not None:
-        try:
-            args.plots.mkdir(parents=True, exist_ok=True)
+        try:  # in an existing folder, as the other outputs
+            args.plots.mkdir(exist_ok=True)
         except OSError as exc:
             msg = f"cannot create the plots folder {str(args.plots)!r}: {exc}"
             raise ResultFileError(msg) from None
     check_drawable(biped, args)
     reach = None if args.no_reach_check else check_reach(biped, gait)
     w = walk(biped, source, steps=steps)
-    if reach is not None:
-        w.summary["reach"] = reach.as_dict()
+    w.summary["reach"] = None if reach is None else reach.as_dict()  # null: not checked
     print(format_table(w.summary))
     try:
         if args.json is not None:
