@@ -163,7 +163,8 @@ def check_robot(
     ParameterTypeError
         ``urdf`` is not a path.
     ParameterError
-        ``urdf`` and ``robot`` both given, or an unknown robot.
+        ``urdf`` and ``robot`` both given, an unknown robot, or ``urdf`` empty or XML text
+        (:func:`~rabbit_pin.validation.require_path`).
     """
     if robot is not None:
         if urdf is not None:

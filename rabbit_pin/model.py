@@ -1059,6 +1059,16 @@ def _reduce(
     return reduced, geoms[0]
 
 
+def _joint_at(model: pin.Model, i: int, tangent: bool) -> str:
+    """Name of the joint whose configuration (``tangent``: velocity) entries hold index ``i``."""
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        start, size = (jm.idx_v, jm.nv) if tangent else (jm.idx_q, jm.nq)
+        if start <= i < start + size:
+            return str(model.names[j])
+    return "?"
+
+
 def _model_source(model: pin.Model, geometry: pin.GeometryModel | None) -> _Source:
     """A Pinocchio model built in code, given the planar root joint if it lacks it."""
     if geometry is not None:
@@ -1069,16 +1079,19 @@ def _model_source(model: pin.Model, geometry: pin.GeometryModel | None) -> _Sour
         raise NotAPlanarBipedError(
             f"model {model.name!r}: a joint or frame placement is not finite"
         )
-    for lower, upper, what in (
-        (model.lowerPositionLimit, model.upperPositionLimit, "position"),
-        (model.lowerEffortLimit, model.upperEffortLimit, "effort"),
+    for lower, upper, what, tangent in (
+        (model.lowerPositionLimit, model.upperPositionLimit, "position", False),
+        (model.lowerEffortLimit, model.upperEffortLimit, "effort", True),
     ):
         lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-        if np.isnan(lo).any() or np.isnan(hi).any() or (lo > hi).any():
+        bad = np.isnan(lo) | np.isnan(hi) | (lo > hi)
+        if bad.any():
+            i = int(np.argmax(bad))
+            joint = _joint_at(model, i, tangent)
+            fault = "NaN" if np.isnan(lo[i]) or np.isnan(hi[i]) else "lower above upper"
             raise NotAPlanarBipedError(
-                f"model {model.name!r}: its {what} limits are NaN or have a lower end above "
-                f"the upper one (lower {lo.tolist()}, upper {hi.tolist()}); give limits "
-                "that are numbers, with lower <= upper"
+                f"model {model.name!r}: joint {joint!r} has {what} limits [{lo[i]:g}, "
+                f"{hi[i]:g}] ({fault}); give limits that are numbers, with lower <= upper"
             )
     gravity = np.asarray(model.gravity.linear, dtype=float)
     if not np.allclose(gravity, [0.0, 0.0, -GRAVITY], rtol=0.0, atol=1e-12):
@@ -1260,12 +1273,11 @@ def load_biped(
         )
     dirs = _package_dirs(package_dirs)
     model, visual, locks = _lock_joints(source.model, source.geometry, locked)
-    # structure first: a non-biped is reported as such, not for a massless dummy link; a
-    # coupling Pinocchio would drop before the legs it would make look independent
-    if source.robot is not None:
-        _check_mimic(source.robot, model)
+    # structure first: a non-biped is reported as such, not for a massless dummy link or
+    # a coupling of joints it would not keep (a gripper's fingers)
     legs = _identify_legs(model, feet)
     if source.robot is not None:
+        _check_mimic(source.robot, model)  # the model's joints are now the hips and knees
         _check_link_inertials(source.robot)
     _check_bodies(model)
     _check_conditioning(model)

@@ -359,12 +359,19 @@ MUTATIONS: tuple[Mutation, ...] = (
        "        if len(inertials) > 1:", "        if len(inertials) > 2:",
        BAD_URDF, "the second <inertial> of a link dropped"),
     _m("output-over-input", "app/cli/_base.py",
-       "            if _same_file(path, source):", "            if path is source:",
+       "            if _same_file(path, source, out.what):", "            if path is source:",
        REFUSALS, "--json over the robot's URDF written"),
     _m("check-skips-the-standing-start", "rabbit_pin/check.py",
        "        standing_start(dyn, gait.gait)  # what the walk",
        "        (dyn, gait.gait)  # what the walk",
        REFUSALS, "check says usable where walk refuses the standing start"),
+    _m("push-checked-after-the-fixed-point", "app/cli/analyze.py",
+       '    check_bisection(args.max_impulse, args.tolerance, names=("--max-impulse", '
+       '"--tolerance"))\n',
+       "", REFUSALS, "push --tolerance refused only after the fixed point is computed"),
+    _m("view-forgets-the-recorded-robot", "app/cli/view.py",
+       '(biped.urdf, "the robot\'s URDF")', '(args.urdf, "the robot\'s URDF")',
+       REFUSALS, "view --html written over the URDF that the record names"),
 )
 
 #: Mutations of controller.py, rows.py, horizon.py, pinned.py, qp.py and the simulator

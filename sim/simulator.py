@@ -107,7 +107,8 @@ def _check_controller(controller: Any) -> str:
     st = controller.sample_time
     if isinstance(st, bool) or not isinstance(st, (int, float)):
         raise SimulationInputTypeError(
-            f"controller {name}: sample_time={st!r} must be a positive finite number [s]"
+            f"controller {name}: sample_time={st!r} must be a number of seconds (int or "
+            f"float), got {type(st).__name__}"
         )
     if not (math.isfinite(st) and st > 0):
         raise SimulationInputError(
@@ -122,8 +123,12 @@ def _check_vector(name: str, value: Any, n: int) -> np.ndarray:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise SimulationInputTypeError(
-            f"{name} must be a numeric array of shape ({n},)"
+            f"{name} must be a numeric array of shape ({n},), got {type(value).__name__}"
         ) from None
+    if arr.ndim == 0:  # None, or a single number
+        raise SimulationInputTypeError(
+            f"{name} must be a numeric array of shape ({n},), got {type(value).__name__}"
+        )
     if arr.shape != (n,):
         raise SimulationInputError(f"{name} must have shape ({n},), got {arr.shape}")
     if not np.isfinite(arr).all():
@@ -156,12 +161,16 @@ def _check_inputs(
     q = _check_vector("q0", q0, biped.nq)
     v = _check_vector("v0", v0, biped.nv)
     if isinstance(stance, bool) or not isinstance(stance, (int, np.integer)):
-        raise SimulationInputTypeError(f"stance must be 0 or 1 (true leg index), got {stance!r}")
+        raise SimulationInputTypeError(
+            f"stance must be 0 or 1 (an int, the true leg index), got {type(stance).__name__} "
+            f"{stance!r}"
+        )
     if stance not in (0, 1):
         raise SimulationInputError(f"stance must be 0 or 1 (true leg index), got {stance!r}")
     if isinstance(duration, bool) or not isinstance(duration, (int, float)):
         raise SimulationInputTypeError(
-            f"duration={duration!r} must be a positive finite time [s]"
+            f"duration={duration!r} must be a positive finite time [s] (int or float), got "
+            f"{type(duration).__name__}"
         )
     if not math.isfinite(duration) or duration <= 0:
         raise SimulationInputError(f"duration={duration!r} must be a positive finite time [s]")
@@ -187,7 +196,10 @@ def _check_inputs(
     if max_steps is not None and (
         isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
     ):
-        raise SimulationInputTypeError(f"max_steps={max_steps!r} must be None or an integer ≥ 1")
+        raise SimulationInputTypeError(
+            f"max_steps={max_steps!r} must be None or an integer ≥ 1, got "
+            f"{type(max_steps).__name__}"
+        )
     if max_steps is not None and max_steps < 1:
         raise SimulationInputError(f"max_steps={max_steps!r} must be None or an integer ≥ 1")
     dyn = BipedDynamics(biped)
@@ -777,12 +789,18 @@ def simulate(
 
     Raises
     ------
+    SimulationInputTypeError
+        An argument of the wrong type (also a ``TypeError``): a ``biped`` that is not a
+        :class:`~rabbit_pin.model.Biped`, options that are not a
+        :class:`SimulationOptions`, a controller without the protocol members, a state
+        that is not a numeric array, a ``stance``, ``duration`` or ``max_steps`` that is
+        not a number of the right kind.
     SimulationInputError
         A non-finite or wrongly shaped state, a stance foot off the ground or moving, a
         stance not in {0, 1}, a non-positive duration or one beyond :data:`MAX_DURATION`
         (or whose record would exceed
-        :data:`~rabbit_pin.sim.result.MAX_RECORD_SAMPLES` samples), options that are not a
-        :class:`SimulationOptions`, or a controller without the protocol members.
+        :data:`~rabbit_pin.sim.result.MAX_RECORD_SAMPLES` samples), a non-positive
+        ``sample_time``, ``max_steps`` below 1.
     ControllerOutputError
         ``controller.torque`` returned something other than a finite (4,) array.
     IntegrationError

@@ -127,6 +127,7 @@ def test_two_outputs_naming_one_file_are_refused_before_walking(tmp_path, capsys
     captured = capsys.readouterr()
     assert rc == 2 and captured.out == ""
     err = captured.err.strip()
-    assert err.count("\n") == 0 and "two outputs name the same file" in err
+    assert err.count("\n") == 0
+    assert "the walk record and the HTML would be one file: give each its own name" in err
     assert "--save, --html" in err
     assert not out.exists() and not (tmp_path / "w.json").exists()

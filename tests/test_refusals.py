@@ -9,7 +9,7 @@ on stderr what is not modelled. The URDF edits that are refused by the loader ar
 
 from __future__ import annotations
 
-import json
+import os
 import re
 from pathlib import Path
 
@@ -20,7 +20,8 @@ from bounded import run_cli
 from conftest import example_robot_urdf
 
 from rabbit_pin import load_biped
-from rabbit_pin.app.cli import build_parser
+from rabbit_pin.app import walk
+from rabbit_pin.app.cli import analyze, build_parser, main
 from rabbit_pin.check import check_robot, format_check
 from rabbit_pin.exceptions import (
     InfeasibleGaitError,
@@ -33,6 +34,7 @@ from rabbit_pin.resources import urdf_path
 from rabbit_pin.robots import load_robot
 
 RABBIT = urdf_path()
+RABBIT_TEXT = RABBIT.read_text()
 
 
 def _rabbit_with(old: str, new: str) -> str:
@@ -61,20 +63,40 @@ def test_joint_damping_is_said_to_be_not_modelled(tmp_path: Path, capsys) -> Non
 def test_a_mimic_on_a_locked_joint_is_allowed(tmp_path: Path) -> None:
     """Only a joint the model moves must not mimic: Bolt's abductions are locked away."""
     text = example_robot_urdf("bolt_description/robots/bolt.urdf").read_text()
-    tag = '<joint name="FR_HAA" type="revolute">'
-    assert tag in text
-    path = tmp_path / "bolt_mimic.urdf"
-    path.write_text(text.replace(tag, tag + '\n    <mimic joint="FL_HAA"/>', 1))
-    biped = load_biped(path, locked={"FL_HAA": 0.0, "FR_HAA": 0.0})
+
+    def with_mimic(joint: str, of: str) -> Path:
+        tag = f'<joint name="{joint}" type="revolute">'
+        assert tag in text
+        path = tmp_path / f"bolt_{joint}.urdf"
+        path.write_text(text.replace(tag, tag + f'\n    <mimic joint="{of}"/>', 1))
+        return path
+
+    lock = {"FL_HAA": 0.0, "FR_HAA": 0.0}
+    biped = load_biped(with_mimic("FR_HAA", "FL_HAA"), locked=lock)
     assert "FR_HAA" not in biped.model.names
-    with pytest.raises(NotAPlanarBipedError, match="'FR_HAA' mimics joint 'FL_HAA'"):
-        load_biped(path, locked={"FL_HAA": 0.0, "FL_HFE": 0.0})  # FR_HAA left moving
+    with pytest.raises(NotAPlanarBipedError, match="'FR_KFE' mimics joint 'FL_KFE'"):
+        load_biped(with_mimic("FR_KFE", "FL_KFE"), locked=lock)  # a knee: it moves
 
 
-def test_nan_effort_limits_of_a_model_are_refused() -> None:
+@pytest.mark.parametrize(
+    ("limits", "index", "value", "pattern"),
+    [
+        ("effortLimit", slice(None), np.nan,
+         r"joint 'left_hip' has effort limits \[-150, nan\] \(NaN\)"),
+        ("lowerPositionLimit", 2, 2.0,
+         r"joint 'right_hip' has position limits \[2, 1\.2\] \(lower above upper\)"),
+        ("lowerEffortLimit", 1, 200.0,
+         r"joint 'left_knee' has effort limits \[200, 150\] \(lower above upper\)"),
+    ],
+    ids=["nan-effort", "inverted-range", "inverted-effort"],
+)
+def test_bad_limits_of_a_model_are_refused(limits: str, index, value: float, pattern) -> None:
+    """Not Pinocchio's own ValueError, nor (an inverted range) a model loaded as it is."""
     model = pin.buildModelFromUrdf(str(RABBIT))
-    model.effortLimit = np.full(model.nv, np.nan)
-    with pytest.raises(NotAPlanarBipedError, match="effort limits are NaN or have a lower end"):
+    array = getattr(model, limits).copy()
+    array[index] = value
+    setattr(model, limits, array)
+    with pytest.raises(NotAPlanarBipedError, match=pattern):
         load_biped(model)
 
 
@@ -122,8 +144,8 @@ def test_walk_never_writes_over_its_urdf(tmp_path: Path, option: str, what: str)
     urdf.write_text(RABBIT.read_text())
     done = run_cli("walk", "--urdf", str(urdf), "--steps", "1", "--no-reach-check", option,
                    str(tmp_path / "." / "robot.urdf"), cwd=tmp_path)
-    done.assert_one_error_line(rf"{option}=.*robot\.urdf': is the robot's URDF, which this "
-                               rf"command reads; writing the {what} there would overwrite it")
+    done.assert_one_error_line(rf"{option}=.*robot\.urdf': the {what} would be written over "
+                               "the robot's URDF, which this command reads")
     assert urdf.read_text() == RABBIT.read_text()
 
 
@@ -131,23 +153,63 @@ def test_view_never_writes_over_its_record(saved_walk: Path, tmp_path: Path) -> 
     record = tmp_path / "walk.npz"
     record.write_bytes(saved_walk.read_bytes())
     done = run_cli("view", str(record), "--html", str(record), cwd=tmp_path)
-    done.assert_one_error_line(r"--html=.*: is the walk record to show, which this command "
-                               "reads")
+    done.assert_one_error_line(r"--html=.*: the HTML would be written over the walk record to "
+                               "show, which this command reads")
     assert record.read_bytes() == saved_walk.read_bytes()
+
+
+def test_view_never_writes_over_the_recorded_robot(tmp_path: Path) -> None:
+    """Without --urdf the robot is the one the record names: it is an input too."""
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(RABBIT.read_text())
+    record = tmp_path / "walk.npz"
+    walk(load_biped(urdf), steps=1).result.save(record)
+    done = run_cli("view", str(record), "--html", "robot.urdf", cwd=tmp_path)
+    done.assert_one_error_line(r"--html='robot\.urdf': the HTML would be written over the "
+                               "robot's URDF")
+    assert urdf.read_text() == RABBIT.read_text()
+
+
+def test_an_output_linked_to_an_input_is_refused(tmp_path: Path) -> None:
+    """A hard link is the same file under another name; a link loop is an error, not a
+    traceback."""
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(RABBIT.read_text())
+    os.link(urdf, tmp_path / "alias.json")
+    done = run_cli("walk", "--urdf", str(urdf), "--json", "alias.json", cwd=tmp_path)
+    done.assert_one_error_line(r"--json='alias\.json': the JSON summary would be written over "
+                               "the robot's URDF")
+    assert urdf.read_text() == RABBIT.read_text()
+    (tmp_path / "loop").symlink_to("loop")
+    run_cli("walk", "--json", "loop", cwd=tmp_path).assert_one_error_line(
+        r"cannot write the JSON summary 'loop': .*loop")
+
+
+def test_the_built_in_robot_is_an_input_of_analyze() -> None:
+    """Without --urdf the robot's URDF is still read: no table may be written over it (checked
+    in process, so that a failure cannot overwrite the shipped file)."""
+    args = build_parser().parse_args(["analyze", "basin", "--table", str(RABBIT)])
+    setup = analyze._setup(args)
+    with pytest.raises(ParameterError, match=r"the table would be written over the robot's"):
+        analyze._outputs(args, setup)
+    assert RABBIT.read_text() == RABBIT_TEXT
 
 
 @pytest.mark.parametrize(
     ("args", "pattern"),
     [
-        (["--table", "robot.urdf"], r"--table='robot\.urdf': is the robot's URDF"),
+        (["--table", "robot.urdf"], r"--table='robot\.urdf': the table would be written over "
+         "the robot's URDF"),
         (["--table", "b.csv", "--png", "fig.txt"], r"--png='fig\.txt': must name a \.png file"),
-        (["--table", "b.png"], r"--table, --png='b\.png': two outputs name the same file"),
-        (["--table", "t.csv", "--png", "t.csv.json"], r"--png='t\.csv\.json': must name a \.png"),
+        (["--table", "b.png"], r"--table='b\.png': the table and the figure would be one file: "
+         "give each its own name"),
+        (["--table", "b.csv", "--png", "b.csv"], r"--png='b\.csv': must name a \.png file"),
         (["--table", "robot.urdf.json"],
-         r"--table='robot\.urdf\.json\.json': is the robot's URDF, .* writing the table's "
-         "sidecar there"),
+         r"--table='robot\.urdf\.json': the table's sidecar 'robot\.urdf\.json\.json' would be "
+         "written over the robot's URDF"),
     ],
-    ids=["table-is-urdf", "png-suffix", "table-is-png", "png-is-sidecar", "sidecar-is-urdf"],
+    ids=["table-is-urdf", "png-suffix", "default-figure-is-table", "png-suffix-csv",
+         "sidecar-is-urdf"],
 )
 def test_analyze_outputs_are_distinct_files(tmp_path: Path, args: list[str], pattern) -> None:
     urdf = tmp_path / ("robot.urdf.json.json" if "robot.urdf.json" in args else "robot.urdf")
@@ -164,7 +226,8 @@ def test_analyze_gait_never_writes_over_its_urdf(tmp_path: Path) -> None:
     urdf.write_text(RABBIT.read_text())
     done = run_cli("analyze", "gait", "--urdf", str(urdf), "--workers", "0", "--json", str(urdf),
                    cwd=tmp_path)
-    done.assert_one_error_line(r"--json=.*robot\.urdf': is the robot's URDF")
+    done.assert_one_error_line(r"--json=.*robot\.urdf': the JSON would be written over the "
+                               "robot's URDF")
     assert urdf.read_text() == RABBIT.read_text()
 
 
@@ -175,10 +238,11 @@ def test_analyze_gait_never_writes_over_its_urdf(tmp_path: Path) -> None:
         (["analyze", "speeds", "--speed", "0.2"], r"--speed=0\.2: is set by the map's grid"),
         (["analyze", "speeds", "--step-time", "1"], r"--step-time=1\.0: is set by the map's"),
         (["analyze", "push", "--tolerance", "100"],
-         r"tolerance=100\.0: must be smaller than max_impulse = 20 N·s"),
+         r"--tolerance=100\.0: must be smaller than --max-impulse = 20 N·s"),
         (["analyze", "push", "--phases", "-1:0.5:3"], r"phases='-1\.0:0\.5:3': phases must lie"),
         (["walk", "--plots", "no_such_folder/figures"],
-         r"cannot create the plots folder 'no_such_folder/figures'"),
+         r"cannot create the plots folder 'no_such_folder/figures': its parent folder "
+         r"'.*no_such_folder' does not exist; create it first"),
     ],
     ids=["rate-without-view", "speeds-speed", "speeds-step-time", "push-tolerance",
          "negative-range", "plots-parent"],
@@ -188,18 +252,19 @@ def test_meaningless_options_are_refused(tmp_path: Path, args: list[str], patter
     assert list(tmp_path.iterdir()) == []
 
 
+def test_push_checks_its_bisection_before_the_fixed_point(tmp_path: Path, monkeypatch,
+                                                         capsys) -> None:
+    def no_fixed_point(*_: object) -> None:
+        raise AssertionError("the fixed point was computed before the options were checked")
+
+    monkeypatch.setattr(analyze, "_fixed_point", no_fixed_point)
+    monkeypatch.chdir(tmp_path)
+    assert main(["analyze", "push", "--workers", "0", "--tolerance", "30"]) == 2
+    assert "--tolerance=30.0: must be smaller than --max-impulse" in capsys.readouterr().err
+
+
 def test_a_range_that_starts_negative_is_a_value() -> None:
-    args = build_parser().parse_args(["analyze", "basin", "--x", "torso=0:1:2",
-                                      "--y", "torso_rate=0:1:2"])
-    assert args.x == "torso=0:1:2"
+    args = build_parser().parse_args(["analyze", "speeds", "--speeds", "-0.1:0.3:3"])
+    assert args.speeds == "-0.1:0.3:3"
     args = build_parser().parse_args(["analyze", "push", "--phases", "-0.5:0.5:3"])
     assert args.phases == "-0.5:0.5:3"
-
-
-def test_the_json_says_the_reach_check_was_skipped(tmp_path: Path) -> None:
-    out = tmp_path / "walk.json"
-    done = run_cli("walk", "--steps", "1", "--no-reach-check", "--json", str(out), cwd=tmp_path,
-                   timeout=120)
-    assert done.returncode == 0, done.stderr
-    summary = json.loads(out.read_text())
-    assert "reach" in summary and summary["reach"] is None

@@ -529,6 +529,7 @@ def _bad_cases(biped, q0, v0):
         "max_steps 0": (dict(max_steps=0, controller=ok), "max_steps=0"),
         "options type": (dict(options={"tolerance": 1e-10}), "options must be a SimulationOptions"),
         "q0 strings": (dict(q0=["a"] * 7), r"q0 must be a numeric array of shape \(7,\)"),
+        "q0 None": (dict(q0=None), r"q0 must be a numeric array of shape \(7,\), got NoneType"),
         "stance str": (dict(stance="0"), "stance must be 0 or 1"),
         "duration str": (dict(duration="1"), "duration='1' must be a positive finite time"),
         "max_steps float": (dict(max_steps=1.5, controller=ok), "max_steps=1.5"),
@@ -540,8 +541,8 @@ def _bad_cases(biped, q0, v0):
 
 #: The cases of a wrong type: SimulationInputTypeError, also a TypeError.
 TYPE_CASES = {"stance float", "missing update", "not a controller", "options type",
-              "q0 strings", "stance str", "duration str", "max_steps float", "controller None",
-              "sample time str"}
+              "q0 strings", "q0 None", "stance str", "duration str", "max_steps float",
+              "controller None", "sample time str"}
 
 
 CASES = [
@@ -564,6 +565,7 @@ CASES = [
     "max_steps 0",
     "options type",
     "q0 strings",
+    "q0 None",
     "stance str",
     "duration str",
     "max_steps float",

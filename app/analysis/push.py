@@ -130,20 +130,24 @@ def largest_push(context: PushContext, params: Mapping[str, Any]) -> dict[str, A
     }
 
 
-def check_bisection(max_impulse: Any, tolerance: Any) -> tuple[float, float]:
+def check_bisection(
+    max_impulse: Any, tolerance: Any, names: tuple[str, str] = ("max_impulse", "tolerance")
+) -> tuple[float, float]:
     """The bisection's range ``[0, max_impulse]`` and resolution, both [N·s], checked.
+
+    ``names``: what the two are called in the messages (the CLI's options).
 
     Raises
     ------
     ParameterError
         Either is not a positive number, or the resolution is not below the range.
     """
-    max_impulse = require_number(max_impulse, "max_impulse", "[N·s]", positive=True)
-    tolerance = require_number(tolerance, "tolerance", "[N·s]", positive=True)
+    top, step = names
+    max_impulse = require_number(max_impulse, top, "[N·s]", positive=True)
+    tolerance = require_number(tolerance, step, "[N·s]", positive=True)
     if not tolerance < max_impulse:
-        raise ParameterError("tolerance", tolerance, f"must be smaller than max_impulse = "
-                             f"{max_impulse:g} N·s: it is the bisection's resolution in "
-                             "[0, max_impulse]")
+        raise ParameterError(step, tolerance, f"must be smaller than {top} = {max_impulse:g} "
+                             f"N·s: it is the bisection's resolution in [0, {top}]")
     return max_impulse, tolerance
 
 

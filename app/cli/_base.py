@@ -318,10 +318,18 @@ def check_view_options(args: argparse.Namespace, duration: float) -> None:
         frame_count(duration, args.rate)
 
 
+def _resolved(path: Path, what: str) -> Path:
+    """``path`` made absolute, its links followed; a link loop is a :class:`ResultFileError`."""
+    try:
+        return path.expanduser().resolve()
+    except (OSError, RuntimeError) as exc:  # Python < 3.13 raises RuntimeError on a loop
+        raise ResultFileError(f"cannot write the {what} {str(path)!r}: {exc}") from None
+
+
 def writable(path: Path, what: str) -> None:
     """Fail before the walk, not after it, when an output file cannot be written."""
     target = path.expanduser()
-    parent = target.resolve().parent
+    parent = _resolved(path, what).parent
     if not parent.is_dir():
         raise ResultFileError(f"cannot write the {what} {str(path)!r}: no folder {str(parent)!r}")
     if target.is_dir():
@@ -336,9 +344,44 @@ def writable(path: Path, what: str) -> None:
         target.unlink()
 
 
-def _same_file(a: Path, b: Path) -> bool:
+def make_folder(path: Path, what: str) -> None:
+    """Create the output folder ``path`` (or keep it), in a folder that exists."""
+    parent = _resolved(path, what).parent
+    if not parent.is_dir():
+        raise ResultFileError(f"cannot create the {what} {str(path)!r}: its parent folder "
+                              f"{str(parent)!r} does not exist; create it first")
+    try:
+        path.expanduser().mkdir(exist_ok=True)
+    except OSError as exc:
+        raise ResultFileError(f"cannot create the {what} {str(path)!r}: "
+                              f"{exc.strerror or exc}") from None
+
+
+class Output(NamedTuple):
+    """A file a command writes, for :func:`check_outputs`.
+
+    Attributes
+    ----------
+    path
+        Where; ``None``: not asked for.
+    what
+        What it is, e.g. ``"JSON summary"``, ``"table's sidecar"``.
+    option
+        The option that names it (``"--json"``), or from which it is derived (``"--table"``
+        for the table's sidecar).
+    given
+        The option's value as given, when ``path`` is derived from it (the sidecar's table).
+    """
+
+    path: Path | None
+    what: str
+    option: str
+    given: Path | None = None
+
+
+def _same_file(a: Path, b: Path, what: str) -> bool:
     """``a`` and ``b`` name one file: the same resolved path, or one file under two names."""
-    ra, rb = a.expanduser().resolve(), b.expanduser().resolve()
+    ra, rb = _resolved(a, what), _resolved(b, what)
     if ra == rb:
         return True
     try:
@@ -348,18 +391,17 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def check_outputs(
-    outputs: Sequence[tuple[Path | None, str, str]],
-    inputs: Sequence[tuple[Path | None, str]] = (),
+    outputs: Sequence[Output], inputs: Sequence[tuple[Path | None, str]] = ()
 ) -> None:
     """Each output writable, no two outputs one file, and no output an input file.
 
     Parameters
     ----------
     outputs
-        ``(path, what, option)``, e.g. ``(args.json, "JSON summary", "--json")``; a ``None``
-        path is an output not asked for.
+        The files the command would write (:class:`Output`).
     inputs
-        ``(path, name)`` of the files read, e.g. ``(biped.urdf, "the robot's URDF")``.
+        ``(path, name)`` of the files it reads, e.g. ``(biped.urdf, "the robot's URDF")``;
+        a ``None`` path is none.
 
     Raises
     ------
@@ -367,19 +409,33 @@ def check_outputs(
         An output cannot be written (:func:`writable`).
     ParameterError
         Two outputs name the same file, or an output names an input: writing it would
-        overwrite the other, or the file the run reads.
+        overwrite the other, or the file the command reads.
     """
-    given = [(path, what, flag) for path, what, flag in outputs if path is not None]
+    given = [o for o in outputs if o.path is not None]
     read = [(path, name) for path, name in inputs if path is not None]
-    for i, (path, what, flag) in enumerate(given):
+
+    def where(o: Output) -> str:  # the output, and the option's value it comes from
+        assert o.path is not None
+        return f"the {o.what}" if o.given is None else f"the {o.what} {str(o.path)!r}"
+
+    for i, out in enumerate(given):
+        path = out.path
+        assert path is not None
+        shown = str(out.given if out.given is not None else path)
         for source, name in read:
-            if _same_file(path, source):
+            if _same_file(path, source, out.what):
                 raise ParameterError(
-                    flag, str(path), f"is {name}, which this command reads; writing "
-                    f"the {what} there would overwrite it: give the {what} another name",
+                    out.option, shown, f"{where(out)} would be written over {name}, which "
+                    f"this command reads: give {out.option} another name",
                 )
-        writable(path, what)
-        for other, _, other_flag in given[:i]:
-            if _same_file(path, other):
-                raise ParameterError(f"{other_flag}, {flag}", str(path),
-                                     "two outputs name the same file; give each its own")
+        writable(path, out.what)
+        for other in given[:i]:
+            assert other.path is not None
+            if _same_file(path, other.path, out.what):
+                options = (out.option if other.option == out.option
+                           else f"{other.option}, {out.option}")
+                same = "" if shown == str(path) else f", {str(path)!r}"
+                raise ParameterError(
+                    options, shown, f"the {other.what} and the {out.what} would be one "
+                    f"file{same}: give each its own name",
+                )

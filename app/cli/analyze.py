@@ -16,6 +16,7 @@ from typing import Any
 from rabbit_pin.exceptions import ParameterError, ResultFileError
 
 from ._base import (
+    Output,
     Subcommand,
     add_gait_arguments,
     add_robot_arguments,
@@ -104,27 +105,32 @@ def _setup(args: argparse.Namespace) -> Any:
     return Setup(choice, gait_from(args, biped).gait)
 
 
-def _inputs(args: argparse.Namespace) -> tuple[tuple[Path | None, str], ...]:
+def _inputs(setup: Any) -> tuple[tuple[Path | None, str], ...]:
     """The files an analysis reads, that no output may overwrite: the robot's URDF."""
-    return ((args.urdf, "the robot's URDF"),)
+    return ((setup.biped().urdf, "the robot's URDF"),)
 
 
-def _table(args: argparse.Namespace, *figure: tuple[Path, str, str]) -> Path:
+def _table(args: argparse.Namespace, setup: Any, *figure: Output) -> Path:
     """The result table's path, checked with its sidecar and ``figure`` (:func:`_outputs`)."""
     table: Path = args.table or Path(f"analysis-{args.analysis}.csv")
     sidecar = table.with_name(table.name + ".json")
-    check_outputs(((table, "table", "--table"), (sidecar, "table's sidecar", "--table"),
-                   *figure), _inputs(args))
+    check_outputs((Output(table, "table", "--table"),
+                   Output(sidecar, "table's sidecar", "--table", given=table), *figure),
+                  _inputs(setup))
     return table
 
 
-def _outputs(args: argparse.Namespace) -> tuple[Path, Path]:
+def _outputs(args: argparse.Namespace, setup: Any) -> tuple[Path, Path]:
     """The table's path and the figure's: writable, and no two of them one file."""
-    default = args.table or Path(f"analysis-{args.analysis}.csv")
-    png = args.png or default.with_suffix(".png")
+    table = args.table or Path(f"analysis-{args.analysis}.csv")
+    if args.png is not None:
+        png, figure = args.png, Output(args.png, "figure", "--png")
+    else:  # the table's name with .png
+        png = table.with_suffix(".png")
+        figure = Output(png, "figure", "--table", given=table)
     if png.suffix.lower() != ".png":
         raise ParameterError("--png", str(png), "must name a .png file (the figure is a PNG)")
-    return _table(args, (png, "figure", "--png")), png
+    return _table(args, setup, figure), png
 
 
 def _check_executor(args: argparse.Namespace) -> None:
@@ -177,8 +183,8 @@ def _gait(args: argparse.Namespace) -> int:
     from ..analysis.fixed_point import EIGENVALUE_AGREEMENT, analyze_gait
 
     _check_executor(args)
-    check_outputs(((args.json, "JSON", "--json"),), _inputs(args))
     setup = _setup(args)
+    check_outputs((Output(args.json, "JSON", "--json"),), _inputs(setup))
     biped = setup.biped()
     with open_executor(args.workers, args.dask) as executor:
         a = analyze_gait(biped, setup.gait, difference_steps=tuple(args.difference_steps),
@@ -225,7 +231,7 @@ def _basin(args: argparse.Namespace) -> int:
     if args.samples is None:
         require_cells("--x, --y", x[1], y[1])
     setup = _setup(args)
-    table, png = _outputs(args)
+    table, png = _outputs(args, setup)
 
     def make() -> Any:
         z, stance, outcome = _fixed_point(setup)
@@ -249,7 +255,7 @@ def _mismatch(args: argparse.Namespace) -> int:
 
     _check_executor(args)
     setup = _setup(args)
-    table = _table(args)
+    table = _table(args, setup)
     cases = default_cases(args.damping)
     _, report = _sweep(args, lambda: mismatch_sweep(setup, cases, args.steps), table)
     _print_rows(report.rows, ("case", "status", "walks", "steps_walked", "failure",
@@ -264,9 +270,9 @@ def _push(args: argparse.Namespace) -> int:
 
     _check_executor(args)
     phases = parse_range(args.phases, "--phases")
-    check_bisection(args.max_impulse, args.tolerance)
+    check_bisection(args.max_impulse, args.tolerance, names=("--max-impulse", "--tolerance"))
     setup = _setup(args)
-    table, png = _outputs(args)
+    table, png = _outputs(args, setup)
 
     def make() -> Any:
         z, stance, out = _fixed_point(setup)
@@ -295,7 +301,7 @@ def _speeds(args: argparse.Namespace) -> int:
     times = parse_range(args.step_times, "--step-times")
     require_cells("--speeds, --step-times", speeds, times)
     setup = _setup(args)
-    table, png = _outputs(args)
+    table, png = _outputs(args, setup)
     sweep = speeds_sweep(setup, speeds, times, steps=args.steps, eigenvalues=args.eigenvalues)
     _, report = _sweep(args, lambda: sweep, table)
     _print_rows(report.rows, ("speed", "step_time", "status", "walks", "failure", "mean_speed",

@@ -13,6 +13,7 @@ from rabbit_pin.sim import WalkResult, load_result
 from rabbit_pin.sim.result import load_record_robot
 
 from ._base import (
+    Output,
     Subcommand,
     add_robot_arguments,
     add_view_options,
@@ -129,9 +130,9 @@ def _run(args: argparse.Namespace) -> int:
         args.view = True
     shown = drawable(result, 7)
     check_view_options(args, float(shown.time[-1] - shown.time[0]))
-    check_outputs(((args.html, "HTML", "--html"),),
-                  ((args.result, "the walk record to show"), (args.urdf, "the robot's URDF")))
-    biped = record_robot(result, args)
+    biped = record_robot(result, args)  # reads the robot, writes nothing
+    check_outputs((Output(args.html, "HTML", "--html"),),
+                  ((args.result, "the walk record to show"), (biped.urdf, "the robot's URDF")))
     check_drawable(biped, args)
     show(biped, shown, args)
     return 0

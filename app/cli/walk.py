@@ -10,6 +10,7 @@ from rabbit_pin.exceptions import ResultFileError
 
 from ._base import (
     EXIT_WALK_FAILED,
+    Output,
     Subcommand,
     add_gait_arguments,
     add_robot_arguments,
@@ -18,6 +19,7 @@ from ._base import (
     check_view_options,
     gait_from,
     load_robot_from,
+    make_folder,
 )
 from .view import check_drawable, show
 
@@ -50,16 +52,12 @@ def _run(args: argparse.Namespace) -> int:
     steps, duration = check_walk(gait, args.steps, simulation_options(gait))
     check_view_options(args, duration)
     check_outputs(
-        ((args.json, "JSON summary", "--json"), (args.save, "walk record", "--save"),
-         (args.html, "HTML", "--html")),
+        (Output(args.json, "JSON summary", "--json"), Output(args.save, "walk record", "--save"),
+         Output(args.html, "HTML", "--html")),
         ((biped.urdf, "the robot's URDF"),),
     )
     if args.plots is not None:
-        try:  # in an existing folder, as the other outputs
-            args.plots.mkdir(exist_ok=True)
-        except OSError as exc:
-            msg = f"cannot create the plots folder {str(args.plots)!r}: {exc}"
-            raise ResultFileError(msg) from None
+        make_folder(args.plots, "plots folder")
     check_drawable(biped, args)
     reach = None if args.no_reach_check else check_reach(biped, gait)
     w = walk(biped, source, steps=steps)
