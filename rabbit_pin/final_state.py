@@ -38,6 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from .conventions import NZ1, Z_RELABEL, pinned_configuration, z_from_state
 from .dynamics import BipedDynamics
@@ -88,7 +89,7 @@ class FinalState:
     step_length
         Distance between the feet at ``Z1f`` [m].
     hip_height
-        Hip height at ``Z1f`` [m].
+        Height of the hip joints at ``Z1f`` [m].
     """
 
     z: np.ndarray
@@ -268,8 +269,14 @@ def _final_state_at(
         A_ineq=A_ineq,
         impulse=Q.Q2 @ v_minus,
         step_length=gait.step_length,
-        hip_height=float(q[1]),
+        hip_height=_hip_height(dyn, q),
     )
+
+
+def _hip_height(dyn: BipedDynamics, q: np.ndarray) -> float:
+    """Height of the hip joint at ``q`` [m] (not the base's, which may sit above it)."""
+    pin.forwardKinematics(dyn.biped.model, dyn.data, q)
+    return float(dyn.data.oMi[dyn.biped.legs[0].hip_joint].translation[2])
 
 
 def torso_mismatch(fs: FinalState, gait: GaitParameters, lm: TorsoLinearModel) -> float:

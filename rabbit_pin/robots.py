@@ -22,6 +22,7 @@ Every other URDF shipped with rabbit-pin is a robot too, by its file name withou
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -164,16 +165,22 @@ class RobotChoice:
     urdf
         Path of a URDF, or ``None`` (with ``robot`` also ``None``: the built-in RABBIT).
     locked
-        Joints to lock, ``(name, value)`` [rad]; with ``robot`` they add to its own.
+        Joints to lock, ``(name, value)`` pairs [rad] (a mapping ``{name: value}`` is taken
+        too); with ``robot`` they add to its own.
     feet
         Names of the two foot frames, or ``None`` (the robot's own, or found by structure).
     package_dirs
         Folders in which ``package://`` mesh names resolve.
 
+    The collections are stored as tuples (of ``str`` for the paths), so that the choice
+    stays hashable whatever sequence or mapping was given.
+
     Raises
     ------
     ParameterError
         Both ``robot`` and ``urdf`` are given.
+    ParameterTypeError
+        ``locked``, ``feet`` or ``package_dirs`` is not a collection of the kind above.
     """
 
     robot: str | None = None
@@ -185,6 +192,19 @@ class RobotChoice:
     def __post_init__(self) -> None:
         if self.robot is not None and self.urdf is not None:
             raise ParameterError("--robot", self.robot, "give a URDF or --robot, not both")
+        try:
+            pairs = self.locked.items() if isinstance(self.locked, Mapping) else self.locked
+            locked = tuple((name, value) for name, value in pairs)  # checked by the loader
+            feet = None if self.feet is None else tuple(str(f) for f in self.feet)
+            dirs = tuple(os.fspath(d) for d in self.package_dirs)
+        except (TypeError, ValueError):
+            raise ParameterTypeError(
+                "RobotChoice", self, "wants locked as (name, value) pairs or a mapping, feet "
+                "as two names and package_dirs as paths; got other types"
+            ) from None
+        object.__setattr__(self, "locked", locked)
+        object.__setattr__(self, "feet", feet)
+        object.__setattr__(self, "package_dirs", dirs)
 
     def load(self) -> Biped:
         """Load the robot (:func:`load_robot` or :func:`~rabbit_pin.model.load_biped`).

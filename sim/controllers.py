@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from rabbit_pin.conventions import NZ1, z_from_state
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
+from rabbit_pin.validation import require_number
 
 #: A posture script: time since the step start [s] ↦ ``(Xc_ref [rad], Ẋc_ref [rad/s])``.
 PostureScript = Callable[[float], tuple[np.ndarray, np.ndarray]]
@@ -38,10 +39,8 @@ def _vector4(name: str, value: ArrayLike, nonnegative: bool = False) -> np.ndarr
 
 
 def _check_sample_time(sample_time: float) -> float:
-    st = float(sample_time)
-    if not (np.isfinite(st) and st > 0):
-        raise ParameterError("sample_time", sample_time, "must be positive and finite [s]")
-    return st
+    """A positive finite number of seconds (``ParameterTypeError`` for a string or ``None``)."""
+    return require_number(sample_time, "sample_time", "[s]", positive=True)
 
 
 class ZeroTorque:

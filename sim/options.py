@@ -20,6 +20,12 @@ RANGE_POLICIES = ("fail", "ignore")
 INTEGRATORS = ("dop853", "scipy-dop853")
 
 #: Nominal step length of the paper's scenario, ``|v_r| · t_f`` = 0.132 m/s × 1.2 s [m].
+#: Largest joint damping [N·m·s/rad] and armature [kg·m²] of a plant. Far beyond any motor
+#: (RABBIT falls from 2 N·m·s/rad of damping); above it the swing dynamics is so stiff that
+#: an explicit integrator needs more than double precision to start (a time constant
+#: ``I / c`` near 1e-200 s).
+MAX_JOINT_DAMPING = 1e4
+MAX_JOINT_ARMATURE = 1e4
 NOMINAL_STEP_LENGTH = 0.158
 
 
@@ -78,12 +84,14 @@ class SimulationOptions:
         Viscous friction ``b`` of each joint [N·m·s/rad], in joint order
         ``(hip₀, knee₀, hip₁, knee₁)`` (the legs in the URDF's joint order, as the recorded
         torques): the joint gets ``u − b·q̇`` with ``u`` the motor torque and ``q̇`` its
-        rate. A property of the plant that the controller does not know; non-negative.
+        rate. A property of the plant that the controller does not know; non-negative,
+        at most :data:`MAX_JOINT_DAMPING`.
     joint_armature
         Rotor inertia reflected through the gear, ``gear² · J_rotor`` [kg·m²], of each
         joint in the same order: added to the diagonal of the plant's joint-space mass
         matrix (Pinocchio's ``model.armature``), so it enters the swing dynamics, the
-        impact map and the push solve, and the kinetic energy. Non-negative.
+        impact map and the push solve, and the kinetic energy. Non-negative, at most
+        :data:`MAX_JOINT_ARMATURE`.
 
     All zero (the default), the plant is the URDF's and the run is the same bit for bit as
     without these fields.
@@ -137,8 +145,12 @@ class SimulationOptions:
                 _field("max_torso_angle"), self.max_torso_angle, "must be below π/2 rad"
             )
         self._set("pushes", check_pushes(self.pushes))
-        for name, unit in (("joint_damping", "[N·m·s/rad]"), ("joint_armature", "[kg·m²]")):
+        for name, unit, top in (("joint_damping", "[N·m·s/rad]", MAX_JOINT_DAMPING),
+                                ("joint_armature", "[kg·m²]", MAX_JOINT_ARMATURE)):
             checked = require_numbers(getattr(self, name), _field(name), 4, unit, nonnegative=True)
+            if max(checked) > top:
+                raise ParameterError(_field(name), checked, f"must be at most {top:g} {unit} "
+                                     "for each joint, far beyond any motor")
             self._set(name, checked)
         for name, choices in (("torque_policy", TORQUE_POLICIES), ("range_policy", RANGE_POLICIES),
                               ("integrator", INTEGRATORS)):

@@ -676,8 +676,9 @@ class _Run:
                 "scuff",
                 t,
                 step,
-                f"swing foot (leg {leg}) hit the ground {ahead:.4g} m ahead of the "
-                f"stance foot, not more than min_step_length = {thr.min_step_length:.4g} m",
+                f"swing foot (leg {leg}) hit the ground {abs(ahead):.4g} m "
+                f"{'ahead of' if ahead >= 0.0 else 'behind'} the stance foot, not more than "
+                f"min_step_length = {thr.min_step_length:.4g} m ahead",
             )
             return None
         q_pre, v_pre = sw.q.copy(), sw.v.copy()

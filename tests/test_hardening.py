@@ -185,7 +185,7 @@ def test_a_record_lasting_1e9_s_is_refused_by_view(saved_walk, tmp_path) -> None
     time_[-1] = 1e9
     record = rewrite(saved_walk, tmp_path / "long.npz", time=time_)
     done = run_cli("view", str(record), "--html", str(tmp_path / "f.html"), cwd=tmp_path)
-    done.assert_one_error_line(r"3e\+10 frames, more than the 20000 allowed")
+    done.assert_one_error_line(r"would have 30000000001 frames, more than the 20000 allowed")
 
 
 def test_a_zip_bomb_entry_is_never_read(saved_walk, tmp_path: Path) -> None:

@@ -206,7 +206,12 @@ def test_damping_is_a_joint_torque_of_minus_b_qdot(biped):
       r"joint_damping\[1\]=-2.0: must be ≥ 0"),
      ("joint_armature", (0.0, 0.0, float("nan"), 0.0), ParameterError,
       r"joint_armature\[2\]=nan: must be a finite number \[kg·m²\]"),
-     ("joint_armature", "0.83", ParameterTypeError, "got str")],
+     ("joint_armature", "0.83", ParameterTypeError, "got str"),
+     # a stiffness beyond double precision (1e200 once ended in a ZeroDivisionError)
+     ("joint_damping", (0.0, 1e200, 0.0, 0.0), ParameterError,
+      r"must be at most 10000 \[N·m·s/rad\] for each joint"),
+     ("joint_armature", (1e4 * (1 + 1e-12),) * 4, ParameterError,
+      r"must be at most 10000 \[kg·m²\]")],
 )
 def test_bad_plant_values_are_refused(field, value, error, words):
     with pytest.raises(error, match=words) as info:

@@ -268,3 +268,86 @@ def test_a_range_that_starts_negative_is_a_value() -> None:
     assert args.speeds == "-0.1:0.3:3"
     args = build_parser().parse_args(["analyze", "push", "--phases", "-0.5:0.5:3"])
     assert args.phases == "-0.5:0.5:3"
+
+
+# --- the second trial ------------------------------------------------------------------------
+def test_the_largest_damping_still_walks_and_fails_as_a_walk() -> None:
+    """At the bound the plant is stiff but integrable: the walk ends as a walk does."""
+    import dataclasses
+
+    from rabbit_pin.app import simulation_options
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.sim.options import MAX_JOINT_DAMPING
+
+    gait = GaitParameters()
+    opts = dataclasses.replace(simulation_options(gait), joint_damping=(MAX_JOINT_DAMPING,) * 4)
+    result = walk(load_biped(), gait, steps=1, options=opts).result
+    assert result.failure is not None and result.failure.kind == "slip"
+
+
+def test_mismatch_damping_is_bounded_before_any_walk(tmp_path: Path) -> None:
+    run_cli("analyze", "mismatch", "--workers", "0", "--damping", "1e200",
+            cwd=tmp_path).assert_one_error_line(r"damping=1e\+200: must be at most 5000 N·m·s/rad")
+
+
+def test_a_robot_choice_takes_a_mapping_and_lists() -> None:
+    from rabbit_pin.robots import RobotChoice
+
+    a = RobotChoice(robot="bolt", locked={"FL_HAA": 0.0, "FR_HAA": 0.0}, package_dirs=[Path(".")])
+    b = RobotChoice(robot="bolt", locked=(("FL_HAA", 0.0), ("FR_HAA", 0.0)), package_dirs=("."))
+    assert a == b and hash(a) == hash(b) and a.locked == (("FL_HAA", 0.0), ("FR_HAA", 0.0))
+    assert RobotChoice(feet=["l", "r"]).feet == ("l", "r")
+    with pytest.raises(ParameterTypeError, match="wants locked as"):
+        RobotChoice(locked=5)
+
+
+@pytest.mark.parametrize("value", [None, [0.05], "0.05"])
+def test_a_simple_controller_refuses_a_sample_time_of_another_type(value) -> None:
+    from rabbit_pin.sim.controllers import ZeroTorque
+
+    with pytest.raises(ParameterTypeError, match="sample_time=.*must be a finite number > 0"):
+        ZeroTorque(value)
+
+
+def test_the_frame_bound_suggests_a_rate_that_meets_it() -> None:
+    from rabbit_pin.viewer.frames import MAX_FRAMES, frame_count
+
+    duration = 12.0033
+    with pytest.raises(ParameterError) as info:
+        frame_count(duration, 0.018)
+    message = str(info.value)
+    assert f"would have {int(duration * 30 / 0.018) + 1} frames" in message
+    rate = float(re.search(r"use a rate of at least ([\d.e+-]+)$", message).group(1))
+    assert rate > 0.018 and frame_count(duration, rate) <= MAX_FRAMES
+
+
+def test_the_final_state_gives_the_hips_height_not_the_base() -> None:
+    """Bolt's base link sits above its hips: the hip height is below the leg length."""
+    from rabbit_pin.dynamics import BipedDynamics
+    from rabbit_pin.final_state import solve_final_state
+    from rabbit_pin.linear_model import linearize_torso
+    from rabbit_pin.scaling import derive_gait
+
+    biped = load_robot("bolt")
+    dyn = BipedDynamics(biped)
+    gait = derive_gait(biped).gait
+    fs = solve_final_state(dyn, gait, linearize_torso(dyn))
+    q, _ = dyn_state(dyn, fs.z)
+    pin.forwardKinematics(biped.model, dyn.data, q)
+    hip = dyn.data.oMi[biped.legs[0].hip_joint].translation[2]
+    assert fs.hip_height == pytest.approx(hip, abs=1e-12)
+    assert fs.hip_height < biped.leg_length < q[1]
+
+
+def dyn_state(dyn, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    from rabbit_pin.conventions import pinned_configuration
+
+    q, k_prime = pinned_configuration(dyn.biped, dyn.data, z[:5], 0, 0.0)
+    return q, k_prime @ z[5:]
+
+
+def test_two_equal_difference_steps_are_refused() -> None:
+    from rabbit_pin.app.analysis.fixed_point import analyze_gait
+
+    with pytest.raises(ParameterError, match="must be two different steps"):
+        analyze_gait(load_biped(), difference_steps=(1e-6, 1e-6))

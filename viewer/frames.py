@@ -24,6 +24,7 @@ impact), the frame takes the *last* sample with that time: the post-impact state
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,6 +92,12 @@ def check_rate(rate: float, fps: float) -> None:
     require_number(fps, "fps", "[frames/s]", positive=True)
 
 
+def _round_up(value: float, digits: int = 4) -> float:
+    """``value`` > 0 rounded up to ``digits`` significant digits (a bound printed as kept)."""
+    exponent = math.floor(math.log10(value)) - (digits - 1)
+    return math.ceil(value / 10.0**exponent) * 10.0**exponent
+
+
 def frame_count(duration: float, rate: float = 1.0, fps: float = DEFAULT_FPS) -> int:
     """Number of frames ``K = floor(duration · fps / rate) + 1`` (see the module rule).
 
@@ -118,12 +125,13 @@ def frame_count(duration: float, rate: float = 1.0, fps: float = DEFAULT_FPS) ->
     duration = require_number(duration, "duration", "[s]")
     x = max(duration, 0.0) * fps / rate
     if not x < MAX_FRAMES:  # checked before any frame is computed
+        count = f"{math.floor(x) + 1}" if x < 1e15 else f"{x:.3g}"
         raise ParameterError(
             "rate",
             rate,
             f"the animation of {duration:.4g} s of walk at {fps:g} frames/s would have "
-            f"{x:.3g} frames, more than the {MAX_FRAMES} allowed; use a rate of at least "
-            f"{duration * fps / (MAX_FRAMES - 1):.3g}",
+            f"{count} frames, more than the {MAX_FRAMES} allowed; use a rate of at least "
+            f"{_round_up(duration * fps / (MAX_FRAMES - 1)):.4g}",
         )
     return int(np.floor(x * (1.0 + _FLOOR_RTOL) + _FLOOR_RTOL)) + 1
 

@@ -425,7 +425,8 @@ def analyze_gait(
     options
         Simulator options; by default :func:`rabbit_pin.app.simulation_options`.
     difference_steps
-        The two steps ``h`` of the central differences [rad, rad/s]; each positive.
+        The two steps ``h`` of the central differences [rad, rad/s]; each positive, and
+        different.
     initial
         First guess of ``Z*`` (10,); by default the last post-impact state of a walk of
         :data:`WARMUP_STEPS` steps from rest.
@@ -452,6 +453,9 @@ def analyze_gait(
     h1, h2 = (
         require_number(h, "difference_steps", "[rad]", positive=True) for h in difference_steps
     )
+    if h1 == h2:
+        raise ParameterError("difference_steps", tuple(difference_steps), "must be two "
+                             "different steps: the eigenvalues of the two are compared")
     opts = options if options is not None else simulation_options(gait)
     if initial is None:
         z0, stance = first_guess(biped, gait)

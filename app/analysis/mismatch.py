@@ -42,6 +42,7 @@ import pinocchio as pin
 from rabbit_pin.exceptions import ParameterError
 from rabbit_pin.model import Biped
 from rabbit_pin.sim import SimulationOptions
+from rabbit_pin.sim.options import MAX_JOINT_DAMPING
 from rabbit_pin.symmetry import cycle_error
 from rabbit_pin.validation import require_number
 
@@ -92,11 +93,17 @@ def default_cases(damping: float = DEFAULT_DAMPING) -> tuple[Case, ...]:
     Raises
     ------
     ParameterError
-        ``damping`` negative or not a finite number (checked before any walk).
+        ``damping`` negative, above ``MAX_JOINT_DAMPING / 2`` or not a finite number
+        (checked before any walk).
     """
     damping = require_number(damping, "damping", "[N·m·s/rad]")
     if damping < 0.0:
         raise ParameterError("damping", damping, "must be ≥ 0 [N·m·s/rad] (viscous friction)")
+    top = MAX_JOINT_DAMPING / max(DAMPING_FACTORS)
+    if damping > top:
+        raise ParameterError("damping", damping, f"must be at most {top:g} N·m·s/rad: the "
+                             f"cases take up to {max(DAMPING_FACTORS):g} times it, and a plant's "
+                             f"damping is at most {MAX_JOINT_DAMPING:g}")
     cases = [Case("nominal", 0.0)]
     for kind, amount in (("torso-mass", 0.2), ("torso-com-x", 0.02), ("torso-com-z", 0.02),
                          ("inertia", 0.2), ("leg-length", 0.02)):
