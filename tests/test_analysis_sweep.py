@@ -22,7 +22,7 @@ from rabbit_pin.app.analysis import (
     read_table,
     run_sweep,
 )
-from rabbit_pin.exceptions import ClusterError
+from rabbit_pin.exceptions import ClusterError, ResultFileError
 
 #: A small real sweep: three plants, two steps each (about 1 s of work).
 CASES = (Case("nominal", 0.0), Case("torso-mass", 0.2), Case("inertia", -0.2))
@@ -88,6 +88,20 @@ def test_resume_skips_the_finished_jobs(tmp_path: Path) -> None:
     again = run_sweep(sweep, table, InlineExecutor(), resume=True, progress=False)
     assert (first.ran, again.ran, again.skipped) == (3, 0, 3)
     assert again.rows == first.rows
+
+
+@pytest.mark.parametrize("edit", ["foreign", "repeated"])
+def test_resume_refuses_a_row_of_another_job_or_a_job_twice(tmp_path: Path, edit: str) -> None:
+    """A row the sweep did not write: one of a job it does not have, or a job twice."""
+    table = tmp_path / "t.csv"
+    sweep = _sweep()
+    run_sweep(sweep, table, InlineExecutor(), progress=False)
+    header, first, *rest = table.read_text().splitlines()
+    extra = "no-such-case" + first[first.index(","):] if edit == "foreign" else first
+    table.write_text("\n".join([header, first, *rest, extra]) + "\n")
+    words = "is a job this sweep does not have" if edit == "foreign" else "repeats a job"
+    with pytest.raises(ResultFileError, match=rf"line 5 {words} \(case, kind, amount = "):
+        run_sweep(sweep, table, InlineExecutor(), resume=True, progress=False)
 
 
 def _child_with_sigint(args: list[str], cwd: Path) -> subprocess.Popen[bytes]:

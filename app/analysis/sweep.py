@@ -172,13 +172,14 @@ def run_sweep(
     Raises
     ------
     ResultFileError
-        The table cannot be written, or it belongs to another sweep (``resume``).
+        The table cannot be written, or (``resume``) it belongs to another sweep or holds
+        a row of a job the sweep does not have, or a job twice.
     KeyboardInterrupt
         Ctrl-C: the table holds the finished rows; the pending jobs are cancelled.
     """
     keys = [key_of(p, sweep.key_columns) for p in sweep.jobs]
     with ResultTable(table, sweep.columns, len(sweep.key_columns), sweep.sidecar(),
-                     resume) as out:
+                     resume, keys=keys) as out:
         todo = [p for p, k in zip(sweep.jobs, keys, strict=True) if k not in out.done]
         skipped = len(sweep.jobs) - len(todo)
         bar = _progress(len(sweep.jobs), skipped, sweep.analysis, progress)

@@ -11,9 +11,10 @@ an empty field and ``nan``.
 
 ``TABLE.csv.json`` (the *sidecar*) names the sweep that writes the table: the analysis,
 its definition (robot, gait, grid, …), the columns and the number of jobs. ``--resume``
-(``resume=True``) accepts a table only when its sidecar names the same sweep; it keeps the
-complete rows, drops a last line cut short by an interruption, and the sweep then skips
-every job whose key is in the table.
+(``resume=True``) accepts a table only when its sidecar names the same sweep and each of
+its rows is one of the sweep's jobs, once; it keeps the complete rows, drops a last line
+cut short by an interruption, and the sweep then skips every job whose key is in the
+table. The result cells are not re-checked: a table edited by hand is trusted there.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import io
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,12 +67,16 @@ class ResultTable:
         The sidecar's content: what sweep this is (JSON-serialisable).
     resume
         Keep the rows of an existing table of the same sweep; otherwise start anew.
+    keys
+        The keys of the sweep's jobs (:func:`key_of`); with ``resume``, a row whose key is
+        not one of them is refused. ``None``: not checked.
 
     Raises
     ------
     ResultFileError
         The file cannot be written, or (``resume``) it belongs to another sweep, has
-        another header or cannot be read.
+        another header, a row of another length, a row of a job not in the sweep or a job
+        twice, or cannot be read.
     """
 
     def __init__(
@@ -81,6 +86,7 @@ class ResultTable:
         key_columns: int,
         sweep: Mapping[str, Any],
         resume: bool = False,
+        keys: Collection[tuple[str, ...]] | None = None,
     ) -> None:
         self.path = Path(path)
         self.sidecar = self.path.with_name(self.path.name + ".json")
@@ -88,6 +94,7 @@ class ResultTable:
         self.key_columns = self.columns[:key_columns]
         self.sweep = json.loads(json.dumps(dict(sweep)))
         self.done: dict[tuple[str, ...], dict[str, str]] = {}
+        self._keys = None if keys is None else frozenset(keys)
         if resume and self.path.exists():
             self._read_existing()
         else:
@@ -137,11 +144,24 @@ class ResultTable:
             raise ResultFileError(
                 f"cannot resume {where!r}: its header is not {','.join(self.columns)}"
             )
-        for row in rows[1:]:
+        for line, row in enumerate(rows[1:], start=2):
             if len(row) != len(self.columns):
                 raise ResultFileError(f"cannot resume {where!r}: a row of {len(row)} fields")
             values = dict(zip(self.columns, row, strict=True))
-            self.done[key_of(values, self.key_columns)] = values
+            key = key_of(values, self.key_columns)
+            if self._keys is not None and key not in self._keys:
+                raise ResultFileError(
+                    f"cannot resume {where!r}: line {line} is a job this sweep does not have "
+                    f"({', '.join(self.key_columns)} = {', '.join(key)}); use another table "
+                    "or drop --resume"
+                )
+            if key in self.done:
+                raise ResultFileError(
+                    f"cannot resume {where!r}: line {line} repeats a job "
+                    f"({', '.join(self.key_columns)} = {', '.join(key)}); use another table "
+                    "or drop --resume"
+                )
+            self.done[key] = values
         if len(complete) != len(raw):
             try:
                 with open(self.path, "r+", encoding="utf-8") as f:
