@@ -678,7 +678,7 @@ def _joint_axis_y(model: pin.Model, data: pin.Data, joint: int) -> float:
     jac = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.WORLD)[:, jm.idx_v]
     ang = jac[3:]
     if np.linalg.norm(ang) < _AXIS_TOL:
-        if jm.shortname().startswith(("JointModelP", "JointModelPrismatic")):
+        if jm.shortname().startswith("JointModelP"):  # PX, PY, PZ, PrismaticUnaligned
             raise NotAPlanarBipedError(
                 f"joint {name!r} is prismatic; a planar biped has revolute hips and knees only"
             )

@@ -195,8 +195,12 @@ class RobotChoice:
         try:
             pairs = self.locked.items() if isinstance(self.locked, Mapping) else self.locked
             locked = tuple((name, value) for name, value in pairs)  # checked by the loader
-            feet = None if self.feet is None else tuple(str(f) for f in self.feet)
-            dirs = tuple(os.fspath(d) for d in self.package_dirs)
+            # a string of feet is the loader's to refuse; one folder is a folder, as there
+            feet = (self.feet if self.feet is None or isinstance(self.feet, str)
+                    else tuple(self.feet))
+            given = self.package_dirs
+            dirs = tuple(os.fspath(d) for d in
+                         ((given,) if isinstance(given, (str, os.PathLike)) else given))
         except (TypeError, ValueError):
             raise ParameterTypeError(
                 "RobotChoice", self, "wants locked as (name, value) pairs or a mapping, feet "

@@ -19,13 +19,13 @@ RANGE_POLICIES = ("fail", "ignore")
 #: Accepted values of :attr:`SimulationOptions.integrator` (see :mod:`rabbit_pin.sim.integrator`).
 INTEGRATORS = ("dop853", "scipy-dop853")
 
-#: Nominal step length of the paper's scenario, ``|v_r| · t_f`` = 0.132 m/s × 1.2 s [m].
-#: Largest joint damping [N·m·s/rad] and armature [kg·m²] of a plant. Far beyond any motor
-#: (RABBIT falls from 2 N·m·s/rad of damping); above it the swing dynamics is so stiff that
-#: an explicit integrator needs more than double precision to start (a time constant
-#: ``I / c`` near 1e-200 s).
+#: Largest joint damping of a plant [N·m·s/rad]: far beyond any motor (RABBIT falls from
+#: 2 N·m·s/rad). Far above it the swing dynamics is too stiff for an explicit integrator to
+#: start in double precision (1e200 gave a time constant ``I / c`` near 1e-200 s).
 MAX_JOINT_DAMPING = 1e4
+#: Largest reflected rotor inertia of a joint [kg·m²], likewise far beyond any motor.
 MAX_JOINT_ARMATURE = 1e4
+#: Nominal step length of the paper's scenario, ``|v_r| · t_f`` = 0.132 m/s × 1.2 s [m].
 NOMINAL_STEP_LENGTH = 0.158
 
 

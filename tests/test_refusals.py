@@ -294,9 +294,14 @@ def test_a_robot_choice_takes_a_mapping_and_lists() -> None:
     from rabbit_pin.robots import RobotChoice
 
     a = RobotChoice(robot="bolt", locked={"FL_HAA": 0.0, "FR_HAA": 0.0}, package_dirs=[Path(".")])
-    b = RobotChoice(robot="bolt", locked=(("FL_HAA", 0.0), ("FR_HAA", 0.0)), package_dirs=("."))
+    b = RobotChoice(robot="bolt", locked=(("FL_HAA", 0.0), ("FR_HAA", 0.0)), package_dirs=(".",))
     assert a == b and hash(a) == hash(b) and a.locked == (("FL_HAA", 0.0), ("FR_HAA", 0.0))
+    assert a.package_dirs == (".",)
+    # one folder is one folder, as for load_biped (not the characters of its name)
+    assert RobotChoice(package_dirs="meshes").package_dirs == ("meshes",)
     assert RobotChoice(feet=["l", "r"]).feet == ("l", "r")
+    with pytest.raises(ParameterTypeError, match="feet"):  # a string: the loader refuses it
+        RobotChoice(feet="l,r").load()
     with pytest.raises(ParameterTypeError, match="wants locked as"):
         RobotChoice(locked=5)
 

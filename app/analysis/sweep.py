@@ -156,7 +156,7 @@ def run_sweep(
     sweep
         The sweep.
     table
-        The CSV file (and its sidecar ``TABLE.json``).
+        The CSV file (and its sidecar ``TABLE.csv.json``, :func:`~.table.sidecar_of`).
     executor
         Any ``concurrent.futures.Executor``.
     resume

@@ -47,6 +47,11 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+def sidecar_of(table: Path) -> Path:
+    """The sidecar of the table ``table``: ``TABLE.csv.json`` (module docstring)."""
+    return table.with_name(table.name + ".json")
+
+
 def key_of(values: Mapping[str, Any], columns: Sequence[str]) -> tuple[str, ...]:
     """The key of a row: the text of its key columns."""
     return tuple(format_value(values[c]) for c in columns)
@@ -89,7 +94,7 @@ class ResultTable:
         keys: Collection[tuple[str, ...]] | None = None,
     ) -> None:
         self.path = Path(path)
-        self.sidecar = self.path.with_name(self.path.name + ".json")
+        self.sidecar = sidecar_of(self.path)
         self.columns = tuple(columns)
         self.key_columns = self.columns[:key_columns]
         self.sweep = json.loads(json.dumps(dict(sweep)))

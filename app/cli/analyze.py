@@ -110,19 +110,25 @@ def _inputs(setup: Any) -> tuple[tuple[Path | None, str], ...]:
     return ((setup.biped().urdf, "the robot's URDF"),)
 
 
+def _table_path(args: argparse.Namespace) -> Path:
+    """``--table``, or ``analysis-NAME.csv``."""
+    return Path(args.table or f"analysis-{args.analysis}.csv")
+
+
 def _table(args: argparse.Namespace, setup: Any, *figure: Output) -> Path:
     """The result table's path, checked with its sidecar and ``figure`` (:func:`_outputs`)."""
-    table: Path = args.table or Path(f"analysis-{args.analysis}.csv")
-    sidecar = table.with_name(table.name + ".json")
+    from ..analysis.table import sidecar_of
+
+    table = _table_path(args)
     check_outputs((Output(table, "table", "--table"),
-                   Output(sidecar, "table's sidecar", "--table", given=table), *figure),
-                  _inputs(setup))
+                   Output(sidecar_of(table), "table's sidecar", "--table", given=table),
+                   *figure), _inputs(setup))
     return table
 
 
 def _outputs(args: argparse.Namespace, setup: Any) -> tuple[Path, Path]:
     """The table's path and the figure's: writable, and no two of them one file."""
-    table = args.table or Path(f"analysis-{args.analysis}.csv")
+    table = _table_path(args)
     if args.png is not None:
         png, figure = args.png, Output(args.png, "figure", "--png")
     else:  # the table's name with .png
