@@ -246,7 +246,8 @@ def summarize(
     ``{"derived": [], "given": "all"}`` for a gait passed as ``GaitParameters``.
 
     A step's ``cycle_error`` is the norm of the change of its post-impact state over the
-    gait's period: one step when the legs are the same in the sagittal plane, two when they
+    gait's period: one step when the legs are the same in the sagittal plane and in their
+    effort limits and joint ranges, two when they
     differ (:func:`rabbit_pin.symmetry.leg_symmetry`; ``cycle`` says which, and why);
     ``step_error`` is always the change since the step before.
 
@@ -359,6 +360,7 @@ def _cycle_lines(cycle: dict[str, Any] | None) -> list[str]:
     if not cycle or cycle["period"] == 1:
         return []
     return [f"cycle err over {cycle['period']} steps: the legs differ in the sagittal plane "
+            "or in their limits "
             f"(relative {cycle['leg_asymmetry']:.2g} > {cycle['tolerance']:.0e}; "
             f"{cycle['largest_leg_difference']}), so the gait repeats every "
             f"{cycle['period']} steps"]

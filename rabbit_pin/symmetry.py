@@ -17,8 +17,17 @@ its joint frame, its inertia ``I_yy`` about the centre of mass, each joint's pla
 foot's ``(x, z)`` in the swing tibia's frame. The lateral (``y``) parts, which differ
 between mirror-image legs, do not enter.
 
+The limits the controller holds shape its step map as much as the dynamics do: a torque
+row that binds with one leg in stance and not with the other (one leg's motors weaker)
+makes the two steps of a stride different maps with identical bodies. So the four
+actuated joints' effort limits and joint ranges (:func:`~rabbit_pin.conventions.xc_limits`,
+in ``Xc`` order for each stance leg) are compared too. Legs whose limits differ get the
+two-step period even where no limit binds: a one-step cycle is a two-step cycle too, so
+that period is never wrong, only slower to analyse.
+
 Each difference is made relative (masses to the total mass ``m``, lengths to the leg
-length ``l``, inertias to ``m l²``), and the largest is the *asymmetry*.
+length ``l``, inertias to ``m l²``, efforts to the largest effort limit, angles to one
+radian), and the largest is the *asymmetry*.
 
 Tolerance
 ---------
@@ -39,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .conventions import xc_limits
 from .model import Biped
 from .pinned import PinnedChain
 
@@ -47,6 +57,8 @@ from .pinned import PinnedChain
 LEG_SYMMETRY_TOLERANCE = 1e-9
 
 _BODIES = ("stance tibia", "stance femur", "torso", "swing femur", "swing tibia")
+#: The four actuated joints in ``Xc`` order (:func:`~rabbit_pin.conventions.xc_limits`).
+_XC_JOINTS = ("stance hip", "swing hip", "stance knee", "swing knee")
 
 
 @dataclass(frozen=True)
@@ -71,8 +83,9 @@ class LegSymmetry:
     tolerance: float
 
 
-def _parameters(chain: PinnedChain) -> list[tuple[str, float, str]]:
-    """``(name, value, kind)`` of the sagittal parameters of one pinned chain."""
+def _parameters(biped: Biped, stance: int) -> list[tuple[str, float, str]]:
+    """``(name, value, kind)`` of the parameters of the step with ``stance`` in stance."""
+    chain = PinnedChain(biped, stance)
     model = chain.model
     out: list[tuple[str, float, str]] = []
     for j, body in zip(range(1, model.njoints), _BODIES, strict=True):
@@ -89,6 +102,11 @@ def _parameters(chain: PinnedChain) -> list[tuple[str, float, str]]:
     foot = model.frames[chain.swing_foot_frame].placement.translation
     out += [("swing foot x [m]", float(foot[0]), "length"),
             ("swing foot z [m]", float(foot[2]), "length")]
+    limits = xc_limits(biped, stance)
+    for i, joint in enumerate(_XC_JOINTS):
+        out += [(f"{joint} effort limit [N m]", float(limits.effort[i]), "effort"),
+                (f"{joint} range lower bound [rad]", float(limits.lower[i]), "angle"),
+                (f"{joint} range upper bound [rad]", float(limits.upper[i]), "angle")]
     return out
 
 
@@ -111,11 +129,13 @@ def leg_symmetry(biped: Biped, tolerance: float = LEG_SYMMETRY_TOLERANCE) -> Leg
         "mass": biped.total_mass,
         "length": biped.leg_length,
         "inertia": biped.total_mass * biped.leg_length**2,
+        "effort": float(np.max(xc_limits(biped, 0).effort)),
+        "angle": 1.0,
     }
-    first, second = (_parameters(PinnedChain(biped, stance)) for stance in (0, 1))
+    first, second = (_parameters(biped, stance) for stance in (0, 1))
     worst, largest = 0.0, ""
     for (name, a, kind), (_, b, _) in zip(first, second, strict=True):
-        d = abs(a - b) / scale[kind]
+        d = 0.0 if a == b else abs(a - b) / scale[kind]  # equal infinite bounds: the same
         if d > worst:
             worst = d
             largest = f"{name}: {a:.6g} with leg 0 in stance, {b:.6g} with leg 1"

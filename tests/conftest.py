@@ -238,6 +238,24 @@ def state_tools() -> dict[str, Callable[..., object]]:
     }
 
 
+@pytest.fixture
+def rabbit_with_limits(tmp_path: Path) -> Callable[[dict[str, tuple[str, str]]], Biped]:
+    """RABBIT with, in each named joint's element, ``old`` replaced by ``new`` (its limits)."""
+
+    def build(edits: dict[str, tuple[str, str]]) -> Biped:
+        text = urdf_path().read_text()
+        for joint, (old, new) in edits.items():
+            start = text.index(f'<joint name="{joint}"')
+            end = text.index("</joint>", start)
+            assert old in text[start:end], (joint, old)
+            text = text[:start] + text[start:end].replace(old, new) + text[end:]
+        path = tmp_path / "rabbit_limits.urdf"
+        path.write_text(text)
+        return load_biped(path)
+
+    return build
+
+
 @pytest.fixture(scope="session")
 def pre_impact_states(any_dyn: BipedDynamics) -> dict[int, list[tuple[np.ndarray, np.ndarray]]]:
     """Twenty seeded pre-impact states ``(q, v⁻)`` per stance leg, for each shipped robot."""
