@@ -19,7 +19,10 @@ region (:mod:`rabbit_pin.slp`): the rows are linearised exactly at the current i
 kept when the exact merit falls. Both start from the controller's own answer at sample 0
 (which meets the rows) and end at a first-order stationary point of the true peak: what
 the controller's inputs can do at best near its own plan, a local answer and not a global
-bound over every input.
+bound over every input. A search that ends outside its rows (an SLP can stall where a
+row's gradient vanishes) starts again from the other search's answer when that answer
+meets its rows, as it does when its own peak is within the first search's bound (the
+friction search's ``ρ* ≤ αμ0``, the torque search's ``σ* ≤ 1 − margin``).
 
 ``σ* > 1`` or ``ρ* > μ0`` means the gait is beyond the robot for the controller's inputs.
 When no input meets the other rows at all, the row that stays violated is named
@@ -28,6 +31,8 @@ When no input meets the other rows at all, the row that stays violated is named
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -187,13 +192,57 @@ def least_peak_effort(
         return _split(at, plus | minus, ratio, J, at.time[plus])
 
     radius = _FIRST_RADIUS * (1.0 + float(np.abs(x0).max(initial=0.0)))
-    sigma = minimise_peak(torques, x0, radius, max_iterations, tolerance=tolerance)
-    rho = minimise_peak(friction, x0, radius, max_iterations, tolerance=tolerance)
-    (s, s_t), unmet_s = _answer(sigma.at, scale)
-    (r, r_t), unmet_r = _answer(rho.at, scale)
+    # each peak in units of its value at the start (when above 1): the merit's penalty
+    # weight stays above the peak's sensitivity to the rows, so that the search does not
+    # buy a lower peak with a missed row (a robot at 1 N·m starts near 26 times its limit)
+    torque_search, torque_unit = _in_start_units(torques, x0)
+    friction_search, friction_unit = _in_start_units(friction, x0)
+    sigma = minimise_peak(torque_search, x0, radius, max_iterations, tolerance=tolerance)
+    rho = minimise_peak(friction_search, x0, radius, max_iterations, tolerance=tolerance)
+    # a search that stalled outside its rows starts again from the other's answer where
+    # that answer meets them (the friction search's at ρ* ≤ αμ0 holds the torque search's
+    # rows; the torque search's at σ* ≤ 1 − margin holds the friction search's)
+    best_s, again_s = _restart(torque_search, sigma.at, rho.at, radius, max_iterations,
+                               tolerance)
+    best_r, again_r = _restart(friction_search, rho.at, sigma.at, radius, max_iterations,
+                               tolerance)
+    lps = sigma.linear_programs + rho.linear_programs + again_s + again_r
+    (s, s_t), unmet_s = _answer(best_s, scale)
+    (r, r_t), unmet_r = _answer(best_r, scale)
+    s, r = s * torque_unit, r * friction_unit
     return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
-                      torque_unmet=unmet_s, friction_unmet=unmet_r,
-                      linear_programs=sigma.linear_programs + rho.linear_programs)
+                      torque_unmet=unmet_s, friction_unmet=unmet_r, linear_programs=lps)
+
+
+def _in_start_units(search: Callable[[np.ndarray], Linearised], x0: np.ndarray,
+                    ) -> tuple[Callable[[np.ndarray], Linearised], float]:
+    """``search`` with its peak forms divided by their peak at ``x0`` if above 1, and that unit."""
+    unit = max(1.0, search(x0).peak()[0])
+    if unit == 1.0:
+        return search, unit
+
+    def scaled(x: np.ndarray) -> Linearised:
+        at = search(x)
+        return dataclasses.replace(at, f=at.f / unit, J=at.J / unit)
+
+    return scaled, unit
+
+
+def _restart(search: Callable[[np.ndarray], Linearised], stalled: Linearised,
+             other: Linearised, radius: float, max_iterations: int, tolerance: float,
+             ) -> tuple[Linearised, int]:
+    """``stalled``, or the search run again from ``other``'s inputs, and the LPs it took.
+
+    Only a search that ended outside its rows is run again, and only from inputs that
+    meet them; those inputs bound the peak if the new search ends outside again.
+    """
+    if stalled.feasible() or not other.feasible():
+        return stalled, 0
+    start = search(other.x)
+    if not start.feasible():
+        return stalled, 0
+    again = minimise_peak(search, start.x, radius, max_iterations, tolerance=tolerance)
+    return (again.at if again.at.feasible() else start), again.linear_programs
 
 
 def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,

@@ -45,16 +45,20 @@ def test_least_peaks_are_no_worse_than_the_walk_achieves(biped, default_effort):
     assert e.binding(gait) == ""
 
 
+@pytest.mark.parametrize("effort", [5.0, 1.0])
 def test_a_robot_too_weak_for_the_gait_is_named_with_the_binding_number(tmp_path,
-                                                                        default_effort):
+                                                                        default_effort, effort):
     """RABBIT with effort limits of 5 N·m: the default first step needs a peak of about
-    σ*·150 N·m > 5 N·m, whatever the input, so σ* > 1 and the message gives it."""
+    σ*·150 N·m > 5 N·m, whatever the input, so σ* > 1 and the message gives it. At 1 N·m
+    the search starts near 25 times the limit: in units of that start, it still holds the
+    terminal conditions rather than trading them for a lower peak."""
     text = urdf_path().read_text()
     path = tmp_path / "weak.urdf"
-    path.write_text(text.replace('effort="150"', 'effort="5"'))
+    path.write_text(text.replace('effort="150"', f'effort="{effort:g}"'))
     gait = GaitParameters()
     e = _first_step_effort(load_biped(path), gait)
-    assert default_effort.torque_fraction * 150.0 > 5.0  # the premise
+    assert default_effort.torque_fraction * 150.0 > effort  # the premise
+    assert e.torque_unmet == ""
     assert e.torque_fraction > 1.0
     message = e.binding(gait)
     assert "% of the effort limit" in message
@@ -96,3 +100,33 @@ def test_the_reach_line_names_the_row_a_search_could_not_meet():
     assert line == ("within reach: least peaks found over the controller's inputs, first step "
                     "torque 5.0% of the limit, |λt|/λn 0.054; a cycle step torque not found (no "
                     "input met the clearance row at t = 0.3 s), |λt|/λn 0.054")
+
+
+def _outside_the_unit_interval(x: np.ndarray):
+    """The peak ``|x|`` under the row ``x² ≥ 1``: its minimum is 1, at ``x = ±1``; from
+    ``x = 0`` the row's gradient vanishes, so an SLP started there cannot leave."""
+    from rabbit_pin.slp import Linearised
+
+    x = np.asarray(x, dtype=float)
+    one = np.ones(1)
+    return Linearised(f=x.copy(), J=np.eye(1), f_time=np.zeros(1), g=x**2, G=2 * x[None, :],
+                      lo=one, hi=np.full(1, np.inf), kind=np.zeros(1, dtype=int),
+                      time=np.zeros(1), A=np.zeros((0, 1)), b=np.zeros(0), x=x)
+
+
+def test_a_stalled_search_restarts_from_the_other_searchs_inputs_that_meet_its_rows():
+    from rabbit_pin.effort import _restart
+    from rabbit_pin.slp import minimise_peak
+
+    search = _outside_the_unit_interval
+    stalled = minimise_peak(search, np.zeros(1), 0.5).at
+    assert not stalled.feasible()
+    found, lps = _restart(search, stalled, search(np.full(1, 3.0)), 0.5, 40, 1e-9)
+    assert found.feasible() and lps > 0
+    assert found.peak()[0] == pytest.approx(1.0, abs=1e-8)  # the true minimum
+    # nothing to restart from: inputs that do not meet the rows, or a search that did not stall
+    kept, lps = _restart(search, stalled, search(np.full(1, 0.5)), 0.5, 40, 1e-9)
+    assert kept is stalled and lps == 0
+    met = search(np.full(1, 2.0))
+    kept, lps = _restart(search, met, search(np.full(1, 3.0)), 0.5, 40, 1e-9)
+    assert kept is met and lps == 0
