@@ -283,6 +283,14 @@ def summarize(
                 "torso_rate_after_impact": float(s.v_post[2]),
             }
         )
+    unfinished = next(({
+        "index": s.index,
+        "duration": s.duration,
+        "max_abs_torque": _num(s.max_abs_torque),
+        "min_normal_force": _num(s.min_normal_force),
+        "max_friction_ratio": _num(s.max_friction_ratio),
+        "min_swing_clearance": _num(s.min_swing_clearance),
+    } for s in result.steps[-1:] if not s.ended_by_impact and s.duration > 0.0), None)
     mean_speed = last_steps_speed(result.touchdowns)
     failure = None if result.failure is None else result.failure.to_dict()
     if failure is not None:
@@ -344,6 +352,7 @@ def summarize(
             "tolerance": symmetry.tolerance,
         },
         "steps": steps,
+        "unfinished_step": unfinished,
         "mean_speed": mean_speed,
         "simulated_time": float(result.time[-1]) if result.time.size else 0.0,
         "wall_time": wall_time,
@@ -370,7 +379,7 @@ def format_table(summary: dict[str, Any]) -> str:
     """The gait (derived or given), one row per step, then whether the walk succeeded."""
 
     def f(x: Any, fmt: str) -> str:
-        return "-" if x is None else format(x, fmt)
+        return format(x, fmt) if x is not None else "-".rjust(int(fmt.split(".")[0] or 0))
 
     gait = summary["gait"]
     source = gait.get("source", {})
@@ -399,6 +408,13 @@ def format_table(summary: dict[str, Any]) -> str:
             f"{s['index']:>4} {f(s['duration'], '9.4f')} {f(s['cycle_error'], '10.2e')} "
             f"{f(s['max_abs_torque'], '8.2f')} {f(s['min_normal_force'], '8.1f')} "
             f"{f(s['max_friction_ratio'], '10.4f')} {f(s['min_swing_clearance'], '10.4f')}"
+        )
+    rest = summary.get("unfinished_step")
+    if rest is not None:  # the step a failure (or the time limit) cut short
+        lines.append(
+            f"{rest['index']:>4} {f(rest['duration'], '9.4f')} {'(no end)':>10} "
+            f"{f(rest['max_abs_torque'], '8.2f')} {f(rest['min_normal_force'], '8.1f')} "
+            f"{f(rest['max_friction_ratio'], '10.4f')} {f(rest['min_swing_clearance'], '10.4f')}"
         )
     n = len(summary["steps"])
     ctl = summary["controller"]

@@ -42,3 +42,26 @@ def test_summary_is_the_record_measured(biped, three_steps) -> None:
     assert summary["mean_speed"] == pytest.approx((td[2, 2] - td[0, 2]) / (td[2, 0] - td[0, 0]),
                                                   rel=1e-15)
     assert summary["simulated_time"] == result.time[-1]
+
+
+def test_a_step_cut_short_is_summarised_as_the_record_measured(biped, three_steps) -> None:
+    """A walk that falls in step 0 has no completed step; its unfinished step carries the
+    record's peaks up to the fall (the table's last row). A walk whose every step ended in a
+    touchdown has none."""
+    import math
+
+    from rabbit_pin.gait import GaitParameters
+
+    assert three_steps.summary["unfinished_step"] is None
+    fell = walk(biped, GaitParameters(initial_torso_rate=math.radians(-300.0)), steps=3)
+    summary, result = fell.summary, fell.result
+    assert summary["status"] == "fall" and summary["steps"] == []
+    rest, last = summary["unfinished_step"], result.steps[-1]
+    assert not last.ended_by_impact and rest["index"] == 0
+    assert rest["duration"] == pytest.approx(summary["failure"]["time"], abs=1e-12)
+    assert rest["max_abs_torque"] == float(np.max(np.abs(result.torque)))
+    lam = result.contact_force
+    ok = np.isfinite(lam[:, 0])
+    assert rest["min_normal_force"] == float(np.min(lam[ok, 0]))
+    assert rest["max_friction_ratio"] == pytest.approx(
+        float(np.max(np.abs(lam[ok, 1]) / lam[ok, 0])), rel=1e-15)
