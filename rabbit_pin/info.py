@@ -137,7 +137,7 @@ def format_info(biped: Biped) -> str:
         lines.append(f"locked joints [rad]: {locks}")
     for dropped in biped.dropped:
         lines.append(f"dropped (replaced by the planar base): {dropped}")
-    lines.append("legs (sign: +1 if the URDF axis is +y, -1 if -y):")
+    lines.append("legs (sign: +1 if the joint axis is +y in the world frame, -1 if -y):")
     for i, leg in enumerate(biped.legs):
         lines.append(
             f"  leg {i}: hip {leg.name} (sign {_sign(leg.hip_sign)}), "

@@ -18,8 +18,10 @@ controller) sees one kind of model:
   the knee is not the foot, or two frames are equally far;
 * **a floating base** is replaced by the planar one: in a URDF, a massless root link
   (``world``) joined to the robot by a ``floating``, ``planar`` or ``fixed`` joint is
-  dropped, so that the robot's own base link becomes the root; in a Pinocchio model, a
-  multi-dof root joint (a free-flyer) is locked at its neutral configuration;
+  dropped, so that the robot's own base link becomes the root, and so is a planar base
+  made of joints (a boom: prismatic x, prismatic z and revolute y joints between massless
+  links); in a Pinocchio model, a multi-dof root joint (a free-flyer) is locked at its
+  neutral configuration;
 * a **Pinocchio model** built in code (with its visual geometry) is accepted in place of a
   URDF; a fixed-base model gets the planar root joint through ``pin.appendModel``.
 
@@ -484,6 +486,14 @@ def symmetric_eigenvalues(matrix: np.ndarray) -> np.ndarray:
         return np.linalg.eigvalsh(0.5 * (b + b.T)) * scale
 
 
+#: What a link with mass and a zero (or negative) inertia is told.
+_NEEDS_IYY = (
+    "a link with mass needs a positive-definite inertia, and I_yy > 0 above all (the "
+    "planar dynamics turn each body about y): give its <inertia> ixx, iyy, izz > 0 (a thin "
+    "rod of mass m and length l has I = m l^2 / 12 about its middle)"
+)
+
+
 def _check_link_inertials(robot: Any) -> None:
     """Every link's declared inertial is physically possible.
 
@@ -508,7 +518,8 @@ def _check_link_inertials(robot: Any) -> None:
         if inertial.mass > 0.0 and not np.all(eig > 0.0):
             raise InertialParameterError(
                 link.name,
-                f"inertia tensor is not positive definite (eigenvalues {np.round(eig, 6)})",
+                f"inertia tensor is not positive definite (eigenvalues {np.round(eig, 6)}); "
+                + _NEEDS_IYY,
             )
         if inertial.mass == 0.0 and not np.all(eig >= -1e-12 * max(1.0, abs(eig).max())):
             raise InertialParameterError(
@@ -555,10 +566,104 @@ def _note_joint_friction(model: pin.Model) -> None:
         )
 
 
+#: A revolute range is said to look like degrees when it is wider than a turn and reaches
+#: beyond two turns [rad]: ``[0, 115]`` does, Bolt's placeholder ``[-10, 10]`` rad
+#: (1.6 turns) does not.
+_DEGREES_REACH = 4.0 * math.pi
+
+
+def _note_degree_ranges(model: pin.Model) -> None:
+    """One line on stderr for joint ranges that look like degrees (URDF uses radians).
+
+    A range wider than a full turn (2π rad) that reaches beyond two turns
+    (:data:`_DEGREES_REACH`), such as ``[0, 115]``, was most likely written in degrees: it is
+    read in radians, and then never binds.
+    """
+    wide = []
+    for j in range(2, model.njoints):  # joint 1 is the planar root
+        jm = model.joints[j]
+        if jm.nq != 1 or jm.nv != 1:
+            continue
+        lo = float(model.lowerPositionLimit[jm.idx_q])
+        hi = float(model.upperPositionLimit[jm.idx_q])
+        if hi - lo > 2.0 * math.pi and max(abs(lo), abs(hi)) > _DEGREES_REACH:
+            wide.append((str(model.names[j]), lo, hi))
+    if wide:
+        name, lo, hi = wide[0]
+        sys.stderr.write(
+            "note: the ranges of " + ", ".join(f"{n} [{a:g}, {b:g}]" for n, a, b in wide)
+            + " rad are wider than a full turn: they look like degrees (URDF uses radians: "
+            f"[{lo:g}, {hi:g}] degrees is [{math.radians(lo):.4g}, {math.radians(hi):.4g}] "
+            "rad); as read, they never bind\n"
+        )
+
+
 def _joint_link(joint: ET.Element, end: str) -> str | None:
     """The link named by a joint's ``<parent>`` or ``<child>`` element (``end``)."""
     element = joint.find(end)
     return None if element is None else element.get("link")
+
+
+def _bare_link(link: ET.Element, joints: list[ET.Element]) -> ET.Element | None:
+    """The one joint below ``link`` when the link is massless, without visual; else ``None``."""
+    name = link.get("name")
+    below = [j for j in joints if _joint_link(j, "parent") == name]
+    mass = link.find("inertial/mass")
+    massless = mass is None or float(mass.get("value", "0")) == 0.0
+    if massless and link.find("visual") is None and len(below) == 1:
+        return below[0]
+    return None
+
+
+def _planar_axis(joint: ET.Element) -> str | None:
+    """The direction a joint of a planar base made of joints moves along, or ``None``.
+
+    ``"x"`` or ``"z"`` for a prismatic joint along ±x or ±z, ``"y"`` for a revolute (or
+    continuous) joint about ±y, each with an origin that does not rotate. The axis is read
+    as the URDF gives it (default ``1 0 0``), to :data:`_AXIS_TOL`.
+    """
+    origin = joint.find("origin")
+    rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else
+                              "0 0 0").split()]
+    axis_element = joint.find("axis")
+    xyz = axis_element.get("xyz", "1 0 0") if axis_element is not None else "1 0 0"
+    axis = np.array([float(v) for v in xyz.split()])
+    norm = float(np.linalg.norm(axis))
+    if any(abs(a) > _AXIS_TOL for a in rpy) or norm == 0.0:
+        return None
+    unit = np.abs(axis / norm)
+    kinds = {"prismatic": ("x", "z"), "revolute": ("y",), "continuous": ("y",)}
+    for kind in kinds.get(joint.get("type", ""), ()):
+        if abs(unit["xyz".index(kind)] - 1.0) <= _AXIS_TOL:
+            return kind
+    return None
+
+
+def _boom(
+    links: dict[str | None, ET.Element], joints: list[ET.Element], first: ET.Element
+) -> list[tuple[ET.Element, ET.Element]] | None:
+    """A planar base made of joints below the root: its three links and joints, or ``None``.
+
+    From the root link down, three joints, a prismatic along x, a prismatic along z and a
+    revolute about ±y in any order (:func:`_planar_axis`), joined by links that are
+    massless and without visual, each with that one joint below it: a boom (or planar
+    gantry) that lets the robot move in the sagittal plane only. The root link is checked
+    by the caller.
+    """
+    chain: list[tuple[ET.Element, ET.Element]] = []
+    link, joint = links[_joint_link(first, "parent")], first
+    for i in range(3):
+        chain.append((link, joint))
+        if i == 2:
+            break
+        child = links.get(_joint_link(joint, "child"))
+        below = None if child is None else _bare_link(child, joints)
+        if child is None or below is None:
+            return None
+        link, joint = child, below
+    if sorted(_planar_axis(j) or "" for _, j in chain) != ["x", "y", "z"]:
+        return None
+    return chain
 
 
 def _dummy_roots(root: ET.Element) -> list[tuple[ET.Element, ET.Element]]:
@@ -566,8 +671,10 @@ def _dummy_roots(root: ET.Element) -> list[tuple[ET.Element, ET.Element]]:
 
     A root link qualifies when it has no mass (no ``<inertial>``, or mass 0), no visual,
     and exactly one child joint, of type ``floating``, ``planar`` or ``fixed``: it stands
-    for the world or a floating base, which the planar root joint replaces. Repeated while
-    the new root qualifies.
+    for the world or a floating base, which the planar root joint replaces. So does a
+    planar base made of joints (:func:`_boom`): the root link and the two links below it,
+    with their prismatic x, prismatic z and revolute y joints. Repeated while the new root
+    qualifies.
     """
     links = {link.get("name"): link for link in root.findall("link")}
     joints = list(root.findall("joint"))
@@ -577,17 +684,20 @@ def _dummy_roots(root: ET.Element) -> list[tuple[ET.Element, ET.Element]]:
         roots = [name for name in links if name not in children]
         if len(roots) != 1:
             return dropped
-        link = links[roots[0]]
-        below = [j for j in joints if _joint_link(j, "parent") == roots[0]]
-        mass = link.find("inertial/mass")
-        massless = mass is None or float(mass.get("value", "0")) == 0.0
-        if not (massless and link.find("visual") is None and len(below) == 1):
+        below = _bare_link(links[roots[0]], joints)
+        if below is None:
             return dropped
-        if below[0].get("type") not in _ROOT_JOINT_TYPES:
-            return dropped
-        dropped.append((link, below[0]))
-        del links[roots[0]]
-        joints.remove(below[0])
+        if below.get("type") in _ROOT_JOINT_TYPES:
+            chain = [(links[roots[0]], below)]
+        else:
+            boom = _boom(links, joints, below)
+            if boom is None:
+                return dropped
+            chain = boom
+        for link, joint in chain:
+            dropped.append((link, joint))
+            del links[link.get("name")]
+            joints.remove(joint)
 
 
 def _drop_dummy_roots(text: str, root: ET.Element) -> tuple[str, tuple[str, ...]]:
@@ -791,6 +901,213 @@ def _not_sagittal(model: pin.Model, data: pin.Data) -> list[str]:
     return names
 
 
+#: The torso's mass is on the root but no BODY frame names it (a model built in code).
+_NO_TORSO_FRAME = (
+    "the torso has no BODY frame: the model's root body ({mass:.4g} kg: the inertia on "
+    "joint 0, the universe, of a fixed-base model, or on its root joint) is named by no "
+    "frame of type BODY; add one, e.g. model.addBodyFrame('torso', 0, pin.SE3.Identity(), "
+    "0) for a fixed-base model (on the root joint's id and frame otherwise), and load the "
+    "model again"
+)
+#: What a model built in code is told when its root body has no mass.
+_NO_TORSO_INERTIA = (
+    "; give the torso's inertia to the model's root body: model.appendBodyToJoint(0, "
+    "inertia, pin.SE3.Identity()) for a fixed-base model (the root joint's id otherwise), "
+    "with a BODY frame for it, model.addBodyFrame('torso', 0, pin.SE3.Identity(), 0)"
+)
+#: What a massless root link that carries joints is told (a boom the loader did not take).
+_BOOM_HINT = (
+    "; the root link has no mass: if these joints are a planar base made of joints (a "
+    "boom), remove them so that the torso is the root link, or joined to a massless root "
+    "link by one floating, planar or fixed joint (a boom of a prismatic x, a prismatic z "
+    "and a revolute y joint between massless links without visual, origins without "
+    "rotation, is itself replaced by the planar base)"
+)
+
+
+def _lock_value(model: pin.Model, joint: int) -> float:
+    """The angle a lock hint proposes for ``joint``: 0, or the end of its range nearest 0."""
+    jm = model.joints[joint]
+    if jm.nq != 1:
+        return 0.0
+    lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+    return float(min(max(0.0, lo), hi))
+
+
+#: The most joints a lock hint lists in full, with the ``--lock`` to type.
+_MAX_LOCK_HINT = 8
+
+
+def _lock_hint(model: pin.Model, names: Sequence[str], what: str) -> str:
+    """``"; lock WHAT (A, B) with locked={...} or --lock A=0,B=0"``: a message's tail.
+
+    Each joint is proposed at 0, or at the end of its range nearest 0. Beyond
+    :data:`_MAX_LOCK_HINT` joints the option is shown with placeholders.
+    """
+    if len(names) > _MAX_LOCK_HINT:
+        shown = ", ".join(names[:_MAX_LOCK_HINT])
+        return (
+            f"; lock {what} ({len(names)} joints: {shown}, ...) with --lock "
+            "NAME=ANGLE,... (API: locked={NAME: ANGLE, ...})"
+        )
+    pairs = [(n, _lock_value(model, int(model.getJointId(n)))) for n in names]
+    return (
+        f"; lock {what} ({', '.join(names)}) with "
+        f"locked={{{', '.join(f'{n!r}: {v!r}' for n, v in pairs)}}} or --lock "
+        + ",".join(f"{n}={v:g}" for n, v in pairs)
+    )
+
+
+def _chain(children: dict[int, list[int]], first: int) -> list[int]:
+    """The joints of the subtree that starts at joint ``first``, in depth-first order."""
+    joints, todo = [], [first]
+    while todo:
+        j = todo.pop()
+        joints.append(j)
+        todo.extend(reversed(children[j]))
+    return joints
+
+
+def _extra_chains_hint(model: pin.Model, children: dict[int, list[int]], hips: list[int]) -> str:
+    """What to lock when the torso carries more than two chains (a waist, arms).
+
+    A chain that could be a leg is unbranched with two joints or more (a hip and a knee at
+    least). With exactly two such chains, the others are named with the ``--lock`` that
+    removes them; otherwise every chain is listed, to lock all but the two legs.
+    """
+    chains = {h: _chain(children, h) for h in hips}
+    legs = [h for h, js in chains.items()
+            if len(js) >= 2 and all(len(children[j]) <= 1 for j in js)]
+    if len(legs) == 2:
+        extra = [str(model.names[j]) for h in hips if h not in legs for j in chains[h]]
+        return _lock_hint(model, extra, "the joints of the chains that are not hip-knee legs")
+    listed = "; ".join(
+        ", ".join(str(model.names[j]) for j in js[:_MAX_LOCK_HINT])
+        + (f", ... ({len(js)} joints)" if len(js) > _MAX_LOCK_HINT else "")
+        for js in chains.values()
+    )
+    return (
+        f"; which two are the legs is not clear from the structure (chains: {listed}): lock "
+        "the joints of every chain but the two legs with --lock NAME=ANGLE,... (API: "
+        "locked={NAME: ANGLE, ...})"
+    )
+
+
+def _shank_points(model: pin.Model, knee: int) -> list[tuple[np.ndarray, int]]:
+    """The distinct points of the frames on the knee's body, as ``(x-z position, frame)``.
+
+    Joint frames are left out; frames at one point (a fixed joint and its child link) are
+    one point, named by the link's (body) frame.
+    """
+    points: list[tuple[np.ndarray, int]] = []
+    for fid, frame in enumerate(model.frames):
+        if frame.parentJoint != knee or frame.type == pin.FrameType.JOINT:
+            continue
+        p = np.asarray(frame.placement.translation)[[0, 2]]
+        same = [i for i, (q, _) in enumerate(points) if np.linalg.norm(p - q) <= _STRAIGHT_TOL]
+        if not same:
+            points.append((p, fid))
+        elif frame.type == pin.FrameType.BODY:
+            i = same[0]
+            if model.frames[points[i][1]].type != pin.FrameType.BODY:
+                points[i] = (points[i][0], fid)
+    return points
+
+
+def _feet_below(model: pin.Model, data: pin.Data, knee: int) -> list[int]:
+    """Frames on the knee's body straight below the knee at ``q = 0``, the farthest first.
+
+    ``data`` holds the frame placements at ``q = 0``. Frames at one point count once
+    (:func:`_shank_points`).
+    """
+    p_knee = data.oMi[knee].translation
+    below = []
+    for _, fid in _shank_points(model, knee):
+        dx, dz = data.oMf[fid].translation[[0, 2]] - p_knee[[0, 2]]
+        if abs(dx) <= _STRAIGHT_TOL and dz < -_STRAIGHT_TOL:
+            below.append((float(dz), fid))
+    return [fid for _, fid in sorted(below)]
+
+
+def _feet_hint(
+    model: pin.Model, data: pin.Data, hips: list[int], hip: int, knee: int, foot: int
+) -> str:
+    """A message's tail: the frames of the shank straight below the knee, and the ``--feet``.
+
+    The frames are those on the knee's body of the leg at ``hip`` other than ``foot``; the
+    ``--feet`` pair takes each leg's farthest such frame, when both legs have one. ``""``
+    when there is no such frame.
+    """
+    mine = [f for f in _feet_below(model, data, knee) if f != foot]
+    if not mine:
+        return ""
+    names = [model.frames[f].name for f in mine]
+    children = _children(model)
+    pair: list[str] = []
+    for h in hips:
+        below = mine if h == hip else (
+            _feet_below(model, data, children[h][0]) if len(children[h]) == 1 else [])
+        if below:
+            pair.append(model.frames[below[0]].name)
+    said = f" (its shank carries {names} straight below the knee)"
+    if len(pair) == 2:
+        return f"{said}: --feet {pair[0]},{pair[1]} (API: feet={tuple(pair)!r})"
+    return f"{said}, one frame per leg, with --feet A,B (API: feet=(A, B))"
+
+
+def _require_straight_leg(
+    model: pin.Model,
+    data: pin.Data,
+    hips: list[int],
+    hip: int,
+    knee: int,
+    foot: int,
+    named: bool,
+) -> None:
+    """The knee straight below the hip and the foot straight below the knee at ``q = 0``.
+
+    ``data`` holds the placements at ``q = 0``. A point at the joint above it (within
+    ``_STRAIGHT_TOL``) is a segment of zero length, and is said to be one; a foot frame
+    that is not below the knee is named, with the frames of its shank that are.
+    """
+    leg = model.names[hip]
+    p_hip, p_knee = data.oMi[hip].translation, data.oMi[knee].translation
+    p_foot = data.oMf[foot].translation
+    dx, dz = p_knee[0] - p_hip[0], p_knee[2] - p_hip[2]
+    if math.hypot(dx, dz) <= _STRAIGHT_TOL:
+        raise NotAPlanarBipedError(
+            f"at zero joint angles the knee {model.names[knee]!r} of leg {leg!r} is at the "
+            f"hip joint above it (dx={dx:.4g} m, dz={dz:.4g} m): a femur of zero length; the "
+            "knee must hang below the hip by the femur's length at q = 0"
+        )
+    if abs(dx) > _STRAIGHT_TOL or dz >= 0.0:
+        raise NotAPlanarBipedError(
+            f"at zero joint angles the knee of leg {leg!r} is not straight below the joint "
+            f"above it (dx={dx:.4g} m, dz={dz:.4g} m); the convention needs straight legs "
+            "hanging below the hip at q = 0"
+        )
+    name = model.frames[foot].name
+    dx, dz = p_foot[0] - p_knee[0], p_foot[2] - p_knee[2]
+    hint = _feet_hint(model, data, hips, hip, knee, foot)
+    if math.hypot(dx, dz) <= _STRAIGHT_TOL:
+        raise NotAPlanarBipedError(
+            f"at zero joint angles the foot frame {name!r} of leg {leg!r} is at the knee "
+            f"joint above it (dx={dx:.4g} m, dz={dz:.4g} m): a tibia of zero length; name "
+            "the frame at the end of the shank as the foot"
+            + (hint or " with --feet (API: feet=...)")
+        )
+    if abs(dx) > _STRAIGHT_TOL or dz >= 0.0:
+        chosen = "named as the foot" if named else (
+            "taken as the foot: the frame on the shank farthest from the knee")
+        raise NotAPlanarBipedError(
+            f"at zero joint angles the foot of leg {leg!r} is not straight below the joint "
+            f"above it: frame {name!r} ({chosen}) is at dx={dx:.4g} m, dz={dz:.4g} m from "
+            "the knee; the convention needs straight legs hanging below the hip at q = 0"
+            + (f"; name the frame at the end of the shank as the foot{hint}" if hint else
+               "; no other frame on its shank is straight below the knee")
+        )
+
+
 def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple[Leg, Leg]:
     data = model.createData()
     q0 = pin.neutral(model)
@@ -805,13 +1122,13 @@ def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple
         raise NotAPlanarBipedError(
             f"the torso carries {len(hips)} chain(s) of joints "
             f"({[model.names[h] for h in hips]}); a biped has exactly two legs"
+            + (_extra_chains_hint(model, children, hips) if len(hips) > 2 else "")
+            + (_BOOM_HINT if model.inertias[1].mass == 0.0 and hips else "")
         )
     if model.njoints - 2 != 4:
         extra = _not_sagittal(model, data)
         hint = (
-            f"; lock the joints that do not turn about ±y ({', '.join(extra)}) with "
-            f"locked={{{', '.join(repr(n) + ': 0.0' for n in extra)}}} or --lock "
-            + ",".join(f"{n}=0" for n in extra)
+            _lock_hint(model, extra, "the joints that do not turn about ±y")
             if extra and model.njoints - 2 - len(extra) == 4
             else ""
         )
@@ -836,17 +1153,10 @@ def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple
         hip_sign = _joint_axis_y(model, data, hip)
         knee_sign = _joint_axis_y(model, data, knee)
         foot = _foot_frame(model, knee, named)
+        _require_straight_leg(model, data, hips, hip, knee, foot, bool(named))
         p_hip = data.oMi[hip].translation
         p_knee = data.oMi[knee].translation
         p_foot = data.oMf[foot].translation
-        for label, p_lo, p_hi in (("knee", p_knee, p_hip), ("foot", p_foot, p_knee)):
-            dx, dz = p_lo[0] - p_hi[0], p_lo[2] - p_hi[2]
-            if abs(dx) > _STRAIGHT_TOL or dz >= 0.0:
-                raise NotAPlanarBipedError(
-                    f"at zero joint angles the {label} of leg {model.names[hip]!r} is not "
-                    f"straight below the joint above it (dx={dx:.4g} m, dz={dz:.4g} m); the "
-                    "convention needs straight legs hanging below the hip at q = 0"
-                )
         jm_h, jm_k = model.joints[hip], model.joints[knee]
         legs.append(
             Leg(
@@ -904,7 +1214,11 @@ def body_name(model: pin.Model, joint: int) -> str:
     return (direct or bodies)[0].name if bodies else str(model.names[joint])
 
 
-def _check_bodies(model: pin.Model) -> None:
+def _check_bodies(model: pin.Model, in_code: bool = False) -> None:
+    """Every moving body has a positive mass (in range) and a positive-definite inertia.
+
+    ``in_code``: the model was built in code, not read from a URDF (the hints differ).
+    """
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         name = body_name(model, j)
@@ -914,11 +1228,13 @@ def _check_bodies(model: pin.Model) -> None:
             hint = ("; give its link a positive <mass value=...> inside <inertial> (a "
                     "missing or misspelled <inertial> tag also gives 0 kg: parsers skip tags "
                     "they do not know)" if inertia.mass == 0.0 else "")
+            if in_code and j == 1 and inertia.mass == 0.0:
+                hint = _NO_TORSO_INERTIA
             raise InertialParameterError(name, f"{body} has mass {inertia.mass:g} kg{hint}")
         eig = symmetric_eigenvalues(inertia.inertia)
         if not np.all(eig > 0.0):
             raise InertialParameterError(
-                name, f"{body} has a non-positive-definite inertia {eig}"
+                name, f"{body} has a non-positive-definite inertia {eig}; {_NEEDS_IYY}"
             )
         low, high = BODY_MASS_RANGE
         if not low <= inertia.mass <= high:
@@ -929,8 +1245,16 @@ def _check_bodies(model: pin.Model) -> None:
             )
 
 
-def _check_conditioning(model: pin.Model) -> None:
-    """Refuse masses and inertias that double precision cannot resolve together."""
+#: A leg longer than this [m] is taken to be in millimetres when the mass matrix is refused.
+_IMPLAUSIBLE_LEG_LENGTH = 10.0
+
+
+def _check_conditioning(model: pin.Model, leg_length: float = 0.0) -> None:
+    """Refuse masses and inertias that double precision cannot resolve together.
+
+    ``leg_length`` [m]: above :data:`_IMPLAUSIBLE_LEG_LENGTH`, the message says that the
+    lengths may be in millimetres.
+    """
     data = model.createData()
     M = pin.crba(model, data, pin.neutral(model))
     eig = symmetric_eigenvalues(np.triu(M) + np.triu(M, 1).T)
@@ -945,7 +1269,9 @@ def _check_conditioning(model: pin.Model) -> None:
             None,
             f"the mass matrix at q = 0 has condition number {cond:.3g}, more than "
             f"{MAX_MASS_MATRIX_CONDITION:g}: the masses and inertias differ by too much for "
-            f"double precision (bodies: {masses}); check the URDF's inertial values",
+            f"double precision (bodies: {masses}); check the URDF's inertial values"
+            + (f"; the legs are {leg_length:.4g} m long: the lengths may be in millimetres "
+               "(URDF uses metres)" if leg_length > _IMPLAUSIBLE_LEG_LENGTH else ""),
         )
 
 
@@ -1093,6 +1419,15 @@ def _model_source(model: pin.Model, geometry: pin.GeometryModel | None) -> _Sour
                 f"model {model.name!r}: joint {joint!r} has {what} limits [{lo[i]:g}, "
                 f"{hi[i]:g}] ({fault}); give limits that are numbers, with lower <= upper"
             )
+    armature = np.asarray(model.armature, dtype=float)
+    if np.any(armature != 0.0):  # the loaded biped is rebuilt from the joints and bodies
+        i = int(np.argmax(armature != 0.0))
+        raise NotAPlanarBipedError(
+            f"model {model.name!r}: joint {_joint_at(model, i, True)!r} has armature "
+            f"{armature[i]:g} kg m^2 (a rotor inertia), which rabbit-pin does not model: "
+            "set model.armature to zero; SimulationOptions(joint_armature=...) adds one "
+            "to the simulated plant only (a model mismatch the controller does not know)"
+        )
     gravity = np.asarray(model.gravity.linear, dtype=float)
     if not np.allclose(gravity, [0.0, 0.0, -GRAVITY], rtol=0.0, atol=1e-12):
         raise NotAPlanarBipedError(
@@ -1279,8 +1614,8 @@ def load_biped(
     if source.robot is not None:
         _check_mimic(source.robot, model)  # the model's joints are now the hips and knees
         _check_link_inertials(source.robot)
-    _check_bodies(model)
-    _check_conditioning(model)
+    _check_bodies(model, in_code=source.robot is None)
+    _check_conditioning(model, legs[0].femur_length + legs[0].tibia_length)
     torso_frame = next(
         (
             i
@@ -1290,11 +1625,12 @@ def load_biped(
         -1,
     )
     if torso_frame < 0:
-        raise NotAPlanarBipedError("no torso body attached to the floating base")
+        raise NotAPlanarBipedError(_NO_TORSO_FRAME.format(mass=model.inertias[1].mass))
     total_mass = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
     if source.warnings:
         sys.stderr.write(source.warnings)  # urdfdom's warnings of a model that passed
     _note_joint_friction(model)
+    _note_degree_ranges(model)
     return Biped(
         name=model.name,
         urdf=source.path,

@@ -18,7 +18,9 @@ from .conventions import (
     NZ1,
     XC_LABELS,
     pinned_configuration,
+    require_forward_knees,
     state_from_z,
+    urdf_range,
     xc_joint_names,
     xc_limits,
 )
@@ -103,18 +105,24 @@ def standing_start(
 
 
 def _require_in_ranges(biped: Biped, xc: np.ndarray, knee_flexion: float) -> None:
-    """Refuse a standing pose ``Xc`` with a joint outside its URDF range."""
+    """Refuse a standing pose ``Xc`` with a joint outside its URDF range.
+
+    A knee whose range about +y has no positive angle bends only backwards (a bird's
+    knee): no ``initial_knee_flexion`` (which is in ``(0, π/2)``) helps, and the message
+    says so rather than suggest one.
+    """
     ranges = xc_limits(biped, FIRST_STANCE)
     outside = (xc < ranges.lower) | (xc > ranges.upper)
     if not outside.any():
         return
+    require_forward_knees(biped, "the standing start inside the joint ranges")
+    names = xc_joint_names(biped, FIRST_STANCE)
     i = int(np.argmax(outside))
     raise InfeasibleGaitError(
         "the standing start inside the joint ranges",
-        f"joint {xc_joint_names(biped, FIRST_STANCE)[i]} ({XC_LABELS[i]}) would be at "
-        f"{xc[i]:.4f} rad, outside its URDF range [{ranges.lower[i] + 0.0:.4g}, "
-        f"{ranges.upper[i] + 0.0:.4g}] rad (angles about +y, knees flexed by "
-        f"initial_knee_flexion = {knee_flexion:g} rad; a knee whose axis is -y has its "
-        "range mirrored); widen the range in the URDF, or start with another "
+        f"joint {names[i]} ({XC_LABELS[i]}) would be at {xc[i]:.4f} rad about +y, outside "
+        f"its URDF range {urdf_range(biped, FIRST_STANCE, i)} (knees flexed by "
+        f"initial_knee_flexion = {knee_flexion:g} rad); widen the range in the URDF, or "
+        "start with another "
         "GaitParameters(initial_knee_flexion=...) from Python",
     )

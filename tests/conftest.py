@@ -334,6 +334,55 @@ def _massless_link_negative_inertia() -> str:
     )
 
 
+def _toe_marker() -> str:
+    """A toe marker on the left tibia, 4 cm ahead of the foot: farther from the knee."""
+    toe = (
+        '  <joint name="left_toe_fix" type="fixed"><parent link="left_tibia"/>'
+        '<child link="left_toe"/><origin xyz="0.04 0 -0.4"/></joint>\n'
+        '  <link name="left_toe"/>\n'
+    )
+    return _rabbit_text().replace("  <!-- right leg -->", toe + "  <!-- right leg -->")
+
+
+def _waist() -> str:
+    """A third chain on the torso: a waist joint carrying an upper body."""
+    waist = (
+        '  <joint name="waist" type="revolute"><parent link="torso"/><child link="chest"/>'
+        '<origin xyz="0 0 0.4"/><axis xyz="0 1 0"/>'
+        '<limit lower="-0.5" upper="0.5" effort="50" velocity="5"/></joint>\n'
+        '  <link name="chest"><inertial><mass value="2"/><inertia ixx="0.02" ixy="0" ixz="0" '
+        'iyy="0.02" iyz="0" izz="0.01"/></inertial></link>\n'
+    )
+    return _rabbit_text().replace("  <!-- left leg -->", waist + "  <!-- left leg -->")
+
+
+def _millimetres() -> str:
+    """Every origin in millimetres (masses and inertias left in kg and kg m^2)."""
+
+    def scale(match: re.Match[str]) -> str:
+        values = " ".join(f"{1000 * float(v):g}" for v in match.group(1).split())
+        return f'<origin xyz="{values}"'
+
+    return re.sub(r'<origin xyz="([^"]*)"', scale, _rabbit_text())
+
+
+def _tilted_boom() -> str:
+    """RABBIT on a boom (world -> slide x -> slide z -> pitch -> torso) whose z slide is
+    tilted: not a planar base, so it is not replaced."""
+    boom = (
+        '  <link name="world"/>\n'
+        '  <joint name="slide_x" type="prismatic"><parent link="world"/><child link="boom_x"/>'
+        '<axis xyz="1 0 0"/><limit lower="-100" upper="100" effort="0" velocity="10"/></joint>\n'
+        '  <link name="boom_x"/>\n'
+        '  <joint name="slide_z" type="prismatic"><parent link="boom_x"/><child link="boom_z"/>'
+        '<axis xyz="0 0.5 1"/><limit lower="0" upper="2" effort="0" velocity="10"/></joint>\n'
+        '  <link name="boom_z"/>\n'
+        '  <joint name="pitch" type="revolute"><parent link="boom_z"/><child link="torso"/>'
+        '<axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="0" velocity="10"/></joint>\n'
+    )
+    return _rabbit_text().replace('<robot name="rabbit">\n', '<robot name="rabbit">\n' + boom, 1)
+
+
 _LAUGHS = """<?xml version="1.0"?>
 <!DOCTYPE robot [
   <!ENTITY lol "lol">
@@ -597,6 +646,43 @@ BAD_URDFS: tuple[BadURDF, ...] = (
         NotAPlanarBipedError,
         r"joint 'left_hip' turns about a zero axis",
         text=_edit('<axis xyz="0 1 0"/>', "<axis/>"),
+    ),
+    # what a new user's second trial found (each message names what to do)
+    BadURDF(
+        "toe_marker_foot",
+        NotAPlanarBipedError,
+        r"frame 'left_toe' \(taken as the foot.*straight below the knee\): "
+        r"--feet left_foot,right_foot",
+        text=_toe_marker,
+    ),
+    BadURDF(
+        "zero_length_femur",
+        NotAPlanarBipedError,
+        r"the knee 'left_knee' of leg 'left_hip' is at the hip joint above it .*: a femur "
+        "of zero length",
+        text=_edit('<child link="left_tibia"/>\n    <origin xyz="0 0 -0.4"',
+                   '<child link="left_tibia"/>\n    <origin xyz="0 0 0"'),
+    ),
+    BadURDF(
+        "waist_chain",
+        NotAPlanarBipedError,
+        r"3 chain.*exactly two legs; lock the joints of the chains that are not hip-knee legs "
+        r"\(waist\) with locked=\{'waist': 0\.0\} or --lock waist=0$",
+        text=_waist,
+    ),
+    BadURDF(
+        "lengths_in_millimetres",
+        InertialParameterError,
+        r"condition number .*; the legs are 800 m long: the lengths may be in millimetres "
+        r"\(URDF uses metres\)",
+        text=_millimetres,
+    ),
+    BadURDF(
+        "tilted_boom",
+        NotAPlanarBipedError,
+        r"1 chain.*\['slide_x'\].*the root link has no mass: if these joints are a planar "
+        "base made of joints",
+        text=_tilted_boom,
     ),
     BadURDF(
         "bolt_unlocked",

@@ -145,12 +145,15 @@ def test_a_robot_too_weak_for_its_gait_is_not_usable_and_says_by_how_much(tmp_pa
 
 def test_knees_that_bend_the_other_way_are_refused_at_the_standing_start(tmp_path) -> None:
     """RABBIT's knees turned about -y with the range kept: about +y they bend only
-    backwards ([-1.5, 0]), so the standing start (knees flexed 0.1 rad) is outside them."""
+    backwards ([-1.5, 0]). No initial_knee_flexion (in (0, pi/2)) can help, and the
+    message says so, with the URDF's own range."""
     import re as _re
 
     from rabbit_pin import load_biped
     from rabbit_pin.app import walk
     from rabbit_pin.exceptions import InfeasibleGaitError
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.scenario import standing_start
 
     text = urdf_path().read_text()
     flipped, n = _re.subn(r'(<joint name="(left|right)_knee".*?)<axis xyz="0 1 0"/>',
@@ -160,11 +163,55 @@ def test_knees_that_bend_the_other_way_are_refused_at_the_standing_start(tmp_pat
     path.write_text(flipped)
     report = check_robot(path)
     assert not report.usable and report.problem_kind == "InfeasibleGaitError"
-    assert report.problem is not None
-    assert ("the standing start inside the joint ranges (joint left_knee (knee_st) would be at "
-            "0.1000 rad, outside its URDF range [-1.5, 0] rad") in report.problem
-    with pytest.raises(InfeasibleGaitError, match="standing start inside the joint ranges"):
+    assert report.problem is not None and "bends only backwards" in report.problem
+    with pytest.raises(InfeasibleGaitError, match="bends only backwards"):
         walk(load_biped(path), steps=1)
+    with pytest.raises(InfeasibleGaitError) as info:
+        standing_start(load_biped(path), GaitParameters())
+    message = str(info.value)
+    assert ("the standing start inside the joint ranges (joint left_knee (knee_st) bends only "
+            "backwards: its URDF range [0, 1.5] rad (about its axis, -y; [-1.5, 0] rad about "
+            "+y) has no positive angle") in message
+    assert "rabbit-pin's gaits need knees that flex forward" in message
+    assert "not supported as described, or its knee axis or range is wrong" in message
+    assert "initial_knee_flexion" not in message  # advice that cannot work
+
+
+def test_a_birds_knee_range_about_plus_y_is_refused_as_such(tmp_path) -> None:
+    """A knee range [-2, 0] about +y (a bird's knee): the same reason, the range as written."""
+    from rabbit_pin import load_biped
+    from rabbit_pin.exceptions import InfeasibleGaitError
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.scenario import standing_start
+
+    path = tmp_path / "bird_knees.urdf"
+    path.write_text(urdf_path().read_text().replace('lower="0.0" upper="1.5"',
+                                                    'lower="-2" upper="0"'))
+    with pytest.raises(InfeasibleGaitError) as info:
+        standing_start(load_biped(path), GaitParameters())
+    assert ("joint left_knee (knee_st) bends only backwards: its URDF range [-2, 0] rad "
+            "(about its axis, +y) has no positive angle") in str(info.value)
+
+
+def test_check_takes_the_urdf_as_an_option_too(capsys) -> None:
+    """As walk, info and analyze do: --urdf FILE; the positional URDF and --urdf together are
+    one line, exit 2."""
+    heron = str(urdf_path("heron.urdf"))
+    assert main(["check", "--urdf", heron, "--no-reach-check"]) == 0
+    assert "robot: heron" in capsys.readouterr().out
+    assert main(["check", str(urdf_path()), "--urdf", heron]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rabbit-pin: error: --urdf="), lines
+    assert "so does the positional URDF" in lines[0] and "give it once" in lines[0]
+
+
+def test_a_zero_length_tibia_is_named_by_check(capsys) -> None:
+    assert main(["check", "--robot", "bolt", "--feet", "FL_LOWER_LEG,FR_LOWER_LEG"]) == 2
+    verdict = capsys.readouterr().out.splitlines()[-1]
+    assert "foot frame 'FL_LOWER_LEG' of leg 'FL_HFE' is at the knee joint above it" in verdict
+    assert "a tibia of zero length" in verdict and "--feet FL_FOOT,FR_FOOT" in verdict
 
 
 def test_check_command_exit_status(capsys, tmp_path, bad_urdfs) -> None:

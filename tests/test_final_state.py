@@ -199,3 +199,47 @@ def test_too_fast_for_the_velocity_box_names_it(dyn):
     fs = solve_final_state(dyn, GaitParameters(speed=0.3, velocity_bound=5.0))
     np.testing.assert_allclose(fs.A_eq @ fs.z[NZ1:], fs.b_eq, atol=1e-10)
     assert np.max(np.abs(fs.z[NZ1:])) > 3.0
+
+
+@pytest.mark.parametrize("hip", ["left_hip", "right_hip"])
+def test_a_final_pose_outside_a_hip_range_is_refused_with_the_joint_and_its_angle(
+    rabbit_with_limits, dyn, hip
+):
+    """The default pose has the swing hip at −0.1997 rad: a hip whose range stops above
+    that cannot end a step in which its leg swings (the left hip swings with leg 1 in
+    stance, the right with leg 0), and the margin of the rows counts."""
+    from rabbit_pin.dynamics import BipedDynamics
+
+    gait = GaitParameters()
+    z1f = final_pose(dyn, gait)
+    margin = gait.range_margin
+
+    def pose_with_lower_bound(lower: float) -> np.ndarray:
+        b = rabbit_with_limits({hip: ('lower="-1.2"', f'lower="{lower:.12f}"')})
+        return final_pose(BipedDynamics(b), gait)
+
+    for lower in (z1f[2] + 0.03, z1f[2] - 0.5 * margin):  # outside; inside but for the margin
+        with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges") as e:
+            pose_with_lower_bound(lower)
+        msg = str(e.value)
+        assert f"joint {hip} (hip_sw)" in msg and f"{z1f[2]:.4f} rad" in msg
+        assert "shorter step" in msg
+    # a stop just beyond the pose less range_margin is accepted, and the pose is the same
+    np.testing.assert_allclose(pose_with_lower_bound(z1f[2] - margin - 1e-9), z1f, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("knee_range", "advice"),
+    [(('lower="0.0" upper="1.5"', 'lower="0.3" upper="1.5"'), "knee_flexion=..."),
+     (('lower="0.0" upper="1.5"', 'lower="-2.0" upper="0.0"'), "bends only backwards")],
+    ids=["knees-flexion-below-range", "bird-knees"],
+)
+def test_a_final_pose_outside_a_knee_range_gives_the_knee_advice(rabbit_with_limits, knee_range,
+                                                                   advice):
+    from rabbit_pin.dynamics import BipedDynamics
+
+    b = rabbit_with_limits({"left_knee": knee_range, "right_knee": knee_range})
+    with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges") as e:
+        final_pose(BipedDynamics(b), GaitParameters())
+    assert "knee" in str(e.value) and advice in str(e.value)
+    assert "shorter step" not in str(e.value)

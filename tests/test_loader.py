@@ -279,6 +279,20 @@ def test_a_model_without_mass_is_refused() -> None:
         load_biped(model)
 
 
+def test_a_model_with_armature_is_refused_rather_than_rebuilt_without_it() -> None:
+    """The loaded biped is rebuilt from the joints and bodies: an armature on the given
+    model would be dropped without a word (the plant and the controller without it)."""
+    model = pin.buildModelFromXML(_rabbit())
+    armature = np.zeros(model.nv)
+    armature[model.joints[model.getJointId("left_knee")].idx_v] = 0.5
+    model.armature = armature
+    with pytest.raises(NotAPlanarBipedError, match="'left_knee' has armature 0.5") as e:
+        load_biped(model)
+    assert "joint_armature" in str(e.value)
+    model.armature = np.zeros(model.nv)
+    assert load_biped(model).total_mass == pytest.approx(32.0)
+
+
 # --- named robots -------------------------------------------------------------------------
 
 
@@ -348,3 +362,187 @@ def test_an_axis_within_1e_6_of_y_is_accepted_as_written(tmp_path) -> None:
     M_r = pin.crba(rabbit.model, rabbit.create_data(), q)
     gap = float(np.abs(M_t - M_r).max() / np.abs(M_r).max())
     assert 0.0 < gap < 1e-6  # written as given (not snapped to y), and within the tilt
+
+
+# --- what a new user's second trial found -------------------------------------------------
+
+
+def test_the_foot_taken_is_named_with_the_frames_to_name_instead(tmp_path, bad_urdfs) -> None:
+    """A toe marker farther from the knee than the sole is taken as the foot: the message
+    names it and gives the --feet that loads the robot (which is then RABBIT)."""
+    path = bad_urdfs["toe_marker_foot"].materialise(tmp_path)
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_biped(path)
+    message = str(info.value)
+    assert "frame 'left_toe' (taken as the foot: the frame on the shank farthest from the knee)" \
+        in message
+    assert "is at dx=0.04 m, dz=-0.4 m from the knee" in message
+    assert "its shank carries ['left_foot'] straight below the knee" in message
+    assert "--feet left_foot,right_foot (API: feet=('left_foot', 'right_foot'))" in message
+    _same_dynamics(load_biped(path, feet=("left_foot", "right_foot")), load_biped())
+    # a named foot that is not below the knee is named as such
+    with pytest.raises(NotAPlanarBipedError, match=r"frame 'left_toe' \(named as the foot\)"):
+        load_biped(path, feet=("left_toe", "right_foot"))
+
+
+def test_a_foot_with_no_other_frame_below_the_knee_says_so(tmp_path) -> None:
+    text = _rabbit().replace(
+        '<child link="left_foot"/>\n    <origin xyz="0 0 -0.4"',
+        '<child link="left_foot"/>\n    <origin xyz="0.05 0 -0.4"',
+    )
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_biped(_write(tmp_path, "bent_tibia", text))
+    assert "frame 'left_foot' (taken as the foot" in str(info.value)
+    assert str(info.value).endswith("; no other frame on its shank is straight below the knee")
+
+
+def test_a_zero_length_segment_is_said_to_be_one(tmp_path, bad_urdfs) -> None:
+    """Bolt with its lower-leg body frames named as the feet: they are at the knee."""
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_robot("bolt", feet=("FL_LOWER_LEG", "FR_LOWER_LEG"))
+    message = str(info.value)
+    assert "the foot frame 'FL_LOWER_LEG' of leg 'FL_HFE' is at the knee joint above it" in message
+    assert "a tibia of zero length; name the frame at the end of the shank as the foot" in message
+    assert "--feet FL_FOOT,FR_FOOT (API: feet=('FL_FOOT', 'FR_FOOT'))" in message
+    assert "not straight below" not in message
+    path = bad_urdfs["zero_length_femur"].materialise(tmp_path)
+    with pytest.raises(NotAPlanarBipedError, match="a femur of zero length"):
+        load_biped(path)
+
+
+def test_extra_chains_on_the_torso_get_the_lock_that_removes_them(tmp_path, bad_urdfs) -> None:
+    """A waist (a third chain) and two arms (four chains): the chains that are not legs are
+    named with the --lock that loads the robot; three legs cannot be told apart."""
+    path = bad_urdfs["waist_chain"].materialise(tmp_path)
+    with pytest.raises(NotAPlanarBipedError, match=r"--lock waist=0$"):
+        load_biped(path)
+    _structure(load_biped(path, locked={"waist": 0.0}))
+    arms = "".join(
+        f'  <joint name="{side}_shoulder" type="revolute"><parent link="torso"/>'
+        f'<child link="{side}_arm"/><origin xyz="0 {y} 0.5"/><axis xyz="0 1 0"/>'
+        '<limit lower="0.2" upper="2" effort="50" velocity="10"/></joint>\n'
+        f'  <link name="{side}_arm"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" '
+        'ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>\n'
+        for side, y in (("left", 0.2), ("right", -0.2))
+    )
+    path = _write(tmp_path, "arms", _rabbit().replace("  <!-- left leg -->",
+                                                      arms + "  <!-- left leg -->"))
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_biped(path)
+    message = str(info.value)
+    assert "the torso carries 4 chain(s) of joints" in message
+    # each at 0, or at the end of its range nearest 0 (here 0.2)
+    assert ("lock the joints of the chains that are not hip-knee legs (left_shoulder, "
+            "right_shoulder) with locked={'left_shoulder': 0.2, 'right_shoulder': 0.2} or "
+            "--lock left_shoulder=0.2,right_shoulder=0.2") in message
+    _structure(load_biped(path, locked={"left_shoulder": 0.2, "right_shoulder": 0.2}))
+    path = bad_urdfs["three_legs"].materialise(tmp_path)
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_biped(path)
+    assert ("which two are the legs is not clear from the structure (chains: left_hip, "
+            "left_knee; middle_hip, middle_knee; right_hip, right_knee): lock the joints of "
+            "every chain but the two legs with --lock NAME=ANGLE,...") in str(info.value)
+
+
+def _on_boom(order: str, *, offset: str = "0 0 0") -> str:
+    """RABBIT on a boom: world -> three joints (``order`` of x, z, y) -> torso, between
+    massless links; the first joint's origin at ``offset``."""
+    kinds = {
+        "x": ('type="prismatic"', '<axis xyz="1 0 0"/>', "-100", "100"),
+        "z": ('type="prismatic"', '<axis xyz="0 0 -1"/>', "-2", "2"),
+        "y": ('type="revolute"', '<axis xyz="0 -1 0"/>', "-1.5", "1.5"),
+    }
+    links = ["world", "boom_1", "boom_2", "torso"]
+    parts = ['  <link name="world"/>\n', '  <link name="boom_1"/>\n', '  <link name="boom_2"/>\n']
+    for i, axis in enumerate(order):
+        kind, xyz, lo, hi = kinds[axis]
+        origin = f'<origin xyz="{offset if i == 0 else "0 0 0"}" rpy="0 0 0"/>'
+        parts.append(
+            f'  <joint name="slide_{axis}" {kind}><parent link="{links[i]}"/>'
+            f'<child link="{links[i + 1]}"/>{origin}{xyz}'
+            f'<limit lower="{lo}" upper="{hi}" effort="0" velocity="10"/></joint>\n'
+        )
+    return _rabbit().replace('<robot name="rabbit">\n', '<robot name="rabbit">\n' + "".join(parts))
+
+
+@pytest.mark.parametrize("order", ["xzy", "yxz", "zyx"])
+def test_a_planar_base_made_of_joints_is_replaced_by_the_planar_one(tmp_path, order) -> None:
+    """A boom (prismatic x, prismatic z, revolute y between massless links, in any order)
+    is a planar base: it is dropped like a floating joint, and the robot is RABBIT."""
+    biped = load_biped(_write(tmp_path, f"boom_{order}", _on_boom(order, offset="0 0 1.2")))
+    _structure(biped)
+    assert biped.torso_name == "torso"
+    assert biped.dropped == (
+        f"link 'world' and its {'revolute' if order[0] == 'y' else 'prismatic'} joint "
+        f"'slide_{order[0]}'",
+        f"link 'boom_1' and its {'revolute' if order[1] == 'y' else 'prismatic'} joint "
+        f"'slide_{order[1]}'",
+        f"link 'boom_2' and its {'revolute' if order[2] == 'y' else 'prismatic'} joint "
+        f"'slide_{order[2]}'",
+    )
+    _same_dynamics(biped, load_biped())
+
+
+def test_a_robot_on_a_boom_walks_as_the_robot_without_it(tmp_path) -> None:
+    from rabbit_pin.app import walk
+
+    boom = walk(load_biped(_write(tmp_path, "boom", _on_boom("xzy"))), steps=2).result
+    free = walk(load_biped(), steps=2).result
+    np.testing.assert_allclose(boom.touchdowns, free.touchdowns, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(boom.z[-1], free.z[-1], rtol=0.0, atol=1e-10)
+    np.testing.assert_allclose(boom.q, free.q, rtol=0.0, atol=1e-10)
+
+
+def _model_in_code(*, frame: bool = True, inertia: bool = True) -> pin.Model:
+    """A fixed-base biped built in code: the torso's inertia on joint 0 (the universe)."""
+    m = pin.Model()
+    if inertia:
+        m.appendBodyToJoint(0, pin.Inertia(16.0, np.array([0, 0, 0.3]), np.diag([1.6, 1.6, 0.2])),
+                            pin.SE3.Identity())
+    if frame:
+        m.addBodyFrame("trunk", 0, pin.SE3.Identity(), 0)
+    for side, y in (("l", 0.15), ("r", -0.15)):
+        h = m.addJoint(0, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, y, 0])),
+                       f"{side}_hip", np.array([300.0]), np.array([12.0]), np.array([-1.0]),
+                       np.array([1.3]))
+        m.appendBodyToJoint(h, pin.Inertia(8.0, np.array([0, 0, -0.27]),
+                                           np.diag([0.24, 0.24, 0.012])), pin.SE3.Identity())
+        m.addBodyFrame(f"{side}_thigh", h, pin.SE3.Identity(), m.addJointFrame(h))
+        k = m.addJoint(h, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, 0, -0.6])),
+                       f"{side}_knee", np.array([300.0]), np.array([12.0]), np.array([0.0]),
+                       np.array([2.0]))
+        m.appendBodyToJoint(k, pin.Inertia(4.0, np.array([0, 0, -0.24]),
+                                           np.diag([0.12, 0.12, 0.006])), pin.SE3.Identity())
+        f = m.addBodyFrame(f"{side}_shank", k, pin.SE3.Identity(), m.addJointFrame(k))
+        m.addFrame(pin.Frame(f"{side}_foot", k, f, pin.SE3(np.eye(3), np.array([0, 0, -0.6])),
+                             pin.FrameType.OP_FRAME))
+    return m
+
+
+def test_a_model_in_code_without_a_torso_frame_is_told_what_is_missing() -> None:
+    assert load_biped(_model_in_code()).torso_name == "trunk"
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_biped(_model_in_code(frame=False))
+    message = str(info.value)
+    assert "floating base" not in message
+    assert "the torso has no BODY frame: the model's root body (16 kg" in message
+    assert "model.addBodyFrame('torso', 0, pin.SE3.Identity(), 0)" in message
+    with pytest.raises(InertialParameterError) as info:
+        load_biped(_model_in_code(inertia=False))
+    assert "the base body has mass 0 kg; give the torso's inertia to the model's root body: " \
+        "model.appendBodyToJoint(0, inertia, pin.SE3.Identity())" in str(info.value)
+    assert "<inertial>" not in str(info.value)
+
+
+def test_a_link_without_rotational_inertia_is_told_it_needs_iyy(tmp_path, bad_urdfs) -> None:
+    with pytest.raises(InertialParameterError) as info:
+        load_biped(bad_urdfs["zero_inertia"].materialise(tmp_path))
+    assert "not positive definite (eigenvalues [0. 0. 0.]); a link with mass needs a " \
+        "positive-definite inertia, and I_yy > 0 above all" in str(info.value)
+
+
+def test_a_boom_base_is_not_taken_for_the_torso(tmp_path, bad_urdfs) -> None:
+    """A boom whose z slide is tilted is no planar base: refused, saying what to do."""
+    with pytest.raises(NotAPlanarBipedError) as info:
+        load_biped(bad_urdfs["tilted_boom"].materialise(tmp_path))
+    assert "remove them so that the torso is the root link" in str(info.value)

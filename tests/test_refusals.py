@@ -60,6 +60,24 @@ def test_joint_damping_is_said_to_be_not_modelled(tmp_path: Path, capsys) -> Non
     assert capsys.readouterr().err == ""  # RABBIT's URDF has none
 
 
+def test_ranges_in_degrees_are_said_to_look_like_degrees(tmp_path: Path, capsys) -> None:
+    """A range of [0, 115] "rad" is read as written (it never binds): one line says that it
+    looks like degrees. Bolt's placeholder ranges of +-10 rad get no such line."""
+    path = tmp_path / "degrees.urdf"
+    text = RABBIT_TEXT.replace('lower="0.0" upper="1.5"', 'lower="0" upper="115"')
+    path.write_text(text.replace('lower="-1.2" upper="1.2"', 'lower="-60" upper="75"'))
+    capsys.readouterr()
+    load_biped(path)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(
+        "note: the ranges of left_hip [-60, 75], left_knee [0, 115], right_hip [-60, 75], "
+        "right_knee [0, 115] rad are wider than a full turn: they look like degrees (URDF "
+        "uses radians")
+    load_robot("bolt")
+    load_biped(RABBIT)
+    assert capsys.readouterr().err == ""
+
+
 def test_a_mimic_on_a_locked_joint_is_allowed(tmp_path: Path) -> None:
     """Only a joint the model moves must not mimic: Bolt's abductions are locked away."""
     text = example_robot_urdf("bolt_description/robots/bolt.urdf").read_text()
@@ -119,13 +137,40 @@ def test_api_errors_are_typed(call, error, pattern: str) -> None:
 
 
 def test_check_refuses_the_standing_start_that_walk_refuses(tmp_path: Path) -> None:
-    """A hip range [0, 1.2] leaves out the standing start: not usable, reach check or not."""
+    """A hip range [0, 1.2] leaves out the standing start (and the final pose): not usable,
+    reach check or not, with the reason walk gives."""
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.scenario import standing_start
+
     path = tmp_path / "hip_from_0.urdf"
     path.write_text(_rabbit_with('lower="-1.2" upper="1.2"', 'upper="1.2"'))
     report = check_robot(path, reach=False)
     assert not report.usable and report.problem_kind == InfeasibleGaitError.__name__
-    assert "the standing start inside the joint ranges" in report.problem
-    assert "joint left_hip (hip_st) would be at -0.0500 rad" in report.problem
+    with pytest.raises(InfeasibleGaitError) as info:
+        walk(load_biped(path), steps=1)
+    assert str(info.value) in report.problem
+    with pytest.raises(InfeasibleGaitError, match="the standing start inside the joint ranges"
+                       r".*joint left_hip \(hip_st\) would be at -0\.0500 rad about \+y, "
+                       r"outside its URDF range \[0, 1\.2\] rad \(about its axis, \+y\)"):
+        standing_start(load_biped(path), GaitParameters())
+
+
+def test_a_range_about_minus_y_is_quoted_as_the_urdf_gives_it(tmp_path: Path) -> None:
+    """The left hip turned about -y with its URDF range [-1.2, 0]: about +y it is [0, 1.2],
+    and the standing start (hip at -0.05 rad about +y) is outside it."""
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.scenario import standing_start
+
+    text = RABBIT_TEXT.replace('<axis xyz="0 1 0"/>\n    <limit lower="-1.2" upper="1.2"',
+                               '<axis xyz="0 -1 0"/>\n    <limit lower="-1.2" upper="0"', 1)
+    assert text != RABBIT_TEXT
+    path = tmp_path / "hip_about_minus_y.urdf"
+    path.write_text(text)
+    with pytest.raises(InfeasibleGaitError) as info:
+        standing_start(load_biped(path), GaitParameters())
+    assert ("joint left_hip (hip_st) would be at -0.0500 rad about +y, outside its URDF range "
+            "[-1.2, 0] rad (about its axis, -y; [0, 1.2] rad about +y)") in str(info.value)
+    assert "initial_knee_flexion=" in str(info.value)  # a hip: the current advice
 
 
 def test_a_zero_c0_is_printed_without_a_sign() -> None:

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from rabbit_pin.exceptions import ParameterError
 
 from ._base import EXIT_ERROR, Subcommand, add_robot_arguments, robot_options
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser, positional=True)
+    # the option of walk, info and analyze, as well as the positional URDF
+    parser.add_argument("--urdf", dest="urdf_option", type=Path, default=None, metavar="PATH",
+                        help="URDF of a planar biped, as the positional URDF (give one of the two)")
     parser.add_argument(
         "--gait",
         choices=("derived", "paper"),
@@ -27,6 +33,13 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     from rabbit_pin.check import check_robot, format_check
 
+    if args.urdf_option is not None:
+        if args.urdf is not None:
+            raise ParameterError(
+                "--urdf", str(args.urdf_option), "names the URDF, and so does the positional "
+                f"URDF {str(args.urdf)!r}: give it once, as URDF or as --urdf PATH",
+            )
+        args.urdf = args.urdf_option
     report = check_robot(
         args.urdf, robot=args.robot, paper=args.gait == "paper",
         reach=not args.no_reach_check, **robot_options(args)
