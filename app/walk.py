@@ -290,7 +290,10 @@ def summarize(
         "min_normal_force": _num(s.min_normal_force),
         "max_friction_ratio": _num(s.max_friction_ratio),
         "min_swing_clearance": _num(s.min_swing_clearance),
-    } for s in result.steps[-1:] if not s.ended_by_impact and s.duration > 0.0), None)
+    } for s in result.steps[-1:]
+        # a failure at a step's first instant still has its step; after the last touchdown
+        # of a walk that stopped there, the next step has not begun
+        if not s.ended_by_impact and (s.duration > 0.0 or result.failure is not None)), None)
     mean_speed = last_steps_speed(result.touchdowns)
     failure = None if result.failure is None else result.failure.to_dict()
     if failure is not None:
@@ -411,8 +414,9 @@ def format_table(summary: dict[str, Any]) -> str:
         )
     rest = summary.get("unfinished_step")
     if rest is not None:  # the step a failure (or the time limit) cut short
+        mark = "(no end)" if summary["status"] in ("ok", "incomplete") else "(failed)"
         lines.append(
-            f"{rest['index']:>4} {f(rest['duration'], '9.4f')} {'(no end)':>10} "
+            f"{rest['index']:>4} {f(rest['duration'], '9.4f')} {mark:>10} "
             f"{f(rest['max_abs_torque'], '8.2f')} {f(rest['min_normal_force'], '8.1f')} "
             f"{f(rest['max_friction_ratio'], '10.4f')} {f(rest['min_swing_clearance'], '10.4f')}"
         )

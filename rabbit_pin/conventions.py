@@ -71,7 +71,7 @@ from functools import cache
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InfeasibleGaitError, StateError
+from .exceptions import StateError
 from .model import Biped
 
 #: Index of the torso pitch in ``q`` and ``v``.
@@ -186,45 +186,6 @@ def xc_limits(biped: Biped, stance: int) -> XcLimits:
     for arr in (effort, lower, upper):
         arr.setflags(write=False)
     return XcLimits(effort=effort, lower=lower, upper=upper)
-
-
-def urdf_range(biped: Biped, stance: int, i: int) -> str:
-    """The URDF range of joint ``i`` of ``Xc`` as the file gives it, and about +y if it differs.
-
-    A joint whose axis is −y has its range mirrored about +y: URDF ``[0, 2]`` about −y is
-    ``[-2, 0]`` about +y.
-    """
-    lab = labeling(biped, stance)
-    q = int(lab.q_index[1 + i])
-    lo, hi = biped.model.lowerPositionLimit[q] + 0.0, biped.model.upperPositionLimit[q] + 0.0
-    if lab.sign[1 + i] > 0:
-        return f"[{lo:.4g}, {hi:.4g}] rad (about its axis, +y)"
-    return (f"[{lo:.4g}, {hi:.4g}] rad (about its axis, -y; [{-hi + 0.0:.4g}, "
-            f"{-lo + 0.0:.4g}] rad about +y)")
-
-
-def require_forward_knees(biped: Biped, what: str) -> None:
-    """Refuse a robot with a knee whose range has no positive angle about +y.
-
-    Such a knee bends only backwards (a bird's knee); every gait of rabbit-pin flexes the
-    knees to positive angles (module docstring), so no gait parameter can help.
-
-    Raises
-    ------
-    InfeasibleGaitError
-        ``what`` (the condition that fails, in words) and the knee, with its range.
-    """
-    ranges, names = xc_limits(biped, 0), xc_joint_names(biped, 0)
-    for i in (2, 3):  # both knees, in Xc order
-        if ranges.upper[i] <= 0.0:
-            raise InfeasibleGaitError(
-                what,
-                f"joint {names[i]} ({XC_LABELS[i]}) bends only backwards: its URDF range "
-                f"{urdf_range(biped, 0, i)} has no positive angle; rabbit-pin's gaits need "
-                "knees that flex forward, to positive angles about +y (the shank turned "
-                "back: docs/conventions.md), so this robot is not supported as described, "
-                "or its knee axis or range is wrong",
-            )
 
 
 def xc_joint_names(biped: Biped, stance: int) -> tuple[str, ...]:

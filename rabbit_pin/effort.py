@@ -39,7 +39,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .controller import LIFT_ROW, ChemoriController
-from .conventions import state_from_z, z_from_state
+from .conventions import NZ1, state_from_z, z_from_state
+from .ranges import require_final_pose_in_ranges
 from .rows import ROW_DESCRIPTIONS, ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
@@ -194,9 +195,8 @@ def least_peak_effort(
     radius = _FIRST_RADIUS * (1.0 + float(np.abs(x0).max(initial=0.0)))
     # each peak in units of its value at the start (when above 1): the merit's penalty
     # weight stays above the peak's sensitivity to the rows, so that the search does not
-    # buy a lower peak with a missed row (a robot at 1 N·m starts near 26 times its limit)
-    torque_search, torque_unit = _in_start_units(torques, x0)
-    friction_search, friction_unit = _in_start_units(friction, x0)
+    # buy a lower peak with a missed row (RABBIT at 1 N·m starts at 8.8 times its limit)
+    torque_search, friction_search = _InStartUnits(torques), _InStartUnits(friction)
     sigma = minimise_peak(torque_search, x0, radius, max_iterations, tolerance=tolerance)
     rho = minimise_peak(friction_search, x0, radius, max_iterations, tolerance=tolerance)
     # a search that stalled outside its rows starts again from the other's answer where
@@ -209,23 +209,30 @@ def least_peak_effort(
     lps = sigma.linear_programs + rho.linear_programs + again_s + again_r
     (s, s_t), unmet_s = _answer(best_s, scale)
     (r, r_t), unmet_r = _answer(best_r, scale)
-    s, r = s * torque_unit, r * friction_unit
+    s, r = s * (torque_search.unit or 1.0), r * (friction_search.unit or 1.0)
     return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
                       torque_unmet=unmet_s, friction_unmet=unmet_r, linear_programs=lps)
 
 
-def _in_start_units(search: Callable[[np.ndarray], Linearised], x0: np.ndarray,
-                    ) -> tuple[Callable[[np.ndarray], Linearised], float]:
-    """``search`` with its peak forms divided by their peak at ``x0`` if above 1, and that unit."""
-    unit = max(1.0, search(x0).peak()[0])
-    if unit == 1.0:
-        return search, unit
+class _InStartUnits:
+    """``search`` with its peak forms in units of their first peak, when that is above 1.
 
-    def scaled(x: np.ndarray) -> Linearised:
-        at = search(x)
-        return dataclasses.replace(at, f=at.f / unit, J=at.J / unit)
+    :attr:`unit` is that peak (1 when it is not above 1), read at the search's own first
+    evaluation: the controller's row linearisation keeps state between calls, so an extra
+    call would move the search (HERON's cycle step found 0.0770 instead of 0.0764).
+    """
 
-    return scaled, unit
+    def __init__(self, search: Callable[[np.ndarray], Linearised]) -> None:
+        self.search = search
+        self.unit: float | None = None
+
+    def __call__(self, x: np.ndarray) -> Linearised:
+        at = self.search(x)
+        if self.unit is None:
+            self.unit = max(1.0, at.peak()[0])
+        if self.unit == 1.0:
+            return at
+        return dataclasses.replace(at, f=at.f / self.unit, J=at.J / self.unit)
 
 
 def _restart(search: Callable[[np.ndarray], Linearised], stalled: Linearised,
@@ -362,8 +369,17 @@ def reach_verdict(biped: Biped, gait: GaitParameters) -> tuple[Reach, str]:
     What ``rabbit-pin walk`` (which refuses a gait beyond reach) and ``rabbit-pin check``
     (whose verdict it is) both ask; the cycle's step is not searched once the first step
     is beyond the robot.
+
+    Raises
+    ------
+    InfeasibleGaitError
+        Before any search, when the final pose is outside the joint ranges less the range
+        margin (:func:`rabbit_pin.ranges.require_final_pose_in_ranges`): no input sequence
+        meets the range rows at ``Zf`` then.
     """
-    reach = gait_reach(ChemoriController(biped, gait), stop_beyond=gait)
+    controller = ChemoriController(biped, gait)
+    require_final_pose_in_ranges(biped, gait, controller.final_state.z[:NZ1])
+    reach = gait_reach(controller, stop_beyond=gait)
     return reach, reach.binding(gait)
 
 

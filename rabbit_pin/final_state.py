@@ -40,17 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .conventions import (
-    NZ1,
-    XC_LABELS,
-    Z_RELABEL,
-    pinned_configuration,
-    require_forward_knees,
-    urdf_range,
-    xc_joint_names,
-    xc_limits,
-    z_from_state,
-)
+from .conventions import NZ1, Z_RELABEL, pinned_configuration, z_from_state
 from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
@@ -160,40 +150,7 @@ def final_pose(dyn: BipedDynamics, gait: GaitParameters) -> np.ndarray:
             "small-angle assumption (7) at the final pose",
             f"hip angles {np.round(z1[1:3], 3)} rad exceed {SMALL_ANGLE_LIMIT} rad",
         )
-    _require_pose_in_ranges(dyn, gait, z1)
     return z1
-
-
-def _require_pose_in_ranges(dyn: BipedDynamics, gait: GaitParameters, z1f: np.ndarray) -> None:
-    """Refuse a final pose with a joint outside its URDF range less ``range_margin``.
-
-    Every step ends at ``Z1f`` with either leg in stance, so both labelings are checked:
-    the controller's joint-range rows (:mod:`rabbit_pin.rows`) could not be met at the end
-    of the step, and no input sequence reaches ``Zf``.
-    """
-    margin = gait.range_margin
-    require_forward_knees(dyn.biped, "the final pose inside the joint ranges")
-    for stance in (0, 1):
-        limits = xc_limits(dyn.biped, stance)
-        xc = z1f[1:NZ1]
-        lower, upper = limits.lower + margin, limits.upper - margin
-        outside = (xc < lower) | (xc > upper)
-        if not outside.any():
-            continue
-        i = int(np.argmax(np.where(outside, np.maximum(lower - xc, xc - upper), -np.inf)))
-        name = xc_joint_names(dyn.biped, stance)[i]
-        advice = ("take a shorter step (lower the speed or the step time) or widen the "
-                  "range in the URDF" if i < 2  # a hip: the step length sets it
-                  else "set GaitParameters(knee_flexion=...) inside the range from Python, "
-                  "or widen the range in the URDF")
-        raise InfeasibleGaitError(
-            "the final pose inside the joint ranges",
-            f"joint {name} ({XC_LABELS[i]}) would be at {xc[i]:.4f} rad at the end of the "
-            f"step (angles about +y; step {gait.step_length:.4f} m, knees flexed by "
-            f"knee_flexion = {gait.knee_flexion:g} rad), outside its URDF range "
-            f"{urdf_range(dyn.biped, stance, i)} less the range margin {margin:g} rad; "
-            f"{advice}",
-        )
 
 
 def pendulum_post_impact_speed(dyn: BipedDynamics, z1f: np.ndarray, step_time: float) -> float:

@@ -615,6 +615,22 @@ def _bare_link(link: ET.Element, joints: list[ET.Element]) -> ET.Element | None:
     return None
 
 
+def _without_inertia(link: ET.Element) -> bool:
+    """Whether a link carries no inertia at all: no ``<inertial>``, or zero mass and tensor.
+
+    A boom's links move with the robot: one with a rotational inertia (mass 0, ``iyy`` 1)
+    would turn with the torso, and dropping it would lose that inertia.
+    """
+    inertia = link.find("inertial/inertia")
+    if inertia is None:
+        return True
+    try:
+        return all(float(inertia.get(k, "0")) == 0.0
+                   for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+    except ValueError:  # not a number: not a boom link (the inertial checks say why)
+        return False
+
+
 def _planar_axis(joint: ET.Element) -> str | None:
     """The direction a joint of a planar base made of joints moves along, or ``None``.
 
@@ -634,7 +650,8 @@ def _planar_axis(joint: ET.Element) -> str | None:
     unit = np.abs(axis / norm)
     kinds = {"prismatic": ("x", "z"), "revolute": ("y",), "continuous": ("y",)}
     for kind in kinds.get(joint.get("type", ""), ()):
-        if abs(unit["xyz".index(kind)] - 1.0) <= _AXIS_TOL:
+        off = np.delete(unit, "xyz".index(kind))  # each other component, as for the legs
+        if np.all(off <= _AXIS_TOL):
             return kind
     return None
 
@@ -645,8 +662,8 @@ def _boom(
     """A planar base made of joints below the root: its three links and joints, or ``None``.
 
     From the root link down, three joints, a prismatic along x, a prismatic along z and a
-    revolute about ±y in any order (:func:`_planar_axis`), joined by links that are
-    massless and without visual, each with that one joint below it: a boom (or planar
+    revolute about ±y in any order (:func:`_planar_axis`), joined by links without mass,
+    inertia or visual, each with that one joint below it: a boom (or planar
     gantry) that lets the robot move in the sagittal plane only. The root link is checked
     by the caller.
     """
@@ -658,7 +675,7 @@ def _boom(
             break
         child = links.get(_joint_link(joint, "child"))
         below = None if child is None else _bare_link(child, joints)
-        if child is None or below is None:
+        if child is None or below is None or not _without_inertia(child):
             return None
         link, joint = child, below
     if sorted(_planar_axis(j) or "" for _, j in chain) != ["x", "y", "z"]:
@@ -920,7 +937,7 @@ _BOOM_HINT = (
     "; the root link has no mass: if these joints are a planar base made of joints (a "
     "boom), remove them so that the torso is the root link, or joined to a massless root "
     "link by one floating, planar or fixed joint (a boom of a prismatic x, a prismatic z "
-    "and a revolute y joint between massless links without visual, origins without "
+    "and a revolute y joint between links without mass, inertia or visual, origins without "
     "rotation, is itself replaced by the planar base)"
 )
 
@@ -1190,6 +1207,12 @@ def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple
             raise NotAPlanarBipedError(
                 f"leg {leg.name!r} has a non-positive effort limit; set <limit effort=...> "
                 "on its hip and knee"
+            )
+        if not (math.isfinite(leg.hip_effort_limit) and math.isfinite(leg.knee_effort_limit)):
+            raise NotAPlanarBipedError(
+                f"leg {leg.name!r} has an infinite effort limit; the controller's torque rows "
+                "and the simulator's torque check need finite limits: give each hip and knee "
+                "a finite effort (a pinocchio.Model's effortLimit)"
             )
     hip_a, hip_b = data.oMi[a.hip_joint].translation, data.oMi[b.hip_joint].translation
     if abs(hip_a[0] - hip_b[0]) > _STRAIGHT_TOL or abs(hip_a[2] - hip_b[2]) > _STRAIGHT_TOL:

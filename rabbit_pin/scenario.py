@@ -18,9 +18,7 @@ from .conventions import (
     NZ1,
     XC_LABELS,
     pinned_configuration,
-    require_forward_knees,
     state_from_z,
-    urdf_range,
     xc_joint_names,
     xc_limits,
 )
@@ -28,6 +26,7 @@ from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
 from .model import Biped
+from .ranges import require_forward_knees, urdf_range
 from .validation import require_gait, require_instance
 
 #: The stance leg of the first step.

@@ -83,6 +83,7 @@ SUMMARY = ("tests/test_app_summary.py",)
 SIM_FAILURES_EARLY = ("tests/test_sim_failures.py",)
 BAD_URDF = ("tests/test_bad_urdf.py",)
 REFUSALS = ("tests/test_refusals.py",)
+RANGES = ("tests/test_ranges.py",)
 
 
 def _m(name: str, path: str, original: str, replacement: str, tests: tuple[str, ...],
@@ -393,15 +394,18 @@ MUTATIONS: tuple[Mutation, ...] = (
        "    limits = xc_limits(biped, stance)\n    for i, joint",
        "    limits = xc_limits(biped, 0)\n    for i, joint",
        ("tests/test_symmetry.py",), "legs with different effort limits counted as the same"),
-    _m("final-pose-range-one-stance", "rabbit_pin/final_state.py",
-       "    for stance in (0, 1):\n        limits = xc_limits(dyn.biped, stance)",
-       "    for stance in (0,):\n        limits = xc_limits(dyn.biped, stance)",
-       FINAL, "the final pose's ranges checked with leg 0 in stance only"),
-    _m("final-pose-range-no-margin", "rabbit_pin/final_state.py",
+    _m("final-pose-range-one-stance", "rabbit_pin/ranges.py",
+       "    for stance in (0, 1):\n        limits = xc_limits(biped, stance)",
+       "    for stance in (0,):\n        limits = xc_limits(biped, stance)",
+       RANGES, "the final pose's ranges checked with leg 0 in stance only"),
+    _m("final-pose-range-no-margin", "rabbit_pin/ranges.py",
        "    margin = gait.range_margin\n", "    margin = 0.0\n",
-       FINAL, "the final pose's ranges checked without the rows' range margin"),
+       RANGES, "the final pose's ranges checked without the rows' range margin"),
+    _m("final-pose-not-a-reach-condition", "rabbit_pin/effort.py",
+       "    require_final_pose_in_ranges(biped, gait, controller.final_state.z[:NZ1])\n", "",
+       RANGES, "the reach verdict searches a gait whose final pose is outside the ranges"),
     _m("reach-penalty-in-limit-units", "rabbit_pin/effort.py",
-       "    unit = max(1.0, search(x0).peak()[0])", "    unit = 1.0",
+       "            self.unit = max(1.0, at.peak()[0])", "            self.unit = 1.0",
        ("tests/test_effort.py",),
        "a weak robot's search trades the terminal conditions for a lower peak"),
     _m("reach-no-restart", "rabbit_pin/effort.py",
@@ -412,6 +416,13 @@ MUTATIONS: tuple[Mutation, ...] = (
        '    if sorted(_planar_axis(j) or "" for _, j in chain) != ["x", "y", "z"]:',
        '    if not chain:',
        ("tests/test_loader.py",), "any three joints between massless links taken as a boom"),
+    _m("boom-link-inertia-dropped", "rabbit_pin/model.py",
+       "        if child is None or below is None or not _without_inertia(child):",
+       "        if child is None or below is None:",
+       ("tests/test_loader.py",), "a boom link that turns with the robot dropped with its inertia"),
+    _m("boom-axis-loose", "rabbit_pin/model.py",
+       "        if np.all(off <= _AXIS_TOL):", "        if np.all(off <= 0.01):",
+       ("tests/test_loader.py",), "a boom slide 1.4e-3 off its axis taken as along it"),
     _m("foot-hint-dropped", "rabbit_pin/model.py",
        "    hint = _feet_hint(model, data, hips, hip, knee, foot)", '    hint = ""',
        ("tests/test_loader.py",), "a toe taken as the foot, without the --feet to name instead"),
@@ -423,8 +434,8 @@ MUTATIONS: tuple[Mutation, ...] = (
        "    if np.any(armature != 0.0):", "    if False:",
        ("tests/test_loader.py",), "a model's armature dropped without a word when it is rebuilt"),
     _m("unfinished-step-dropped", "app/walk.py",
-       "    } for s in result.steps[-1:] if not s.ended_by_impact and s.duration > 0.0), None)",
-       "    } for s in result.steps[-1:] if s.ended_by_impact), None)",
+       "        if not s.ended_by_impact and (s.duration > 0.0 or result.failure is not None)),",
+       "        if s.ended_by_impact),",
        SUMMARY, "the step a fall cut short is left out of the summary"),
 )
 

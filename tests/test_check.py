@@ -205,6 +205,10 @@ def test_check_takes_the_urdf_as_an_option_too(capsys) -> None:
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("rabbit-pin: error: --urdf="), lines
     assert "so does the positional URDF" in lines[0] and "give it once" in lines[0]
+    # a URDF and --robot: the option named as walk names it
+    assert main(["check", "--urdf", heron, "--robot", "heron"]) == 2
+    assert capsys.readouterr().err.strip() == ("rabbit-pin: error: --robot='heron': give a "
+                                               "URDF or --robot, not both")
 
 
 def test_a_zero_length_tibia_is_named_by_check(capsys) -> None:

@@ -58,7 +58,7 @@ def test_failed_walk_exits_1_and_says_so(capsys):
     assert rc == 1
     assert "walk FAILED (fall) after 0 steps" in out
     # the step the fall cut short is the table's last row
-    assert re.search(r"^\s+0\s+0\.\d{4}\s+\(no end\)\s", out, re.MULTILINE), out
+    assert re.search(r"^\s+0\s+0\.\d{4}\s+\(failed\)\s", out, re.MULTILINE), out
 
 
 @pytest.mark.parametrize(

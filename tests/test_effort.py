@@ -50,7 +50,7 @@ def test_a_robot_too_weak_for_the_gait_is_named_with_the_binding_number(tmp_path
                                                                         default_effort, effort):
     """RABBIT with effort limits of 5 N·m: the default first step needs a peak of about
     σ*·150 N·m > 5 N·m, whatever the input, so σ* > 1 and the message gives it. At 1 N·m
-    the search starts near 25 times the limit: in units of that start, it still holds the
+    the search starts at 8.8 times the limit: in units of that start, it still holds the
     terminal conditions rather than trading them for a lower peak."""
     text = urdf_path().read_text()
     path = tmp_path / "weak.urdf"

@@ -293,6 +293,17 @@ def test_a_model_with_armature_is_refused_rather_than_rebuilt_without_it() -> No
     assert load_biped(model).total_mass == pytest.approx(32.0)
 
 
+def test_a_model_with_an_infinite_effort_limit_is_refused() -> None:
+    """A URDF cannot give one; a model in code can, and the legs' comparison
+    (rabbit_pin.symmetry, scaled by the largest limit) and the torque rows need finite ones."""
+    model = pin.buildModelFromXML(_rabbit())
+    effort = np.array(model.effortLimit)
+    effort[model.joints[model.getJointId("right_knee")].idx_v] = np.inf
+    model.effortLimit = effort
+    with pytest.raises(NotAPlanarBipedError, match="'right_hip' has an infinite effort limit"):
+        load_biped(model)
+
+
 # --- named robots -------------------------------------------------------------------------
 
 
@@ -539,6 +550,22 @@ def test_a_link_without_rotational_inertia_is_told_it_needs_iyy(tmp_path, bad_ur
         load_biped(bad_urdfs["zero_inertia"].materialise(tmp_path))
     assert "not positive definite (eigenvalues [0. 0. 0.]); a link with mass needs a " \
         "positive-definite inertia, and I_yy > 0 above all" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [('<link name="boom_2"/>', '<link name="boom_2"><inertial><mass value="0"/><inertia '
+      'ixx="0" ixy="0" ixz="0" iyy="1" iyz="0" izz="0"/></inertial></link>'),
+     ('<axis xyz="0 0 -1"/>', '<axis xyz="0 0.0014 -1"/>')],
+    ids=["a-link-with-inertia", "a-slide-off-z"],
+)
+def test_a_boom_that_is_not_a_planar_base_is_not_dropped(tmp_path, old, new) -> None:
+    """A boom link with a rotational inertia turns with the robot (dropping it would lose
+    the inertia); an axis 1.4e-3 off z is not z (the legs' axes must be within 1e-6)."""
+    text = _on_boom("xyz" if old.startswith("<link") else "xzy")
+    assert old in text
+    with pytest.raises(NotAPlanarBipedError, match="remove them so that the torso is the root"):
+        load_biped(_write(tmp_path, "not_a_boom", text.replace(old, new)))
 
 
 def test_a_boom_base_is_not_taken_for_the_torso(tmp_path, bad_urdfs) -> None:

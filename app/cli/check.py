@@ -40,6 +40,8 @@ def _run(args: argparse.Namespace) -> int:
                 f"URDF {str(args.urdf)!r}: give it once, as URDF or as --urdf PATH",
             )
         args.urdf = args.urdf_option
+    if args.urdf is not None and args.robot is not None:  # as walk's options say it
+        raise ParameterError("--robot", args.robot, "give a URDF or --robot, not both")
     report = check_robot(
         args.urdf, robot=args.robot, paper=args.gait == "paper",
         reach=not args.no_reach_check, **robot_options(args)
