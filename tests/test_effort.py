@@ -3,6 +3,8 @@ controller's own walk achieves, and a robot too weak for its gait named as such.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -63,6 +65,11 @@ def test_a_robot_too_weak_for_the_gait_is_named_with_the_binding_number(tmp_path
     message = e.binding(gait)
     assert "% of the effort limit" in message
     assert f"{100 * e.torque_fraction:.1f}%" in message
+    if effort == 5.0:  # the README's and docs/robots.md's example is this number
+        quoted = f"{100 * e.torque_fraction:.1f}% of the effort"
+        for doc in ("README.md", "docs/robots.md"):
+            text = (Path(__file__).resolve().parent.parent / doc).read_text(encoding="utf-8")
+            assert quoted in " ".join(text.split()), doc
 
 
 def test_too_little_friction_is_named_with_the_binding_ratio(biped, default_effort):
