@@ -213,12 +213,14 @@ def check_reach(biped: Biped, gait: GaitParameters) -> Reach:
     ------
     InfeasibleGaitError
         When no input sequence of the controller keeps a step within the effort limits
-        and ``μ0`` (or meets its other rows): the message gives the number that binds.
+        and ``μ0`` (or meets its other rows): the message gives the number that binds; or
+        the final pose is outside the joint ranges (the joint and its angle), or the
+        standing start is.
     """
     biped = require_biped(biped)
     gait = require_gait(gait)
     reach, why = reach_verdict(biped, gait)
-    if why:
+    if why or reach is None:
         raise InfeasibleGaitError("the gait is beyond the robot", why)
     return reach
 

@@ -212,7 +212,7 @@ def check_robot(
                           reach_skipped=True)
     try:
         found, why = reach_verdict(biped, gait.gait)
-    except RabbitPinError as exc:  # a standing start outside the ranges, a size too large
+    except RabbitPinError as exc:  # a size too large for the controller
         return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
                           f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)
     if why:
@@ -265,8 +265,9 @@ def format_check(report: RobotCheck) -> str:
     if report.reach is not None and report.usable:
         lines.append(format_reach(report.reach.as_dict()))
     if report.reach_skipped:
-        lines.append("reach check: skipped; whether the gait's torques and friction are within "
-                     "the robot's reach was not searched (rabbit-pin walk searches it)")
+        lines.append("reach check: skipped; whether the gait's final pose is inside the joint "
+                     "ranges and its torques and friction are within the robot's reach was "
+                     "not searched (rabbit-pin walk searches it)")
     if report.usable:
         lines.append("verdict: usable planar biped")
     else:

@@ -40,7 +40,7 @@ import numpy as np
 
 from .controller import LIFT_ROW, ChemoriController
 from .conventions import NZ1, state_from_z, z_from_state
-from .ranges import require_final_pose_in_ranges
+from .joint_ranges import FINAL_POSE_IN_RANGES, final_pose_outside_ranges
 from .rows import ROW_DESCRIPTIONS, ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
@@ -363,22 +363,27 @@ def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None
     return Reach(first_step=first, cycle_step=cycle)
 
 
-def reach_verdict(biped: Biped, gait: GaitParameters) -> tuple[Reach, str]:
+def reach_verdict(biped: Biped, gait: GaitParameters) -> tuple[Reach | None, str]:
     """:func:`gait_reach` of ``gait`` on ``biped``, and why the gait is beyond it (or ``""``).
 
     What ``rabbit-pin walk`` (which refuses a gait beyond reach) and ``rabbit-pin check``
     (whose verdict it is) both ask; the cycle's step is not searched once the first step
-    is beyond the robot.
+    is beyond the robot. The first condition, before any search, is the final pose inside
+    the joint ranges less the range margin
+    (:func:`rabbit_pin.joint_ranges.final_pose_outside_ranges`): no input sequence meets
+    the range rows at ``Zf`` otherwise, and the :class:`Reach` is then ``None``.
 
     Raises
     ------
     InfeasibleGaitError
-        Before any search, when the final pose is outside the joint ranges less the range
-        margin (:func:`rabbit_pin.ranges.require_final_pose_in_ranges`): no input sequence
-        meets the range rows at ``Zf`` then.
+        A standing start outside the joint ranges (checked first, as the walk does).
     """
     controller = ChemoriController(biped, gait)
-    require_final_pose_in_ranges(biped, gait, controller.final_state.z[:NZ1])
+    standing_start(controller.dyn, gait)
+    outside = final_pose_outside_ranges(biped, gait, controller.final_state.z[:NZ1])
+    if outside:
+        return None, (f"{FINAL_POSE_IN_RANGES}: {outside} (a condition of the reach check, "
+                      "which --no-reach-check skips)")
     reach = gait_reach(controller, stop_beyond=gait)
     return reach, reach.binding(gait)
 

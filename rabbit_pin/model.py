@@ -1208,12 +1208,15 @@ def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple
                 f"leg {leg.name!r} has a non-positive effort limit; set <limit effort=...> "
                 "on its hip and knee"
             )
-        if not (math.isfinite(leg.hip_effort_limit) and math.isfinite(leg.knee_effort_limit)):
-            raise NotAPlanarBipedError(
-                f"leg {leg.name!r} has an infinite effort limit; the controller's torque rows "
-                "and the simulator's torque check need finite limits: give each hip and knee "
-                "a finite effort (a pinocchio.Model's effortLimit)"
-            )
+        for joint, effort in ((leg.hip_joint, leg.hip_effort_limit),
+                              (leg.knee_joint, leg.knee_effort_limit)):
+            if not math.isfinite(effort):
+                raise NotAPlanarBipedError(
+                    f"joint {model.names[joint]!r} has an infinite effort limit; the "
+                    "controller's torque rows and the simulator's torque check need finite "
+                    "limits: give each hip and knee a finite effort (a pinocchio.Model's "
+                    "effortLimit)"
+                )
     hip_a, hip_b = data.oMi[a.hip_joint].translation, data.oMi[b.hip_joint].translation
     if abs(hip_a[0] - hip_b[0]) > _STRAIGHT_TOL or abs(hip_a[2] - hip_b[2]) > _STRAIGHT_TOL:
         raise NotAPlanarBipedError(

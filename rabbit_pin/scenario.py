@@ -25,8 +25,8 @@ from .conventions import (
 from .dynamics import BipedDynamics
 from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
+from .joint_ranges import NO_MOTION, no_motion, require_forward_knees, urdf_range
 from .model import Biped
-from .ranges import require_forward_knees, urdf_range
 from .validation import require_gait, require_instance
 
 #: The stance leg of the first step.
@@ -117,6 +117,12 @@ def _require_in_ranges(biped: Biped, xc: np.ndarray, knee_flexion: float) -> Non
     require_forward_knees(biped, "the standing start inside the joint ranges")
     names = xc_joint_names(biped, FIRST_STANCE)
     i = int(np.argmax(outside))
+    if no_motion(ranges.lower[i], ranges.upper[i]):
+        raise InfeasibleGaitError(
+            "the standing start inside the joint ranges",
+            f"joint {names[i]} ({XC_LABELS[i]}) would be at {xc[i]:.4f} rad about +y, "
+            f"outside its URDF range {urdf_range(biped, FIRST_STANCE, i)}; {NO_MOTION}",
+        )
     raise InfeasibleGaitError(
         "the standing start inside the joint ranges",
         f"joint {names[i]} ({XC_LABELS[i]}) would be at {xc[i]:.4f} rad about +y, outside "

@@ -83,7 +83,7 @@ SUMMARY = ("tests/test_app_summary.py",)
 SIM_FAILURES_EARLY = ("tests/test_sim_failures.py",)
 BAD_URDF = ("tests/test_bad_urdf.py",)
 REFUSALS = ("tests/test_refusals.py",)
-RANGES = ("tests/test_ranges.py",)
+RANGES = ("tests/test_joint_ranges.py",)
 
 
 def _m(name: str, path: str, original: str, replacement: str, tests: tuple[str, ...],
@@ -394,15 +394,16 @@ MUTATIONS: tuple[Mutation, ...] = (
        "    limits = xc_limits(biped, stance)\n    for i, joint",
        "    limits = xc_limits(biped, 0)\n    for i, joint",
        ("tests/test_symmetry.py",), "legs with different effort limits counted as the same"),
-    _m("final-pose-range-one-stance", "rabbit_pin/ranges.py",
+    _m("final-pose-range-one-stance", "rabbit_pin/joint_ranges.py",
        "    for stance in (0, 1):\n        limits = xc_limits(biped, stance)",
        "    for stance in (0,):\n        limits = xc_limits(biped, stance)",
        RANGES, "the final pose's ranges checked with leg 0 in stance only"),
-    _m("final-pose-range-no-margin", "rabbit_pin/ranges.py",
+    _m("final-pose-range-no-margin", "rabbit_pin/joint_ranges.py",
        "    margin = gait.range_margin\n", "    margin = 0.0\n",
        RANGES, "the final pose's ranges checked without the rows' range margin"),
     _m("final-pose-not-a-reach-condition", "rabbit_pin/effort.py",
-       "    require_final_pose_in_ranges(biped, gait, controller.final_state.z[:NZ1])\n", "",
+       "    outside = final_pose_outside_ranges(biped, gait, controller.final_state.z[:NZ1])",
+       '    outside = ""',
        RANGES, "the reach verdict searches a gait whose final pose is outside the ranges"),
     _m("reach-penalty-in-limit-units", "rabbit_pin/effort.py",
        "            self.unit = max(1.0, at.peak()[0])", "            self.unit = 1.0",
@@ -433,6 +434,9 @@ MUTATIONS: tuple[Mutation, ...] = (
     _m("model-armature-dropped", "rabbit_pin/model.py",
        "    if np.any(armature != 0.0):", "    if False:",
        ("tests/test_loader.py",), "a model's armature dropped without a word when it is rebuilt"),
+    _m("unfinished-step-at-once-dropped", "app/walk.py",
+       "(s.duration > 0.0 or result.failure is not None)", "s.duration > 0.0",
+       SUMMARY, "a failure at a step's first instant leaves no unfinished step"),
     _m("unfinished-step-dropped", "app/walk.py",
        "        if not s.ended_by_impact and (s.duration > 0.0 or result.failure is not None)),",
        "        if s.ended_by_impact),",

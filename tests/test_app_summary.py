@@ -65,3 +65,21 @@ def test_a_step_cut_short_is_summarised_as_the_record_measured(biped, three_step
     assert rest["min_normal_force"] == float(np.min(lam[ok, 0]))
     assert rest["max_friction_ratio"] == pytest.approx(
         float(np.max(np.abs(lam[ok, 1]) / lam[ok, 0])), rel=1e-15)
+    # a failure at a step's first instant (duration 0) still has its step; a step of
+    # duration 0 after the last touchdown of a walk that did not fail is no step
+    import dataclasses
+
+    from rabbit_pin.app.walk import summarize
+
+    def with_last_step_of_zero_duration(r):
+        steps = (*r.steps[:-1], dataclasses.replace(r.steps[-1], duration=0.0))
+        return dataclasses.replace(r, steps=steps)
+
+    at_once = summarize(biped, GaitParameters(), fell.controller,
+                        with_last_step_of_zero_duration(result), 3, 0.0)
+    assert at_once["unfinished_step"]["duration"] == 0.0
+    ok_run = three_steps.result
+    trailing = dataclasses.replace(ok_run, steps=(*ok_run.steps, dataclasses.replace(
+        ok_run.steps[-1], index=3, duration=0.0, z_pre_impact=None, z_post_impact=None)))
+    assert summarize(biped, GaitParameters(), three_steps.controller, trailing, 3,
+                     0.0)["unfinished_step"] is None

@@ -300,7 +300,7 @@ def test_a_model_with_an_infinite_effort_limit_is_refused() -> None:
     effort = np.array(model.effortLimit)
     effort[model.joints[model.getJointId("right_knee")].idx_v] = np.inf
     model.effortLimit = effort
-    with pytest.raises(NotAPlanarBipedError, match="'right_hip' has an infinite effort limit"):
+    with pytest.raises(NotAPlanarBipedError, match="'right_knee' has an infinite effort limit"):
         load_biped(model)
 
 

@@ -1,4 +1,4 @@
-"""The joint ranges against the poses a gait needs (rabbit_pin.ranges): the final pose is a
+"""The joint ranges against the poses a gait needs (rabbit_pin.joint_ranges): the final pose is a
 reach condition, refused with the joint and its bounds; knees that bend only backwards."""
 
 from __future__ import annotations
@@ -11,7 +11,10 @@ from rabbit_pin.effort import reach_verdict
 from rabbit_pin.exceptions import InfeasibleGaitError
 from rabbit_pin.final_state import final_pose
 from rabbit_pin.gait import GaitParameters
-from rabbit_pin.ranges import require_final_pose_in_ranges
+from rabbit_pin.joint_ranges import (
+    final_pose_outside_ranges,
+    require_final_pose_in_ranges,
+)
 
 
 @pytest.mark.parametrize("hip", ["left_hip", "right_hip"])
@@ -25,30 +28,31 @@ def test_a_final_pose_outside_a_hip_range_is_refused_with_the_joint_and_its_boun
     z1f = final_pose(dyn, gait)
     margin = gait.range_margin
 
-    def check(lower: float) -> None:
+    def outside(lower: float) -> str:
         b = rabbit_with_limits({hip: ('lower="-1.2"', f'lower="{lower:.12f}"')})
-        require_final_pose_in_ranges(b, gait, z1f)
+        return final_pose_outside_ranges(b, gait, z1f)
 
     for lower in (z1f[2] + 0.03, z1f[2] - 0.5 * margin):  # outside; inside but for the margin
-        with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges") as e:
-            check(lower)
-        msg = str(e.value)
+        msg = outside(lower)
         assert f"joint {hip} (hip_sw) would be at {z1f[2]:.4f} rad" in msg
         assert f"outside [{lower + margin:.4g}, {1.2 - margin:.4g}] rad" in msg  # as held
-        assert "shorter step" in msg and "--no-reach-check skips it" in msg
-    check(z1f[2] - margin - 1e-9)  # just inside the bound the rows hold: accepted
+        assert "shorter step" in msg
+    assert outside(z1f[2] - margin - 1e-9) == ""  # just inside the bound the rows hold
     # a range of zero width (a <limit> without lower and upper) is said to be one
     b = rabbit_with_limits({hip: ('lower="-1.2" upper="1.2"', '')})
-    with pytest.raises(InfeasibleGaitError, match="leaves the joint no motion") as e:
+    with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges") as e:
         require_final_pose_in_ranges(b, gait, z1f)
-    assert "URDF range [0, 0] rad" in str(e.value) and "shorter step" not in str(e.value)
+    msg = str(e.value)
+    assert "outside its URDF range [0, 0] rad" in msg and "leaves the joint no motion" in msg
+    assert "shorter step" not in msg and "outside [0.002" not in msg  # no inverted bounds
 
 
 @pytest.mark.parametrize(
     ("knee_range", "advice"),
     [(('lower="0.0" upper="1.5"', 'lower="0.3" upper="1.5"'), "knee_flexion=..."),
-     (('lower="0.0" upper="1.5"', 'lower="-2.0" upper="0.0"'), "bends only backwards")],
-    ids=["knees-flexion-below-range", "bird-knees"],
+     (('lower="0.0" upper="1.5"', 'lower="-2.0" upper="0.0"'), "bends only backwards"),
+     (('lower="0.0" upper="1.5"', ''), "leaves the joint no motion")],
+    ids=["knees-flexion-below-range", "bird-knees", "no-range"],
 )
 def test_a_final_pose_outside_a_knee_range_gives_the_knee_advice(rabbit_with_limits, dyn,
                                                                    knee_range, advice):
@@ -63,14 +67,24 @@ def test_the_final_pose_is_a_reach_condition_that_a_walk_without_it_may_pass(
     rabbit_with_limits, dyn
 ):
     """A left hip whose range stops 1 mrad beyond the pose: inside the URDF range, not
-    inside the 2 mrad margin of the rows. The reach verdict refuses it before any search;
-    the walk without the check goes 10 steps (its steps touch down before that pose) and
-    keeps every joint inside its URDF range (the simulator fails a walk that does not)."""
+    inside the 2 mrad margin of the rows. The reach verdict gives it as the reason before
+    any search (``check`` calls the gait beyond the robot; ``walk`` refuses it); the walk
+    without the check goes 10 steps (its steps touch down before that pose) and keeps every
+    joint inside its URDF range (the simulator fails a walk that does not)."""
+    from rabbit_pin.app.walk import check_reach
+    from rabbit_pin.check import check_robot
+
     gait = GaitParameters()
     lower = final_pose(dyn, gait)[2] - 1e-3
     b = rabbit_with_limits({"left_hip": ('lower="-1.2"', f'lower="{lower:.6f}"')})
+    found, why = reach_verdict(b, gait)
+    assert found is None and why.startswith("the final pose inside the joint ranges: joint ")
+    assert "--no-reach-check skips" in why
     with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges"):
-        reach_verdict(b, gait)
+        check_reach(b, gait)
+    report = check_robot(b.urdf, paper=True)
+    assert not report.usable and report.problem == f"its paper gait is beyond the robot ({why})"
+    assert check_robot(b.urdf, paper=True, reach=False).usable
     w = walk(b, gait, steps=10)
     assert w.summary["status"] == "ok" and len(w.summary["steps"]) == 10
     leg = next(leg for leg in b.legs if leg.name == "left_hip")
