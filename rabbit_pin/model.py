@@ -598,6 +598,20 @@ def _note_degree_ranges(model: pin.Model) -> None:
         )
 
 
+#: A robot heavier than this [kg] is said to look as if its masses were in grams: no
+#: walking machine weighs ten tonnes, and RABBIT's 32 kg in grams is 32 000.
+_GRAMS_MASS = 1e4
+
+
+def _note_heavy(total_mass: float) -> None:
+    """One line on stderr for a robot heavier than :data:`_GRAMS_MASS` (URDF uses kg)."""
+    if total_mass > _GRAMS_MASS:
+        sys.stderr.write(
+            f"note: the robot weighs {total_mass:g} kg: its masses look like grams (URDF "
+            f"uses kilograms: {total_mass:g} g is {total_mass / 1000.0:g} kg)\n"
+        )
+
+
 def _joint_link(joint: ET.Element, end: str) -> str | None:
     """The link named by a joint's ``<parent>`` or ``<child>`` element (``end``)."""
     element = joint.find(end)
@@ -1657,6 +1671,7 @@ def load_biped(
         sys.stderr.write(source.warnings)  # urdfdom's warnings of a model that passed
     _note_joint_friction(model)
     _note_degree_ranges(model)
+    _note_heavy(total_mass)
     return Biped(
         name=model.name,
         urdf=source.path,

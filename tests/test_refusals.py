@@ -78,6 +78,22 @@ def test_ranges_in_degrees_are_said_to_look_like_degrees(tmp_path: Path, capsys)
     assert capsys.readouterr().err == ""
 
 
+def test_masses_in_grams_are_said_to_look_like_grams(tmp_path: Path, capsys) -> None:
+    """RABBIT with every mass and inertia written in grams: 32 000 kg, one line says so."""
+    import re
+
+    def in_grams(match: re.Match[str]) -> str:
+        return f'{match.group(1)}="{1000.0 * float(match.group(2)):g}"'
+
+    text = re.sub(r'(value|ixx|iyy|izz)="([-0-9.e]+)"', in_grams, RABBIT_TEXT)
+    path = tmp_path / "grams.urdf"
+    path.write_text(text)
+    capsys.readouterr()
+    assert load_biped(path).total_mass == pytest.approx(32000.0)
+    assert capsys.readouterr().err == ("note: the robot weighs 32000 kg: its masses look like "
+                                       "grams (URDF uses kilograms: 32000 g is 32 kg)\n")
+
+
 def test_a_mimic_on_a_locked_joint_is_allowed(tmp_path: Path) -> None:
     """Only a joint the model moves must not mimic: Bolt's abductions are locked away."""
     text = example_robot_urdf("bolt_description/robots/bolt.urdf").read_text()

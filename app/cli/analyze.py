@@ -195,7 +195,8 @@ def _gait(args: argparse.Namespace) -> int:
     with open_executor(args.workers, args.dask) as executor:
         a = analyze_gait(biped, setup.gait, difference_steps=tuple(args.difference_steps),
                          noise=args.noise, executor=executor)
-    steps = "1 step" if a.period == 1 else f"{a.period} steps (the legs differ)"
+    steps = ("1 step" if a.period == 1
+             else f"{a.period} steps (the legs differ in their bodies or their limits)")
     print(f"robot {biped.name}: return map of {steps}, from stance leg {a.stance}")
     print(f"fixed point Z* = {' '.join(f'{x:.9g}' for x in a.fixed_point)}")
     print(f"residual |P(Z*) - Z*| = {a.residual:.3e}   step time {a.step_time:.6f} s   "
