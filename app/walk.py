@@ -22,7 +22,7 @@ from rabbit_pin.model import Biped
 from rabbit_pin.scaling import DerivedGait, derive_gait
 from rabbit_pin.scenario import standing_start
 from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
-from rabbit_pin.sim.result import MAX_RECORD_SAMPLES
+from rabbit_pin.sim.result import MAX_RECORD_SAMPLES, StepRecord
 from rabbit_pin.symmetry import cycle_error, leg_symmetry
 from rabbit_pin.validation import require_biped, require_gait, require_instance, require_int
 
@@ -232,6 +232,18 @@ def _num(x: Any) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _step_peaks(s: StepRecord) -> dict[str, Any]:
+    """A step's index, duration and peaks, as the summary gives them (``None`` for NaN)."""
+    return {
+        "index": s.index,
+        "duration": s.duration,
+        "max_abs_torque": _num(s.max_abs_torque),
+        "min_normal_force": _num(s.min_normal_force),
+        "max_friction_ratio": _num(s.max_friction_ratio),
+        "min_swing_clearance": _num(s.min_swing_clearance),
+    }
+
+
 def summarize(
     biped: Biped,
     gait: GaitParameters,
@@ -271,31 +283,17 @@ def summarize(
         posts.append(s.z_post_impact)
         change = [cycle_error(posts, p) for p in (period, 1)]
         hip_v = dyn.hip_jacobian(s.q_pre) @ s.v_post
-        steps.append(
-            {
-                "index": s.index,
-                "duration": s.duration,
-                "cycle_error": change[0],
-                "step_error": change[1],
-                "max_abs_torque": _num(s.max_abs_torque),
-                "min_normal_force": _num(s.min_normal_force),
-                "max_friction_ratio": _num(s.max_friction_ratio),
-                "min_swing_clearance": _num(s.min_swing_clearance),
-                "hip_velocity_after_impact": float(hip_v[0]),
-                "torso_rate_after_impact": float(s.v_post[2]),
-            }
-        )
-    unfinished = next(({
-        "index": s.index,
-        "duration": s.duration,
-        "max_abs_torque": _num(s.max_abs_torque),
-        "min_normal_force": _num(s.min_normal_force),
-        "max_friction_ratio": _num(s.max_friction_ratio),
-        "min_swing_clearance": _num(s.min_swing_clearance),
-    } for s in result.steps[-1:]
-        # a failure at a step's first instant still has its step; after the last touchdown
-        # of a walk that stopped there, the next step has not begun
-        if not s.ended_by_impact and (s.duration > 0.0 or result.failure is not None)), None)
+        steps.append({
+            **_step_peaks(s),
+            "cycle_error": change[0],
+            "step_error": change[1],
+            "hip_velocity_after_impact": float(hip_v[0]),
+            "torso_rate_after_impact": float(s.v_post[2]),
+        })
+    # a failure at a step's first instant still has its step; after the last touchdown of
+    # a walk that stopped there, the next step has not begun
+    unfinished = next((_step_peaks(s) for s in result.steps[-1:] if not s.ended_by_impact
+                       and (s.duration > 0.0 or result.failure is not None)), None)
     mean_speed = last_steps_speed(result.touchdowns)
     failure = None if result.failure is None else result.failure.to_dict()
     if failure is not None:
@@ -408,20 +406,16 @@ def format_table(summary: dict[str, Any]) -> str:
         f"{'max|λt|/λn':>10} {'min clear':>10}",
         f"{'':>4} {'[s]':>9} {'[-]':>10} {'[N m]':>8} {'[N]':>8} {'[-]':>10} {'[m]':>10}",
     ]
-    for s in summary["steps"]:
-        lines.append(
-            f"{s['index']:>4} {f(s['duration'], '9.4f')} {f(s['cycle_error'], '10.2e')} "
-            f"{f(s['max_abs_torque'], '8.2f')} {f(s['min_normal_force'], '8.1f')} "
-            f"{f(s['max_friction_ratio'], '10.4f')} {f(s['min_swing_clearance'], '10.4f')}"
-        )
+    def row(s: dict[str, Any], error: str) -> str:
+        return (f"{s['index']:>4} {f(s['duration'], '9.4f')} {error:>10} "
+                f"{f(s['max_abs_torque'], '8.2f')} {f(s['min_normal_force'], '8.1f')} "
+                f"{f(s['max_friction_ratio'], '10.4f')} {f(s['min_swing_clearance'], '10.4f')}")
+
+    lines += [row(s, f(s["cycle_error"], "10.2e")) for s in summary["steps"]]
     rest = summary.get("unfinished_step")
     if rest is not None:  # the step a failure (or the time limit) cut short
-        mark = "(no end)" if summary["status"] in ("ok", "incomplete") else "(failed)"
-        lines.append(
-            f"{rest['index']:>4} {f(rest['duration'], '9.4f')} {mark:>10} "
-            f"{f(rest['max_abs_torque'], '8.2f')} {f(rest['min_normal_force'], '8.1f')} "
-            f"{f(rest['max_friction_ratio'], '10.4f')} {f(rest['min_swing_clearance'], '10.4f')}"
-        )
+        lines.append(row(rest, "(no end)" if summary["status"] in ("ok", "incomplete")
+                         else "(failed)"))
     n = len(summary["steps"])
     ctl = summary["controller"]
     unusual = [

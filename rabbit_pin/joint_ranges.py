@@ -111,24 +111,9 @@ def final_pose_outside_ranges(biped: Biped, gait: GaitParameters, z1f: np.ndarra
     return ""
 
 
-#: The condition :func:`require_final_pose_in_ranges` names.
+#: The condition :func:`final_pose_outside_ranges` checks, as the reach verdict names it.
 FINAL_POSE_IN_RANGES = "the final pose inside the joint ranges"
 
 
-def require_final_pose_in_ranges(biped: Biped, gait: GaitParameters, z1f: np.ndarray) -> None:
-    """Refuse a final pose ``Z1f`` outside the ranges (:func:`final_pose_outside_ranges`).
-
-    Raises
-    ------
-    InfeasibleGaitError
-        A knee that bends only backwards, or the text of
-        :func:`final_pose_outside_ranges`.
-    """
-    require_forward_knees(biped, FINAL_POSE_IN_RANGES)
-    why = final_pose_outside_ranges(biped, gait, z1f)
-    if why:
-        raise InfeasibleGaitError(FINAL_POSE_IN_RANGES, why)
-
-
 __all__ = ["FINAL_POSE_IN_RANGES", "NO_MOTION", "final_pose_outside_ranges", "no_motion",
-           "require_final_pose_in_ranges", "require_forward_knees", "urdf_range"]
+           "require_forward_knees", "urdf_range"]

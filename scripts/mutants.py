@@ -441,8 +441,8 @@ MUTATIONS: tuple[Mutation, ...] = (
        "(s.duration > 0.0 or result.failure is not None)", "s.duration > 0.0",
        SUMMARY, "a failure at a step's first instant leaves no unfinished step"),
     _m("unfinished-step-dropped", "app/walk.py",
-       "        if not s.ended_by_impact and (s.duration > 0.0 or result.failure is not None)),",
-       "        if s.ended_by_impact),",
+       "    unfinished = next((_step_peaks(s) for s in result.steps[-1:] if not s.ended_by_impact",
+       "    unfinished = next((_step_peaks(s) for s in result.steps[-1:] if s.ended_by_impact",
        SUMMARY, "the step a fall cut short is left out of the summary"),
 )
 

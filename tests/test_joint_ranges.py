@@ -11,10 +11,7 @@ from rabbit_pin.effort import reach_verdict
 from rabbit_pin.exceptions import InfeasibleGaitError
 from rabbit_pin.final_state import final_pose
 from rabbit_pin.gait import GaitParameters
-from rabbit_pin.joint_ranges import (
-    final_pose_outside_ranges,
-    require_final_pose_in_ranges,
-)
+from rabbit_pin.joint_ranges import final_pose_outside_ranges
 
 
 @pytest.mark.parametrize("hip", ["left_hip", "right_hip"])
@@ -40,27 +37,31 @@ def test_a_final_pose_outside_a_hip_range_is_refused_with_the_joint_and_its_boun
     assert outside(z1f[2] - margin - 1e-9) == ""  # just inside the bound the rows hold
     # a range of zero width (a <limit> without lower and upper) is said to be one
     b = rabbit_with_limits({hip: ('lower="-1.2" upper="1.2"', '')})
-    with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges") as e:
-        require_final_pose_in_ranges(b, gait, z1f)
-    msg = str(e.value)
+    msg = final_pose_outside_ranges(b, gait, z1f)
     assert "outside its URDF range [0, 0] rad" in msg and "leaves the joint no motion" in msg
     assert "shorter step" not in msg and "outside [0.002" not in msg  # no inverted bounds
 
 
 @pytest.mark.parametrize(
     ("knee_range", "advice"),
-    [(('lower="0.0" upper="1.5"', 'lower="0.3" upper="1.5"'), "knee_flexion=..."),
-     (('lower="0.0" upper="1.5"', 'lower="-2.0" upper="0.0"'), "bends only backwards"),
+    [(('lower="0.0" upper="1.5"', 'lower="0.05" upper="0.15"'), "knee_flexion=..."),
      (('lower="0.0" upper="1.5"', ''), "leaves the joint no motion")],
-    ids=["knees-flexion-below-range", "bird-knees", "no-range"],
+    ids=["knees-flexion-above-range", "no-range"],
 )
 def test_a_final_pose_outside_a_knee_range_gives_the_knee_advice(rabbit_with_limits, dyn,
                                                                    knee_range, advice):
     b = rabbit_with_limits({"left_knee": knee_range, "right_knee": knee_range})
-    with pytest.raises(InfeasibleGaitError, match="final pose inside the joint ranges") as e:
-        require_final_pose_in_ranges(b, GaitParameters(), final_pose(dyn, GaitParameters()))
-    assert "knee" in str(e.value) and advice in str(e.value)
-    assert "shorter step" not in str(e.value)
+    msg = final_pose_outside_ranges(b, GaitParameters(), final_pose(dyn, GaitParameters()))
+    assert "knee" in msg and advice in msg and "shorter step" not in msg
+
+
+def test_the_reach_verdict_refuses_the_standing_start_first(rabbit_with_limits):
+    """Bird knees: the standing start's reason, as check gives it, not the final pose's."""
+    b = rabbit_with_limits({k: ('lower="0.0" upper="1.5"', 'lower="-2.0" upper="0.0"')
+                            for k in ("left_knee", "right_knee")})
+    with pytest.raises(InfeasibleGaitError, match="standing start inside the joint ranges") as e:
+        reach_verdict(b, GaitParameters())
+    assert "bends only backwards" in str(e.value)
 
 
 def test_the_final_pose_is_a_reach_condition_that_a_walk_without_it_may_pass(
