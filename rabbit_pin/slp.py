@@ -210,21 +210,23 @@ def _lp_step(cur: Linearised, radius: float, reduce: bool = True,
     q, e = rows.size, cur.b.size
     # variables y = (d (m), t, s (q), r⁺ (e), r⁻ (e)): a slack per row, used by either
     # side, and the conditions A (x + d) − b = r⁺ − r⁻ (exact when they can be met); the
-    # slack blocks are sparse, so is the matrix HiGHS gets
-    sp = scipy.sparse
-    ones = sp.csr_matrix(-np.ones((p, 1)))
-    A_ub = sp.vstack([
-        sp.hstack([sp.csr_matrix(J), ones, sp.csr_matrix((p, q + 2 * e))]),
-        sp.hstack([sp.csr_matrix(-J), ones, sp.csr_matrix((p, q + 2 * e))]),
-        sp.hstack([sp.csr_matrix(cur.G[up]), sp.csr_matrix((up.size, 1)),
-                   -_select(slot[up], q), sp.csr_matrix((up.size, 2 * e))]),
-        sp.hstack([sp.csr_matrix(-cur.G[down]), sp.csr_matrix((down.size, 1)),
-                   -_select(slot[down], q), sp.csr_matrix((down.size, 2 * e))]),
-    ], format="csr")
+    # slack blocks are sparse, so is the matrix HiGHS gets (assembled dense, then
+    # compressed once: its exact zeros are left out)
+    nu, nd = up.size, down.size
+    dense = np.zeros((2 * p + nu + nd, m + 1 + q + 2 * e))
+    dense[:p, :m] = J
+    dense[p : 2 * p, :m] = -J
+    dense[: 2 * p, m] = -1.0
+    dense[2 * p : 2 * p + nu, :m] = cur.G[up]
+    dense[2 * p + nu :, :m] = -cur.G[down]
+    dense[np.arange(2 * p, 2 * p + nu + nd), m + 1 + np.concatenate((slot[up], slot[down]))] = -1.0
+    A_ub = scipy.sparse.csr_matrix(dense)
     b_ub = np.concatenate([-f, f, (cur.hi - cur.g)[up], (cur.g - cur.lo)[down]])
-    eye = sp.identity(e, format="csr")
-    A_eq = sp.hstack([sp.csr_matrix(cur.A), sp.csr_matrix((e, 1 + q)), -eye, eye],
-                     format="csr")
+    dense_eq = np.zeros((e, m + 1 + q + 2 * e))
+    dense_eq[:, :m] = cur.A
+    dense_eq[:, m + 1 + q : m + 1 + q + e] = -np.eye(e)
+    dense_eq[:, m + 1 + q + e :] = np.eye(e)
+    A_eq = scipy.sparse.csr_matrix(dense_eq)
     b_eq = cur.b - cur.A @ cur.x
     cost = np.concatenate([np.zeros(m), [1.0 if p else 0.0], np.full(q + 2 * e, PENALTY)])
     bounds = [(-radius, radius)] * m + [(0.0, None)] * (1 + q + 2 * e)
@@ -234,12 +236,6 @@ def _lp_step(cur: Linearised, radius: float, reduce: bool = True,
         return None
     # the slacks of the rows dropped are 0 at every point of the box: the merit is the LP's
     return np.asarray(result.x[:m]), float(result.fun)
-
-
-def _select(rows: np.ndarray, q: int) -> scipy.sparse.csr_matrix:
-    """The rows ``rows`` of the q × q identity, sparse."""
-    return scipy.sparse.csr_matrix(
-        (np.ones(rows.size), (np.arange(rows.size), rows)), shape=(rows.size, q))
 
 
 __all__ = ["FEASIBILITY", "PENALTY", "TOLERANCE", "Linearised", "SLPResult", "minimise_peak"]
