@@ -17,12 +17,17 @@ move blocking included). Each minimisation is a sequential linear program with a
 region (:mod:`rabbit_pin.slp`): the rows are linearised exactly at the current inputs
 (Pinocchio derivatives, :mod:`rabbit_pin.pinned`), an LP gives the step, and the step is
 kept when the exact merit falls. Both start from the controller's own answer at sample 0
-(which meets the rows) and end at a first-order stationary point of the true peak: what
-the controller's inputs can do at best near its own plan, a local answer and not a global
-bound over every input. A search that ends outside its rows (an SLP can stall where a
-row's gradient vanishes) starts again from the other search's answer when that answer
-meets its rows, as it does when its own peak is within the first search's bound (the
-friction search's ``ρ* ≤ αμ0``, the torque search's ``σ* ≤ 1 − margin``).
+(which meets the rows) and end where no step within the trust region lowers the merit by
+more than the tolerance: near a first-order stationary point of the true peak, and at one
+unless rejected steps have shrunk the region (RABBIT's friction searches end with it at
+1/64 of its first size; searched on until no step of the first size helps, its
+first-step ratio falls from 0.0538 to 0.0523, by 2.7 %). That is what the controller's
+inputs can do at best near its own plan: a local answer that can differ by a few per cent
+with the path the search takes, and not a global bound over every input. A search that
+ends outside its rows (an SLP can stall where a row's gradient vanishes) starts again
+from the other search's answer when that answer meets its rows, as it does when its own
+peak is within the first search's bound (the friction search's ``ρ* ≤ αμ0``, the torque
+search's ``σ* ≤ 1 − margin``).
 
 ``σ* > 1`` or ``ρ* > μ0`` means the gait is beyond the robot for the controller's inputs.
 When no input meets the other rows at all, the row that stays violated is named
@@ -145,8 +150,9 @@ def least_peak_effort(
         Linear programs allowed for each of the two minimisations.
     tolerance
         Stop when an LP predicts a decrease of the peak below ``tolerance·(1 + peak)``
-        (:func:`rabbit_pin.slp.minimise_peak`); the peaks are then within about that of
-        the stationary point, far finer than a reach check needs.
+        within its trust region (:func:`rabbit_pin.slp.minimise_peak`). After rejected
+        steps have shrunk the region, the peak can still be a few per cent above the
+        stationary point's (module docstring).
 
     Returns
     -------

@@ -17,8 +17,10 @@ is solved to a vertex by HiGHS (through SciPy); the step is kept when the exact 
 ``max|f| + W (Σ violation + ‖A x − b‖₁)`` falls by at least a tenth of what the LP
 predicted, and the radius ``Δ`` doubles after a good full step and quarters after a
 rejected one. ``W`` (:data:`PENALTY`) is an exact penalty: at a point that meets every
-row the slacks vanish and ``t`` is the peak. The result is a first-order stationary point
-of the merit reached from the starting inputs (a local answer, not a global one).
+row the slacks vanish and ``t`` is the peak. The search stops when the LP predicts a
+decrease below the tolerance within the current radius: at a first-order stationary point
+of the merit reached from the starting inputs when that radius is not small, near one
+when rejected steps have shrunk it (a local answer, not a global one).
 """
 
 from __future__ import annotations
