@@ -367,9 +367,13 @@ MUTATIONS: tuple[Mutation, ...] = (
        "        (dyn, gait.gait)  # what the walk",
        REFUSALS, "check says usable where walk refuses the standing start"),
     _m("push-checked-after-the-fixed-point", "app/cli/analyze.py",
-       '    check_bisection(args.max_impulse, args.tolerance, names=("--max-impulse", '
+       '    check_scan(args.max_impulse, args.tolerance, names=("--max-impulse", '
        '"--tolerance"))\n',
        "", REFUSALS, "push --tolerance refused only after the fixed point is computed"),
+    _m("push-walks-on-past-a-failure", "app/analysis/push.py",
+       "            break\n        survived = float(size)",
+       "            continue\n        survived = float(size)",
+       ("tests/test_analysis_gait.py",), "the push sizes walked on past the first failure"),
     _m("damping-unbounded", "sim/options.py",
        "            if max(checked) > top:", "            if max(checked) > top * 1e300:",
        ("tests/test_plant.py",), "a damping of 1e200 taken (then a ZeroDivisionError)"),

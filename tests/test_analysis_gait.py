@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -16,7 +18,7 @@ from rabbit_pin.app.analysis import (
     find_fixed_point,
     largest_push,
 )
-from rabbit_pin.app.analysis.push import PushContext, survives
+from rabbit_pin.app.analysis.push import PushContext, push_sizes, survives
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.sim import pinned_initial_state, simulate
@@ -136,10 +138,29 @@ def test_a_push_is_bracketed_at_its_exact_phase(push_context, analysis):
     t = row["push_time"]
     assert t == 0.37 * t_star and abs(t / 0.05 - round(t / 0.05)) > 0.1  # not at a sample
     lo, hi = row["largest_survived"], row["smallest_failed"]
-    assert hi is not None and 0.0 < lo < hi <= lo + push_context.tolerance, row
-    assert row["failure"] and row["evaluations"] == 4  # 8 N·s, then 3 halvings to 1 N·s
+    step = push_context.tolerance
+    assert hi is not None and 0.0 < lo and hi == lo + step, row  # neighbours on the grid
+    assert row["failure"] and row["evaluations"] == round(hi / step)  # walked up from δ
     assert survives(push_context, t, lo) == (True, "")
     assert survives(push_context, t, hi) == (False, row["failure"])
+
+
+def test_the_sizes_are_walked_up_because_survival_is_not_monotone(analysis, push_context):
+    """At phase 0.5, forward: 1.75 N·s is survived, 2.0 N·s fails at the impact, yet 2.5
+    N·s is survived again (a bisection from 20 N·s to 0.25 N·s answered 2.5). Walking the
+    sizes up answers 1.75, the last size below the first failure."""
+    t_star = analysis.step_time
+    context = dataclasses.replace(push_context, max_impulse=3.0, tolerance=0.25)
+    row = largest_push(context, {"phase": 0.5, "direction": "forward", "step_time": t_star})
+    assert (row["largest_survived"], row["smallest_failed"], row["failure"],
+            row["evaluations"]) == (1.75, 2.0, "infeasible-impact", 8)
+    assert survives(context, 0.5 * t_star, 2.5) == (True, "")  # the island above the failure
+
+
+def test_the_sizes_walked_end_at_the_largest():
+    assert push_sizes(1.0, 0.25).tolist() == [0.25, 0.5, 0.75, 1.0]
+    assert push_sizes(1.0, 0.3).tolist() == pytest.approx([0.3, 0.6, 0.9, 1.0], abs=1e-15)
+    assert push_sizes(0.3, 0.1)[-1] == 0.3 and push_sizes(0.3, 0.1).size == 3
 
 
 def test_a_failure_at_the_push_holds_for_every_size(push_context, analysis):

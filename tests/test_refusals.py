@@ -313,8 +313,8 @@ def test_meaningless_options_are_refused(tmp_path: Path, args: list[str], patter
     assert list(tmp_path.iterdir()) == []
 
 
-def test_push_checks_its_bisection_before_the_fixed_point(tmp_path: Path, monkeypatch,
-                                                         capsys) -> None:
+def test_push_checks_its_sizes_before_the_fixed_point(tmp_path: Path, monkeypatch,
+                                                    capsys) -> None:
     def no_fixed_point(*_: object) -> None:
         raise AssertionError("the fixed point was computed before the options were checked")
 

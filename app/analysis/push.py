@@ -17,11 +17,15 @@ and fails at once when the ground cannot give ``Λ`` (``"lift-off-at-push"``: ``
 ``"slip-at-push"``: ``|Λt| > μ0 Λn``). The push is *survived* when the plant then walks
 ``steps_after`` more touchdowns without failure.
 
-:func:`largest_push` bisects on ``|p|`` between 0 and ``max_impulse`` to ``tolerance``,
-assuming that every push smaller than a survived one is survived too; it reports the
-bracket ``[survived, failed]``. ``Λ`` is linear in ``p`` and the motion before the push
-does not depend on it, so a push that fails *at the push* fails at every size in that
-direction and phase: the bracket is then ``[0, 0]`` with that failure, found by one walk.
+:func:`largest_push` walks the sizes ``δ, 2δ, …`` (``δ = tolerance``, up to ``max_impulse``)
+from the smallest, and reports the last size survived with every smaller one, and the
+first that fails: ``[survived, failed]``. It does not bisect, because survival is not
+monotone in the size: RABBIT's default gait at phase 0.5, forward, survives 1.75 N·s, fails
+2.0 and 2.25 N·s by an infeasible impact, survives 2.5 N·s and fails 2.6 N·s by a scuff (a
+bisection from 20 N·s answered 2.5). Between two sizes of the grid nothing is walked. ``Λ``
+is linear in ``p`` and the motion before the push does not depend on it, so a push that
+fails *at the push* fails at every size in that direction and phase: the bracket is then
+``[0, 0]`` with that failure, found by one walk.
 
 :func:`simulate_push` is the one function that simulates a push.
 """
@@ -47,7 +51,7 @@ from .stepmap import walk_from
 from .sweep import Sweep
 
 DEFAULT_PHASES = Range(0.1, 0.9, 9, "phases")
-#: Largest impulse tried [N·s] and the bisection's resolution [N·s].
+#: Largest impulse walked [N·s] and the step between the sizes walked [N·s].
 DEFAULT_MAX_IMPULSE = 20.0
 DEFAULT_TOLERANCE = 0.25
 #: Touchdowns after the push that make it survived.
@@ -97,43 +101,47 @@ def survives(context: PushContext, t_push: float, impulse_x: float) -> tuple[boo
     return True, ""
 
 
+def push_sizes(max_impulse: float, tolerance: float) -> np.ndarray:
+    """The sizes a job walks, increasing: ``δ, 2δ, …`` up to ``max_impulse``, which ends it."""
+    count = int(np.floor(max_impulse / tolerance * (1.0 + 1e-12)))
+    sizes = tolerance * np.arange(1, count + 1)
+    if sizes[-1] >= max_impulse * (1.0 - 1e-12):
+        sizes[-1] = max_impulse  # a multiple of the step but for rounding
+    else:
+        sizes = np.append(sizes, max_impulse)
+    return sizes
+
+
 def largest_push(context: PushContext, params: Mapping[str, Any]) -> dict[str, Any]:
-    """Bisect the largest push survived at one phase and direction (a job)."""
+    """The largest size survived with every smaller one, at one phase and direction (a job).
+
+    The sizes of :func:`push_sizes` are walked up to the first failure (module docstring).
+    """
     sign = DIRECTIONS[str(params["direction"])]
     t_push = float(params["phase"]) * float(params["step_time"])
-    lo, hi = 0.0, context.max_impulse
-    evaluations = 1
-    ok, kind = survives(context, t_push, sign * hi)
-    failure = ""
-    if ok:
-        hi_out: float | None = None
-        lo = hi
-    elif kind in AT_PUSH:  # every size fails at the push
-        hi_out, failure = 0.0, kind
-    else:
-        failure = kind
-        while hi - lo > context.tolerance:
-            mid = 0.5 * (lo + hi)
-            ok, kind = survives(context, t_push, sign * mid)
-            evaluations += 1
-            if ok:
-                lo = mid
-            else:
-                hi, failure = mid, kind
-        hi_out = hi
+    survived, failed, failure = 0.0, None, ""
+    evaluations = 0
+    for size in push_sizes(context.max_impulse, context.tolerance):
+        ok, kind = survives(context, t_push, sign * float(size))
+        evaluations += 1
+        if not ok:
+            # a failure at the push holds for every size (module docstring)
+            failed, failure = (0.0, kind) if kind in AT_PUSH else (float(size), kind)
+            break
+        survived = float(size)
     return {
         "push_time": t_push,
-        "largest_survived": lo,
-        "smallest_failed": hi_out,
+        "largest_survived": survived,
+        "smallest_failed": failed,
         "failure": failure,
         "evaluations": evaluations,
     }
 
 
-def check_bisection(
+def check_scan(
     max_impulse: Any, tolerance: Any, names: tuple[str, str] = ("max_impulse", "tolerance")
 ) -> tuple[float, float]:
-    """The bisection's range ``[0, max_impulse]`` and resolution, both [N·s], checked.
+    """The scan's largest size ``max_impulse`` and its step ``tolerance``, both [N·s], checked.
 
     ``names``: what the two are called in the messages (the CLI's options).
 
@@ -147,7 +155,7 @@ def check_bisection(
     tolerance = require_number(tolerance, step, "[N·s]", positive=True)
     if not tolerance < max_impulse:
         raise ParameterError(step, tolerance, f"must be smaller than {top} = {max_impulse:g} "
-                             f"N·s: it is the bisection's resolution in [0, {top}]")
+                             f"N·s: it is the step of the sizes walked up to {top}")
     return max_impulse, tolerance
 
 
@@ -163,7 +171,9 @@ def push_sweep(
     steps_after: int = DEFAULT_STEPS_AFTER,
     directions: tuple[str, ...] = ("forward", "backward"),
 ) -> Sweep:
-    """One bisection job per phase and direction (module docstring).
+    """One job per phase and direction: the sizes walked up to the first failure.
+
+    See the module docstring.
 
     Parameters
     ----------
@@ -175,7 +185,7 @@ def push_sweep(
     phases
         Phases of the step in ``(0, 1)``.
     max_impulse, tolerance
-        Bisection range ``[0, max_impulse]`` and resolution [N·s].
+        The largest size walked and the step between sizes [N·s].
     steps_after
         Touchdowns after the push that make it survived.
     directions
@@ -187,7 +197,7 @@ def push_sweep(
         A phase outside ``(0, 1)``, a non-positive impulse or tolerance, a tolerance not
         below the impulse, an unknown direction.
     """
-    max_impulse, tolerance = check_bisection(max_impulse, tolerance)
+    max_impulse, tolerance = check_scan(max_impulse, tolerance)
     steps_after = require_int(steps_after, "steps_after", minimum=1, maximum=100)
     if not (0.0 < phases.start and phases.stop < 1.0):
         raise ParameterError("phases", str(phases), "phases must lie in (0, 1)")

@@ -74,15 +74,17 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     m.add_argument("--damping", type=float, default=mismatch.DEFAULT_DAMPING,
                    help="viscous joint friction of the joint-damping case [N m s/rad]")
 
-    u = sub.add_parser("push", help="largest impulse on the torso survived, by bisection")
+    u = sub.add_parser("push", help="largest impulse on the torso survived, sizes walked up")
     _common(u)
     u.add_argument("--phases", default=str(push.DEFAULT_PHASES),
                    metavar="START:STOP:COUNT", help="phases of the step (default 0.1:0.9:9)")
     u.add_argument("--max-impulse", type=float, default=push.DEFAULT_MAX_IMPULSE,
-                   help="upper end of the bisection [N s]")
+                   help="largest size walked [N s] (default %(default)g)")
     u.add_argument("--tolerance", type=float, default=push.DEFAULT_TOLERANCE,
-                   help="resolution of the bisection [N s]")
-    u.add_argument("--steps-after", type=int, default=push.DEFAULT_STEPS_AFTER)
+                   help="step between the sizes walked [N s] (default %(default)g)")
+    u.add_argument("--steps-after", type=int, default=push.DEFAULT_STEPS_AFTER,
+                   help="touchdowns after the push that make it survived "
+                        "(default %(default)d)")
 
     s = sub.add_parser("speeds", help="map of speed x step time")
     _common(s)
@@ -272,12 +274,12 @@ def _mismatch(args: argparse.Namespace) -> int:
 
 def _push(args: argparse.Namespace) -> int:
     from ..analysis.plots import push_png
-    from ..analysis.push import check_bisection, push_sweep
+    from ..analysis.push import check_scan, push_sweep
     from ..analysis.ranges import parse_range
 
     _check_executor(args)
     phases = parse_range(args.phases, "--phases")
-    check_bisection(args.max_impulse, args.tolerance, names=("--max-impulse", "--tolerance"))
+    check_scan(args.max_impulse, args.tolerance, names=("--max-impulse", "--tolerance"))
     setup = _setup(args)
     table, png = _outputs(args, setup)
 
