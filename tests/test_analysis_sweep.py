@@ -16,6 +16,7 @@ from rabbit_pin.app.analysis import (
     Case,
     InlineExecutor,
     Setup,
+    Sweep,
     default_cases,
     mismatch_sweep,
     open_executor,
@@ -88,6 +89,25 @@ def test_resume_skips_the_finished_jobs(tmp_path: Path) -> None:
     again = run_sweep(sweep, table, InlineExecutor(), resume=True, progress=False)
     assert (first.ran, again.ran, again.skipped) == (3, 0, 3)
     assert again.rows == first.rows
+
+
+def _square_until_the_third(context: object, params: dict) -> dict:
+    if params["x"] == 3:
+        raise KeyboardInterrupt  # Ctrl-C in the third job
+    return {"square": params["x"] ** 2}
+
+
+def test_ctrl_c_in_process_keeps_the_rows_of_the_jobs_before_it(tmp_path: Path) -> None:
+    """With ``--workers 0`` each job runs as it is submitted: its row is written then, so
+    that a Ctrl-C in a later job keeps it (the table held only its header before)."""
+    sweep = Sweep("test", {"what": "squares"}, ("x",), ("square",), _square_until_the_third,
+                  None, [{"x": x} for x in range(1, 6)], seconds_per_job=1.0)
+    table = tmp_path / "t.csv"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, table, InlineExecutor(), progress=False)
+    rows = read_table(table)
+    assert [(r["x"], r["square"], r["status"]) for r in rows] == [("1", "1", "ok"),
+                                                                   ("2", "4", "ok")]
 
 
 @pytest.mark.parametrize("edit", ["foreign", "repeated"])
