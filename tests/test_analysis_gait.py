@@ -18,10 +18,14 @@ from rabbit_pin.app.analysis import (
     find_fixed_point,
     largest_push,
 )
+from rabbit_pin.app.analysis.basin import DEFAULT_X, DEFAULT_Y, check_basin, require_a_start
 from rabbit_pin.app.analysis.push import PushContext, push_sizes, survives
 from rabbit_pin.controller import ChemoriController
+from rabbit_pin.conventions import xc_limits
+from rabbit_pin.exceptions import ParameterError, StateError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.sim import pinned_initial_state, simulate
+from rabbit_pin.sim.events import JOINT_RANGE_TOL
 
 pytestmark = pytest.mark.slow
 
@@ -173,3 +177,34 @@ def test_a_failure_at_the_push_holds_for_every_size(push_context, analysis):
     assert survives(push_context, t, -1e-3) == (False, "lift-off-at-push")
     assert survives(push_context, t, 0.0) == (True, "")  # a zero push is no push
     assert survives(push_context, t, +1e-3) == (True, "")  # forward is held there
+
+
+def test_a_start_the_robot_cannot_be_in_is_not_walked(biped, analysis):
+    """A basin start with a joint beyond its URDF range (by more than the simulator's
+    tolerance, when ranges are checked) or the torso past the angle of a fall is refused;
+    the fixed point itself and a joint at the end of its range are starts."""
+    z_star, stance = np.array(analysis.fixed_point), analysis.stance
+    options = simulation_options(GaitParameters())
+    require_a_start(biped, z_star, stance, options)
+    lower = xc_limits(biped, stance).lower[3]  # the swing knee's
+    z = z_star.copy()
+    z[4] = lower - 0.5 * JOINT_RANGE_TOL  # at its end, within the tolerance
+    require_a_start(biped, z, stance, options)
+    z[4] = lower - 2.0 * JOINT_RANGE_TOL
+    with pytest.raises(StateError, match=r"knee_sw = .* outside its URDF range"):
+        require_a_start(biped, z, stance, options)
+    require_a_start(biped, z, stance, dataclasses.replace(options, range_policy="ignore"))
+    z = z_star.copy()
+    z[0] = options.max_torso_angle * (1.0 + 1e-9)
+    with pytest.raises(StateError, match="already fallen"):
+        require_a_start(biped, z, stance, options)
+    z[0] = options.max_torso_angle
+    require_a_start(biped, z, stance, options)
+
+
+def test_a_seed_without_draws_is_refused():
+    with pytest.raises(ParameterError, match="draws nothing without samples"):
+        check_basin(DEFAULT_X, DEFAULT_Y, samples=None, seed=3, steps=8)
+    assert check_basin(DEFAULT_X, DEFAULT_Y, samples=None, seed=None, steps=8) == (8, None,
+                                                                                  None)
+    assert check_basin(DEFAULT_X, DEFAULT_Y, samples=5, seed=None, steps=8) == (8, 5, 0)

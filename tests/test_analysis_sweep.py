@@ -237,6 +237,11 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
         (["mismatch", "--workers", "-1"], "workers"),
         (["mismatch", "--damping", "nan"], "damping=nan: must be a finite number"),
         (["mismatch", "--damping", "-1"], "damping=-1.0: must be ≥ 0"),
+        (["mismatch", "--damping", "0"], "damping=0.0: must be > 0: the joint-damping cases"),
+        (["basin", "--x", "torso=-1e9:1e9:2"], "a change of torso is at most 1.571 rad"),
+        (["basin", "--y", "dq1=-1e6:1e6:2"], "a change of dq1 is at most 6.283 rad/s"),
+        (["basin", "--seed", "3"], "--seed=3: draws nothing without --samples"),
+        (["basin", "--steps", "100000"], "--steps=100000: must be at most 200"),
         (["mismatch", "--png", "m.png"], "unrecognized arguments: --png"),  # draws none
         (["gait", "--difference-steps", "0", "1e-5"], "difference_steps"),
     ],

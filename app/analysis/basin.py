@@ -14,16 +14,22 @@ seeded uniform draws inside the ranges.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
+from rabbit_pin.conventions import xc_limits
+from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError, StateError
+from rabbit_pin.gait import MAX_INITIAL_TORSO_RATE
+from rabbit_pin.model import Biped
+from rabbit_pin.sim import SimulationOptions
+from rabbit_pin.sim.events import JOINT_RANGE_TOL
 from rabbit_pin.validation import require_int, require_number
 
-from .manifold import COMPONENTS, PostImpactChart
+from .manifold import COMPONENTS, Z_NAMES, PostImpactChart
 from .ranges import Range, require_cells
 from .setup import Setup
 from .stepmap import StepMap, StepOutcome, walk_from
@@ -37,6 +43,62 @@ DEFAULT_STEPS = 8
 #: Distance to ``Z*`` below which a start has converged (max norm) [rad, rad/s].
 DEFAULT_TOLERANCE = 1e-6
 RESULT_COLUMNS = ("converged", "steps_walked", "failure", "failure_step", "distance")
+#: Largest change of an angle component [rad] and of a rate component [rad/s]: a quarter
+#: turn, and the largest initial torso rate a gait accepts (360°/s).
+MAX_ANGLE_CHANGE = math.pi / 2
+MAX_RATE_CHANGE = MAX_INITIAL_TORSO_RATE
+#: Steps walked from a start, at most.
+MAX_STEPS = 200
+
+
+def is_rate(component: str) -> bool:
+    """Whether a component is a rate [rad/s] (else an angle [rad])."""
+    return component in Z_NAMES[len(Z_NAMES) // 2 :] or component == "torso_rate"
+
+
+def check_basin(
+    x: tuple[str, Range],
+    y: tuple[str, Range],
+    *,
+    samples: int | None,
+    seed: int | None,
+    steps: int,
+    names: tuple[str, str, str, str, str] = ("x", "y", "samples", "seed", "steps"),
+) -> tuple[int, int | None, int | None]:
+    """The basin's components, ranges, draws and steps, checked before any work.
+
+    ``names``: what the options are called in the messages (the CLI's). Returns ``steps``,
+    ``samples`` and ``seed`` (0 when drawing without one; ``None`` for a grid).
+
+    Raises
+    ------
+    ParameterError
+        An unknown or repeated component; a change beyond :data:`MAX_ANGLE_CHANGE` or
+        :data:`MAX_RATE_CHANGE`; steps outside ``[1, MAX_STEPS]``; too many cells or draws;
+        a ``seed`` without ``samples`` (the grid draws nothing).
+    """
+    (a, ra), (b, rb) = x, y
+    for name in (a, b):
+        if name not in COMPONENTS:
+            raise ParameterError("component", name, f"must be one of {', '.join(COMPONENTS)}")
+    if a == b:
+        raise ParameterError("components", (a, b), "the two components must differ")
+    for label, (name, r) in zip(names[:2], (x, y), strict=True):
+        bound, unit = (MAX_RATE_CHANGE, "rad/s") if is_rate(name) else (MAX_ANGLE_CHANGE, "rad")
+        if max(abs(r.start), abs(r.stop)) > bound:
+            what = ("the largest initial torso rate of a gait, 360°/s" if is_rate(name)
+                    else "a quarter turn")
+            raise ParameterError(label, f"{name}={r}", f"a change of {name} is at most "
+                                 f"{bound:.4g} {unit} ({what}) in magnitude")
+    steps = require_int(steps, names[4], minimum=1, maximum=MAX_STEPS)
+    if samples is None:
+        if seed is not None:
+            raise ParameterError(names[3], seed, f"draws nothing without {names[2]}: the "
+                                 f"grid is not random; give {names[2]} N or drop {names[3]}")
+        require_cells(f"{names[0]}, {names[1]}", ra, rb)
+        return steps, None, None
+    samples = require_int(samples, names[2], minimum=1, maximum=100_000)
+    return steps, samples, require_int(0 if seed is None else seed, names[3], minimum=0)
 
 
 @dataclass(frozen=True)
@@ -88,8 +150,33 @@ def cycle_states(
     return (z, *(np.asarray(step.z) for step in out.steps[:-1]))
 
 
+def require_a_start(biped: Biped, z: np.ndarray, stance: int,
+                    options: SimulationOptions) -> None:
+    """Refuse a start the robot cannot be in.
+
+    That is a joint outside its URDF range (by more than the simulator's
+    :data:`~rabbit_pin.sim.events.JOINT_RANGE_TOL`, when its range policy checks ranges),
+    or the torso already beyond the angle of a fall.
+
+    Raises
+    ------
+    StateError
+        Which joint or the torso, its angle and the bound.
+    """
+    if options.range_policy == "fail":
+        lim = xc_limits(biped, stance)
+        for i, name in enumerate(Z_NAMES[1:5]):
+            x, lo, hi = float(z[1 + i]), float(lim.lower[i]), float(lim.upper[i])
+            if not lo - JOINT_RANGE_TOL <= x <= hi + JOINT_RANGE_TOL:
+                raise StateError(f"the start has {name} = {x:.4g} rad, outside its URDF range "
+                                 f"[{lo:.4g}, {hi:.4g}] rad: not a state of the robot")
+    if abs(float(z[0])) > options.max_torso_angle:
+        raise StateError(f"the start has q1 = {float(z[0]):.4g} rad, beyond the torso angle "
+                         f"of a fall ({options.max_torso_angle:.4g} rad): already fallen")
+
+
 def run_start(context: BasinContext, params: Mapping[str, Any]) -> dict[str, Any]:
-    """Walk from one perturbed start (a job)."""
+    """Walk from one perturbed start (a job); a start the robot cannot be in is an error."""
     from rabbit_pin.controller import ChemoriController
 
     setup = context.setup
@@ -98,8 +185,10 @@ def run_start(context: BasinContext, params: Mapping[str, Any]) -> dict[str, Any
     chart = PostImpactChart(biped, context.stance, z_star)
     a, b = context.components
     z = chart.perturb(z_star, {a: float(params[a]), b: float(params[b])})
+    options = setup.simulation_options()
+    require_a_start(biped, z, context.stance, options)
     result = walk_from(biped, ChemoriController(biped, setup.gait), z, context.stance,
-                       context.steps, setup.simulation_options())
+                       context.steps, options)
     walked = int(result.touchdowns.shape[0])
     cycle = context.cycle
     target = np.array(cycle[walked % len(cycle)])  # where the cycle is after `walked` steps
@@ -125,7 +214,7 @@ def basin_sweep(
     y: tuple[str, Range] = DEFAULT_Y,
     *,
     samples: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     steps: int = DEFAULT_STEPS,
     tolerance: float = DEFAULT_TOLERANCE,
     outcome: StepOutcome | None = None,
@@ -143,7 +232,7 @@ def basin_sweep(
     samples
         ``None``: the grid of the two ranges; otherwise this many seeded uniform draws.
     seed
-        Seed of the draws.
+        Seed of the draws (0 by default); only with ``samples``.
     steps
         Steps walked from each start.
     tolerance
@@ -155,22 +244,15 @@ def basin_sweep(
     Raises
     ------
     ParameterError
-        Unknown or equal component names, bad counts.
+        As :func:`check_basin`.
     """
+    steps, samples, seed = check_basin(x, y, samples=samples, seed=seed, steps=steps)
     (a, ra), (b, rb) = x, y
-    for name in (a, b):
-        if name not in COMPONENTS:
-            raise ParameterError("component", name, f"must be one of {', '.join(COMPONENTS)}")
-    if a == b:
-        raise ParameterError("components", (a, b), "the two components must differ")
-    steps = require_int(steps, "steps", minimum=1, maximum=200)
     tolerance = require_number(tolerance, "tolerance", positive=True)
     if samples is None:
-        require_cells("x, y", ra, rb)
         grid = [(u, v) for v in rb.values() for u in ra.values()]
     else:
-        samples = require_int(samples, "samples", minimum=1, maximum=100_000)
-        rng = np.random.default_rng(require_int(seed, "seed", minimum=0))
+        rng = np.random.default_rng(seed)
         grid = list(zip(rng.uniform(ra.start, ra.stop, samples),
                         rng.uniform(rb.start, rb.stop, samples), strict=True))
     jobs = [{"sample": i, a: float(u), b: float(v)} for i, (u, v) in enumerate(grid)]
@@ -184,7 +266,7 @@ def basin_sweep(
         "x": [a, str(ra)],
         "y": [b, str(rb)],
         "samples": samples,
-        "seed": seed if samples is not None else None,
+        "seed": seed,
         "steps": steps,
         "tolerance": tolerance,
     }

@@ -93,12 +93,16 @@ def default_cases(damping: float = DEFAULT_DAMPING) -> tuple[Case, ...]:
     Raises
     ------
     ParameterError
-        ``damping`` negative, above ``MAX_JOINT_DAMPING / 2`` or not a finite number
+        ``damping`` zero, negative, above ``MAX_JOINT_DAMPING / 2`` or not a finite number
         (checked before any walk).
     """
     damping = require_number(damping, "damping", "[N·m·s/rad]")
     if damping < 0.0:
         raise ParameterError("damping", damping, "must be ≥ 0 [N·m·s/rad] (viscous friction)")
+    if damping == 0.0:
+        factors = ", ".join(f"{f:g}" for f in DAMPING_FACTORS)
+        raise ParameterError("damping", damping, f"must be > 0: the joint-damping cases are "
+                             f"{factors} times it, at 0 each a copy of the nominal plant")
     top = MAX_JOINT_DAMPING / max(DAMPING_FACTORS)
     if damping > top:
         raise ParameterError("damping", damping, f"must be at most {top:g} N·m·s/rad: the "

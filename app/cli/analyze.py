@@ -65,8 +65,11 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
                    help="second component (default torso_rate=-1.5:1.5:9 [rad/s])")
     b.add_argument("--samples", type=int, default=None,
                    help="seeded uniform draws in the ranges instead of the grid")
-    b.add_argument("--seed", type=int, default=0)
-    b.add_argument("--steps", type=int, default=basin.DEFAULT_STEPS)
+    b.add_argument("--seed", type=int, default=None,
+                   help="seed of the --samples draws (default 0)")
+    b.add_argument("--steps", type=int, default=basin.DEFAULT_STEPS,
+                   help=f"steps walked from each start (default %(default)d, at most "
+                        f"{basin.MAX_STEPS})")
 
     m = sub.add_parser("mismatch", help="nominal controller, perturbed plant")
     _common(m, figure=False)  # a table, no figure
@@ -228,17 +231,17 @@ def _gait(args: argparse.Namespace) -> int:
 
 
 def _basin(args: argparse.Namespace) -> int:
-    from ..analysis.basin import basin_sweep, converged_fraction, start_outcome
+    from ..analysis.basin import basin_sweep, check_basin, converged_fraction, start_outcome
     from ..analysis.manifold import component_direction
     from ..analysis.plots import basin_png
-    from ..analysis.ranges import parse_named_range, require_cells
+    from ..analysis.ranges import parse_named_range
 
     _check_executor(args)
     x, y = parse_named_range(args.x, "--x"), parse_named_range(args.y, "--y")
     for name, _ in (x, y):
         component_direction(name)  # an unknown name is reported before any work
-    if args.samples is None:
-        require_cells("--x, --y", x[1], y[1])
+    check_basin(x, y, samples=args.samples, seed=args.seed, steps=args.steps,
+                names=("--x", "--y", "--samples", "--seed", "--steps"))
     setup = _setup(args)
     table, png = _outputs(args, setup)
 
