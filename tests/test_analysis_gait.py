@@ -18,7 +18,14 @@ from rabbit_pin.app.analysis import (
     find_fixed_point,
     largest_push,
 )
-from rabbit_pin.app.analysis.basin import DEFAULT_X, DEFAULT_Y, check_basin, require_a_start
+from rabbit_pin.app.analysis.basin import (
+    DEFAULT_X,
+    DEFAULT_Y,
+    BasinContext,
+    check_basin,
+    require_a_start,
+    run_start,
+)
 from rabbit_pin.app.analysis.push import PushContext, push_sizes, survives
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.conventions import xc_limits
@@ -208,3 +215,14 @@ def test_a_seed_without_draws_is_refused():
     assert check_basin(DEFAULT_X, DEFAULT_Y, samples=None, seed=None, steps=8) == (8, None,
                                                                                   None)
     assert check_basin(DEFAULT_X, DEFAULT_Y, samples=5, seed=None, steps=8) == (8, 5, 0)
+
+
+def test_a_basin_job_refuses_a_start_outside_the_ranges_before_walking(biped, analysis):
+    """The job raises (its row is an ``error``) instead of walking a start with the swing
+    knee bent backwards (RABBIT's knee range starts at 0)."""
+    z_star = tuple(float(c) for c in analysis.fixed_point)
+    context = BasinContext(Setup(), (z_star,), analysis.stance, ("knee_sw", "torso_rate"), 1,
+                           1e-6)
+    knee = z_star[4]
+    with pytest.raises(StateError, match="knee_sw"):
+        run_start(context, {"sample": 0, "knee_sw": -knee - 0.1, "torso_rate": 0.0})
