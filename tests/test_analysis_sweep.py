@@ -244,6 +244,7 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
         (["basin", "--steps", "100000"], "--steps=100000: must be at most 200"),
         (["mismatch", "--png", "m.png"], "unrecognized arguments: --png"),  # draws none
         (["gait", "--difference-steps", "0", "1e-5"], "difference_steps"),
+        (["gait", "--difference-steps", "1", "10"], "each must be at most 0.01"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: list[str], pattern: str) -> None:

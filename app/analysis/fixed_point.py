@@ -49,6 +49,10 @@ from .stepmap import StepMap, StepOutcome
 
 #: Default difference steps of the Jacobian [rad, rad/s]: the second is ten times the first.
 DIFFERENCE_STEPS = (1e-6, 1e-5)
+#: Largest central-difference step accepted [rad, rad/s] (RABBIT's map is smooth within
+#: about 6e-5 of ``Z*``: a step of 1e-2 already differences across the controller's
+#: switches; one of 1 fails its step).
+MAX_DIFFERENCE_STEP = 1e-2
 #: The eigenvalues at the two difference steps agree when they differ by at most this: else
 #: the step map is not smooth at the larger step, and the Jacobian is not to be trusted.
 EIGENVALUE_AGREEMENT = 1e-3
@@ -235,8 +239,8 @@ def jacobian(
 
     Raises
     ------
-    InfeasibleGaitError
-        A perturbed step fails (the map is not defined on both sides).
+    ParameterError
+        A perturbed step fails: the map is not defined on both sides at this ``h``.
     """
     p = chart.coordinates(z)
     starts = []
@@ -247,8 +251,11 @@ def jacobian(
             starts.append(chart.embed(pj))
     ends = evaluate_many(step_map, starts, executor)
     if not all(np.isfinite(e).all() for e in ends):
-        raise InfeasibleGaitError(
-            "step map defined around the fixed point", f"a step {h:g} away fails"
+        raise ParameterError(
+            "difference_steps", h,
+            "a start this far (rad, rad/s) from the fixed point fails its step: the central "
+            "differences need the map on both sides; try smaller steps (the default: "
+            f"{DIFFERENCE_STEPS[0]:g} and {DIFFERENCE_STEPS[1]:g})",
         )
     cols = [
         (chart.coordinates(ends[2 * j]) - chart.coordinates(ends[2 * j + 1])) / (2.0 * h)
@@ -456,6 +463,11 @@ def analyze_gait(
     if h1 == h2:
         raise ParameterError("difference_steps", tuple(difference_steps), "must be two "
                              "different steps: the eigenvalues of the two are compared")
+    if max(h1, h2) > MAX_DIFFERENCE_STEP:
+        raise ParameterError("difference_steps", tuple(difference_steps), f"each must be at "
+                             f"most {MAX_DIFFERENCE_STEP:g} (rad, rad/s): a difference step, "
+                             f"not a perturbation (the default: {DIFFERENCE_STEPS[0]:g} and "
+                             f"{DIFFERENCE_STEPS[1]:g})")
     opts = options if options is not None else simulation_options(gait)
     if initial is None:
         z0, stance = first_guess(biped, gait)

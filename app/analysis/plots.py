@@ -8,6 +8,8 @@ from pathlib import Path
 
 from rabbit_pin.exceptions import ResultFileError
 
+from ..walk import CONVERGED_CYCLE_ERROR
+
 Rows = Sequence[dict[str, str]]
 
 
@@ -39,10 +41,10 @@ def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
 
 def basin_png(rows: Rows, x: str, y: str, path: Path, title: str = "") -> Path:
     """Map of the starts: converged (filled) or the failure kind (marker colour)."""
-    from .basin import start_outcome
+    from .basin import is_rate, start_outcome
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 5.0))
+    fig, ax = plt.subplots(figsize=(7.6, 5.0))
     groups: dict[str, list[tuple[float, float]]] = {}
     for r in rows:
         label = start_outcome(r)
@@ -51,25 +53,36 @@ def basin_png(rows: Rows, x: str, y: str, path: Path, title: str = "") -> Path:
         xs, ys = zip(*pts, strict=True)
         marker = "o" if label == "converged" else "x"
         ax.scatter(xs, ys, marker=marker, s=40, label=f"{label} ({len(pts)})")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(f"{x} [{'rad/s' if is_rate(x) else 'rad'}]")
+    ax.set_ylabel(f"{y} [{'rad/s' if is_rate(y) else 'rad'}]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    # beside the map, where it hides no start
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax.set_title(title or "basin of attraction")
     fig.tight_layout()
     return _save(fig, path)
 
 
 def push_png(rows: Rows, path: Path, title: str = "") -> Path:
-    """Largest impulse survived against the phase of the step, forward and backward."""
+    """Largest impulse survived against the phase of the step, forward and backward.
+
+    A push that fails at the push, whatever its size, is a grey cross on the zero line.
+    """
+    from .push import AT_PUSH
+
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for direction, sign in (("forward", 1.0), ("backward", -1.0)):
         pts = sorted((_number(r["phase"]), sign * _number(r["largest_survived"]))
-                     for r in rows if r["direction"] == direction and r["status"] == "ok")
+                     for r in rows if r["direction"] == direction and r["status"] == "ok"
+                     and r["failure"] not in AT_PUSH)
         if pts:
             xs, ys = zip(*pts, strict=True)
             ax.plot(xs, ys, "o-", label=direction)
+    at_push = [_number(r["phase"]) for r in rows if r["failure"] in AT_PUSH]
+    if at_push:
+        ax.plot(at_push, [0.0] * len(at_push), "x", color="0.4", ls="none",
+                label="fails at the push, any size")
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("phase of the step [-]")
     ax.set_ylabel("largest impulse survived [N s] (+ forward)")
@@ -94,6 +107,8 @@ def speeds_png(rows: Rows, path: Path, value: str = "cost_of_transport",
         i, j = times.index(_number(r["step_time"])), speeds.index(_number(r["speed"]))
         if r["walks"] == "true":
             grid[i, j] = _number(r[value])
+            if not _number(r["cycle_error"]) < CONVERGED_CYCLE_ERROR:  # NaN too
+                ax.text(j, i, "no cycle", ha="center", va="center", fontsize=6, color="w")
         else:
             ax.text(j, i, (r["failure"] or r["status"])[:8], ha="center", va="center",
                     fontsize=6)
@@ -101,8 +116,9 @@ def speeds_png(rows: Rows, path: Path, value: str = "cost_of_transport",
     fig.colorbar(image, ax=ax, label=value)
     ax.set_xticks(range(len(speeds)), [f"{s:.3g}" for s in speeds])
     ax.set_yticks(range(len(times)), [f"{t:.3g}" for t in times])
-    ax.set_xlabel("mean speed [m/s]")
+    ax.set_xlabel("commanded speed [m/s]")
     ax.set_ylabel("step time [s]")
-    ax.set_title(title or f"{value} of the cells that walk")
+    ax.set_title(title or f"{value} of the cells that walk ('no cycle': cycle error "
+                 f"≥ {CONVERGED_CYCLE_ERROR:g})")
     fig.tight_layout()
     return _save(fig, path)

@@ -53,7 +53,8 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     g = sub.add_parser("gait", help="fixed point of the step map, Jacobian, eigenvalues")
     _common(g, sweep=False)
     g.add_argument("--difference-steps", type=float, nargs=2, default=(1e-6, 1e-5),
-                   metavar=("H1", "H2"), help="two central-difference steps [rad, rad/s]")
+                   metavar=("H1", "H2"), help="two central-difference steps [rad, rad/s] "
+                        "(default 1e-6 1e-5, each at most 1e-2)")
     g.add_argument("--noise", action="store_true", help="also measure the map's noise floor")
     g.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
 
@@ -73,7 +74,8 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
 
     m = sub.add_parser("mismatch", help="nominal controller, perturbed plant")
     _common(m, figure=False)  # a table, no figure
-    m.add_argument("--steps", type=int, default=mismatch.DEFAULT_STEPS)
+    m.add_argument("--steps", type=int, default=mismatch.DEFAULT_STEPS,
+                   help="steps walked from rest by each plant (default %(default)d)")
     m.add_argument("--damping", type=float, default=mismatch.DEFAULT_DAMPING,
                    help="viscous joint friction of the joint-damping case [N m s/rad]")
 
@@ -91,9 +93,12 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
 
     s = sub.add_parser("speeds", help="map of speed x step time")
     _common(s)
-    s.add_argument("--speeds", default="0.05:0.4:8", metavar="START:STOP:COUNT")
-    s.add_argument("--step-times", default="0.6:1.6:6", metavar="START:STOP:COUNT")
-    s.add_argument("--steps", type=int, default=speeds.DEFAULT_STEPS)
+    s.add_argument("--speeds", default=str(speeds.DEFAULT_SPEEDS), metavar="START:STOP:COUNT",
+                   help="commanded speeds [m/s] (default %(default)s)")
+    s.add_argument("--step-times", default=str(speeds.DEFAULT_STEP_TIMES),
+                   metavar="START:STOP:COUNT", help="step times [s] (default %(default)s)")
+    s.add_argument("--steps", type=int, default=speeds.DEFAULT_STEPS,
+                   help="steps walked from rest in each cell (default %(default)d)")
     s.add_argument("--eigenvalues", action="store_true",
                    help="also the spectral radius of every cell that walks (slow)")
     p.set_defaults(_analysis_run={"gait": _gait, "basin": _basin, "mismatch": _mismatch,
@@ -256,8 +261,9 @@ def _basin(args: argparse.Namespace) -> int:
     for r in report.rows:
         if r["converged"] != "true":
             kinds[start_outcome(r)] = kinds.get(start_outcome(r), 0) + 1
-    print(f"converged: {fraction:.3f} of {len(report.rows)} starts; not: "
-          + (", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) or "none"))
+    total = len(report.rows)
+    print(f"converged: {total - sum(kinds.values())} of {total} starts ({100 * fraction:.1f} %);"
+          " not: " + (", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) or "none"))
     print(f"wrote {basin_png(report.rows, x[0], y[0], png)}")
     return 0
 
