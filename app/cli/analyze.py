@@ -180,14 +180,24 @@ def _fixed_point(setup: Any) -> tuple[Any, int, Any]:
     return periodic_state(setup.biped(), setup.gait, setup.simulation_options())
 
 
+#: The unit of each column the tables on stdout may show ("" for words and counts).
+_UNITS = {
+    "phase": "-", "push_time": "s", "largest_survived": "N s", "smallest_failed": "N s",
+    "speed": "m/s", "step_time": "s", "mean_speed": "m/s", "cycle_error": "-",
+    "max_abs_torque": "N m", "failure_step": "", "steps_walked": "",
+}
+
+
 def _print_rows(rows: list[dict[str, str]], columns: tuple[str, ...]) -> None:
+    """The rows as a table on stdout, each column's unit under its name."""
     def cell(text: str) -> str:
         try:
             return f"{float(text):.4g}"
         except ValueError:
             return text
 
-    table = [list(columns)] + [[cell(r.get(c, "")) for c in columns] for r in rows]
+    units = [f"[{_UNITS[c]}]" if _UNITS.get(c) else "" for c in columns]
+    table = [list(columns), units] + [[cell(r.get(c, "")) for c in columns] for r in rows]
     widths = [max(len(row[i]) for row in table) for i in range(len(columns))]
     for row in table:
         print("  ".join(t.rjust(w) for t, w in zip(row, widths, strict=True)))
