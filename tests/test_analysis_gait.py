@@ -29,7 +29,7 @@ from rabbit_pin.app.analysis.basin import (
 from rabbit_pin.app.analysis.push import PushContext, push_sizes, survives
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.conventions import xc_limits
-from rabbit_pin.exceptions import ParameterError, StateError
+from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError, StateError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.sim import pinned_initial_state, simulate
 from rabbit_pin.sim.events import JOINT_RANGE_TOL
@@ -226,3 +226,21 @@ def test_a_basin_job_refuses_a_start_outside_the_ranges_before_walking(biped, an
     knee = z_star[4]
     with pytest.raises(StateError, match="knee_sw"):
         run_start(context, {"sample": 0, "knee_sw": -knee - 0.1, "torso_rate": 0.0})
+
+
+def test_difference_steps_too_large_for_the_map_are_named_as_such(biped, monkeypatch):
+    """A perturbed step that fails inside analyze_gait's differences (Newton's or the
+    eigenvalues') is its difference steps' fault: a ParameterError that says to take
+    smaller ones. Elsewhere (periodic_state, the default steps) it stays an
+    InfeasibleGaitError, which NoMapAround is."""
+    from rabbit_pin.app.analysis import fixed_point as fp
+
+    def no_map(*_: object, **__: object) -> None:
+        raise fp.NoMapAround(2e-3)
+
+    monkeypatch.setattr(fp, "find_fixed_point", no_map)
+    monkeypatch.setattr(fp, "first_guess", lambda *_: (np.zeros(10), 0))
+    with pytest.raises(ParameterError, match=r"a start 0.002 \(rad, rad/s\) away .* try "
+                                             r"smaller steps"):
+        fp.analyze_gait(biped, GaitParameters(), difference_steps=(2e-3, 4e-3))
+    assert issubclass(fp.NoMapAround, InfeasibleGaitError)

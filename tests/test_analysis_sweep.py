@@ -238,8 +238,10 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
         (["mismatch", "--damping", "nan"], "damping=nan: must be a finite number"),
         (["mismatch", "--damping", "-1"], "damping=-1.0: must be ≥ 0"),
         (["mismatch", "--damping", "0"], "damping=0.0: must be > 0: the joint-damping cases"),
-        (["basin", "--x", "torso=-1e9:1e9:2"], "a change of torso is at most 1.571 rad"),
-        (["basin", "--y", "dq1=-1e6:1e6:2"], "a change of dq1 is at most 6.283 rad/s"),
+        (["basin", "--x", "torso=-1e9:1e9:2"], "a change of torso is at most π/2 rad"),
+        (["basin", "--y", "dq1=-1e6:1e6:2"], "a change of dq1 is at most 2π rad/s"),
+        (["basin", "--x", "torso=-1.571:1.571:3"], "a change of torso is at most π/2 rad"),
+        (["push", "--tolerance", "1e-12"], "sizes of push in each job, at most 1000"),
         (["basin", "--seed", "3"], "--seed=3: draws nothing without --samples"),
         (["basin", "--steps", "100000"], "--steps=100000: must be at most 200"),
         (["mismatch", "--png", "m.png"], "unrecognized arguments: --png"),  # draws none

@@ -44,7 +44,7 @@ DEFAULT_STEPS = 8
 DEFAULT_TOLERANCE = 1e-6
 RESULT_COLUMNS = ("converged", "steps_walked", "failure", "failure_step", "distance")
 #: Largest change of an angle component [rad] and of a rate component [rad/s]: a quarter
-#: turn, and the largest initial torso rate a gait accepts (360°/s).
+#: turn, and 360°/s (the largest initial torso rate a gait accepts).
 MAX_ANGLE_CHANGE = math.pi / 2
 MAX_RATE_CHANGE = MAX_INITIAL_TORSO_RATE
 #: Steps walked from a start, at most.
@@ -84,12 +84,11 @@ def check_basin(
     if a == b:
         raise ParameterError("components", (a, b), "the two components must differ")
     for label, (name, r) in zip(names[:2], (x, y), strict=True):
-        bound, unit = (MAX_RATE_CHANGE, "rad/s") if is_rate(name) else (MAX_ANGLE_CHANGE, "rad")
+        bound, words = ((MAX_RATE_CHANGE, "2π rad/s (360°/s)") if is_rate(name)
+                        else (MAX_ANGLE_CHANGE, "π/2 rad (a quarter turn)"))
         if max(abs(r.start), abs(r.stop)) > bound:
-            what = ("the largest initial torso rate of a gait, 360°/s" if is_rate(name)
-                    else "a quarter turn")
             raise ParameterError(label, f"{name}={r}", f"a change of {name} is at most "
-                                 f"{bound:.4g} {unit} ({what}) in magnitude")
+                                 f"{words} in magnitude")
     steps = require_int(steps, names[4], minimum=1, maximum=MAX_STEPS)
     if samples is None:
         if seed is not None:

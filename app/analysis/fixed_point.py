@@ -49,9 +49,9 @@ from .stepmap import StepMap, StepOutcome
 
 #: Default difference steps of the Jacobian [rad, rad/s]: the second is ten times the first.
 DIFFERENCE_STEPS = (1e-6, 1e-5)
-#: Largest central-difference step accepted [rad, rad/s] (RABBIT's map is smooth within
-#: about 6e-5 of ``Z*``: a step of 1e-2 already differences across the controller's
-#: switches; one of 1 fails its step).
+#: Largest central-difference step accepted [rad, rad/s]: a difference, not a perturbation
+#: (RABBIT's map is smooth within about 6e-5 of ``Z*``, docs/analysis.md; a step of 1 fails
+#: its step).
 MAX_DIFFERENCE_STEP = 1e-2
 #: The eigenvalues at the two difference steps agree when they differ by at most this: else
 #: the step map is not smooth at the larger step, and the Jacobian is not to be trusted.
@@ -228,6 +228,19 @@ def evaluate_many(
     return out
 
 
+class NoMapAround(InfeasibleGaitError):
+    """A start ``h`` away from a point fails its step: no central difference of step ``h``.
+
+    :func:`analyze_gait`, whose difference steps they are, reports it as a
+    :class:`~rabbit_pin.exceptions.ParameterError` that says to take smaller ones.
+    """
+
+    def __init__(self, h: float) -> None:
+        self.h = h
+        super().__init__("a step map defined around the point",
+                         f"a start {h:g} (rad, rad/s) away fails its step")
+
+
 def jacobian(
     step_map: StepMap,
     chart: PostImpactChart,
@@ -239,7 +252,7 @@ def jacobian(
 
     Raises
     ------
-    ParameterError
+    NoMapAround
         A perturbed step fails: the map is not defined on both sides at this ``h``.
     """
     p = chart.coordinates(z)
@@ -251,12 +264,7 @@ def jacobian(
             starts.append(chart.embed(pj))
     ends = evaluate_many(step_map, starts, executor)
     if not all(np.isfinite(e).all() for e in ends):
-        raise ParameterError(
-            "difference_steps", h,
-            "a start this far (rad, rad/s) from the fixed point fails its step: the central "
-            "differences need the map on both sides; try smaller steps (the default: "
-            f"{DIFFERENCE_STEPS[0]:g} and {DIFFERENCE_STEPS[1]:g})",
-        )
+        raise NoMapAround(h)
     cols = [
         (chart.coordinates(ends[2 * j]) - chart.coordinates(ends[2 * j + 1])) / (2.0 * h)
         for j in range(p.size)
@@ -447,7 +455,8 @@ def analyze_gait(
     Raises
     ------
     ParameterError, ParameterTypeError
-        Bad arguments.
+        Bad arguments, or difference steps so large that a perturbed step fails
+        (:class:`NoMapAround`).
     InfeasibleGaitError
         No periodic gait is found.
     """
@@ -476,10 +485,18 @@ def analyze_gait(
     period = gait_period(biped)
     step_map = StepMap(biped, gait, opts, stance=stance, period=period)
     chart = PostImpactChart(biped, stance, z0)
-    z, out, residuals = find_fixed_point(step_map, chart, z0, h1, executor=executor)
-    assert out.z is not None and out.z_pre is not None
-    J1 = jacobian(step_map, chart, z, h1, executor)
-    J2 = jacobian(step_map, chart, z, h2, executor)
+    try:  # Newton's Jacobians too are differences of step h1
+        z, out, residuals = find_fixed_point(step_map, chart, z0, h1, executor=executor)
+        assert out.z is not None and out.z_pre is not None
+        J1 = jacobian(step_map, chart, z, h1, executor)
+        J2 = jacobian(step_map, chart, z, h2, executor)
+    except NoMapAround as exc:
+        raise ParameterError(
+            "difference_steps", tuple(difference_steps),
+            f"a start {exc.h:g} (rad, rad/s) away from a point of the search fails its step: "
+            f"central differences need the step map on both sides; try smaller steps (the "
+            f"default: {DIFFERENCE_STEPS[0]:g} and {DIFFERENCE_STEPS[1]:g})",
+        ) from None
     e1, e2, change = match_eigenvalues(np.linalg.eigvals(J1), np.linalg.eigvals(J2))
     # the touchdown that ends the period: the last step's, with the other leg in stance
     rank, sv = impact_map_rank(biped, out.z_pre, (stance + period - 1) % 2, gait.mu0)

@@ -53,8 +53,8 @@ def basin_png(rows: Rows, x: str, y: str, path: Path, title: str = "") -> Path:
         xs, ys = zip(*pts, strict=True)
         marker = "o" if label == "converged" else "x"
         ax.scatter(xs, ys, marker=marker, s=40, label=f"{label} ({len(pts)})")
-    ax.set_xlabel(f"{x} [{'rad/s' if is_rate(x) else 'rad'}]")
-    ax.set_ylabel(f"{y} [{'rad/s' if is_rate(y) else 'rad'}]")
+    ax.set_xlabel(f"change of {x} from Z* [{'rad/s' if is_rate(x) else 'rad'}]")
+    ax.set_ylabel(f"change of {y} from Z* [{'rad/s' if is_rate(y) else 'rad'}]")
     ax.grid(True, alpha=0.3)
     # beside the map, where it hides no start
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
@@ -66,7 +66,8 @@ def basin_png(rows: Rows, x: str, y: str, path: Path, title: str = "") -> Path:
 def push_png(rows: Rows, path: Path, title: str = "") -> Path:
     """Largest impulse survived against the phase of the step, forward and backward.
 
-    A push that fails at the push, whatever its size, is a grey cross on the zero line.
+    A push that fails at the push, whatever its size, is a grey open triangle on the zero
+    line, pointing the push's way.
     """
     from .push import AT_PUSH
 
@@ -79,10 +80,12 @@ def push_png(rows: Rows, path: Path, title: str = "") -> Path:
         if pts:
             xs, ys = zip(*pts, strict=True)
             ax.plot(xs, ys, "o-", label=direction)
-    at_push = [_number(r["phase"]) for r in rows if r["failure"] in AT_PUSH]
-    if at_push:
-        ax.plot(at_push, [0.0] * len(at_push), "x", color="0.4", ls="none",
-                label="fails at the push, any size")
+    for direction, marker, offset in (("forward", "^", 0.15), ("backward", "v", -0.15)):
+        at_push = [_number(r["phase"]) for r in rows
+                   if r["direction"] == direction and r["failure"] in AT_PUSH]
+        if at_push:  # just off the zero line, on the side of its direction
+            ax.plot(at_push, [offset] * len(at_push), marker, color="0.4", ls="none",
+                    mfc="none", label=f"{direction}: fails at the push, any size")
     ax.axhline(0.0, color="k", lw=0.5)
     ax.set_xlabel("phase of the step [-]")
     ax.set_ylabel("largest impulse survived [N s] (+ forward)")
@@ -107,8 +110,11 @@ def speeds_png(rows: Rows, path: Path, value: str = "cost_of_transport",
         i, j = times.index(_number(r["step_time"])), speeds.index(_number(r["speed"]))
         if r["walks"] == "true":
             grid[i, j] = _number(r[value])
-            if not _number(r["cycle_error"]) < CONVERGED_CYCLE_ERROR:  # NaN too
-                ax.text(j, i, "no cycle", ha="center", va="center", fontsize=6, color="w")
+            error = _number(r["cycle_error"])
+            if not error < CONVERGED_CYCLE_ERROR:  # not reached, or not measured (NaN)
+                ax.text(j, i, "cycle ?" if math.isnan(error) else "no cycle", ha="center",
+                        va="center", fontsize=6,
+                        bbox={"facecolor": "w", "alpha": 0.7, "linewidth": 0})
         else:
             ax.text(j, i, (r["failure"] or r["status"])[:8], ha="center", va="center",
                     fontsize=6)
@@ -119,6 +125,6 @@ def speeds_png(rows: Rows, path: Path, value: str = "cost_of_transport",
     ax.set_xlabel("commanded speed [m/s]")
     ax.set_ylabel("step time [s]")
     ax.set_title(title or f"{value} of the cells that walk ('no cycle': cycle error "
-                 f"≥ {CONVERGED_CYCLE_ERROR:g})")
+                 f"≥ {CONVERGED_CYCLE_ERROR:g}; 'cycle ?': not measured)")
     fig.tight_layout()
     return _save(fig, path)

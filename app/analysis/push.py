@@ -54,6 +54,8 @@ DEFAULT_PHASES = Range(0.1, 0.9, 9, "phases")
 #: Largest impulse walked [N·s] and the step between the sizes walked [N·s].
 DEFAULT_MAX_IMPULSE = 20.0
 DEFAULT_TOLERANCE = 0.25
+#: Most sizes a job walks (``max_impulse / tolerance``): each is a walk.
+MAX_SIZES = 1000
 #: Touchdowns after the push that make it survived.
 DEFAULT_STEPS_AFTER = 4
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
@@ -102,11 +104,16 @@ def survives(context: PushContext, t_push: float, impulse_x: float) -> tuple[boo
 
 
 def push_sizes(max_impulse: float, tolerance: float) -> np.ndarray:
-    """The sizes a job walks, increasing: ``δ, 2δ, …`` up to ``max_impulse``, which ends it."""
-    count = int(np.floor(max_impulse / tolerance * (1.0 + 1e-12)))
-    sizes = tolerance * np.arange(1, count + 1)
-    if sizes[-1] >= max_impulse * (1.0 - 1e-12):
-        sizes[-1] = max_impulse  # a multiple of the step but for rounding
+    """The sizes a job walks, increasing: ``δ, 2δ, …`` up to ``max_impulse``, which ends it.
+
+    Rounded to 12 significant digits, as a grid's values are (``0.3``, not
+    ``0.30000000000000004``); a last multiple of ``δ`` within ``1e-9 δ`` of
+    ``max_impulse`` is ``max_impulse`` itself, not a second size next to it.
+    """
+    count = int(np.floor(max_impulse / tolerance + 1e-9))
+    sizes = np.array([float(f"{tolerance * k:.12g}") for k in range(1, count + 1)])
+    if sizes.size and sizes[-1] >= max_impulse - 1e-9 * tolerance:
+        sizes[-1] = max_impulse
     else:
         sizes = np.append(sizes, max_impulse)
     return sizes
@@ -125,8 +132,10 @@ def largest_push(context: PushContext, params: Mapping[str, Any]) -> dict[str, A
         ok, kind = survives(context, t_push, sign * float(size))
         evaluations += 1
         if not ok:
-            # a failure at the push holds for every size (module docstring)
-            failed, failure = (0.0, kind) if kind in AT_PUSH else (float(size), kind)
+            # a failure at the push holds for every size (module docstring): it can only
+            # come at the first size; a later one (rounding at Λ's threshold) is kept as is
+            at_push = kind in AT_PUSH and survived == 0.0
+            failed, failure = (0.0 if at_push else float(size)), kind
             break
         survived = float(size)
     return {
@@ -148,7 +157,8 @@ def check_scan(
     Raises
     ------
     ParameterError
-        Either is not a positive number, or the resolution is not below the range.
+        Either is not a positive number, the step is not below the largest size, or it
+        would walk more than :data:`MAX_SIZES` sizes.
     """
     top, step = names
     max_impulse = require_number(max_impulse, top, "[N·s]", positive=True)
@@ -156,6 +166,10 @@ def check_scan(
     if not tolerance < max_impulse:
         raise ParameterError(step, tolerance, f"must be smaller than {top} = {max_impulse:g} "
                              f"N·s: it is the step of the sizes walked up to {top}")
+    if max_impulse / tolerance > MAX_SIZES:
+        raise ParameterError(step, tolerance, f"walks up to {max_impulse / tolerance:.3g} "
+                             f"sizes of push in each job, at most {MAX_SIZES}: make it at "
+                             f"least {max_impulse / MAX_SIZES:g} N·s or {top} smaller")
     return max_impulse, tolerance
 
 
@@ -210,7 +224,8 @@ def push_sweep(
             for p in phases.values() for d in directions]
     definition = {
         "setup": setup.describe(), "fixed_point": list(context.fixed_point),
-        "phases": str(phases), "max_impulse": max_impulse, "tolerance": tolerance,
+        "phases": str(phases), "sizes": "walked up from tolerance",
+        "max_impulse": max_impulse, "tolerance": tolerance,
         "steps_after": steps_after, "directions": list(directions),
     }
     return Sweep("push", definition, ("phase", "direction", "step_time"), RESULT_COLUMNS,

@@ -185,25 +185,25 @@ def run_sweep(
         bar = _progress(len(sweep.jobs), skipped, sweep.analysis, progress)
         pending: set[Future[list[Row]]] = set()
 
-        def write_finished(block: bool) -> None:
-            """Write the rows of the batches finished (waiting for one if ``block``)."""
-            nonlocal pending
-            finished, pending = wait(pending, timeout=None if block else 0.0,
-                                     return_when=FIRST_COMPLETED)
-            for future in finished:
-                rows = future.result()
-                out.write(rows)
-                if bar is not None:
-                    bar.update(len(rows))
+        def write(future: Future[list[Row]]) -> None:
+            rows = future.result()
+            out.write(rows)
+            if bar is not None:
+                bar.update(len(rows))
 
         try:
             for batch in batches(todo, sweep.seconds_per_job):
-                pending.add(executor.submit(run_batch, sweep.run, sweep.context, batch))
+                future = executor.submit(run_batch, sweep.run, sweep.context, batch)
                 # an executor that runs the batch as it is submitted (InlineExecutor) has
                 # finished it: its rows are written now, not after the last batch
-                write_finished(block=False)
+                if future.done():
+                    write(future)
+                else:
+                    pending.add(future)
             while pending:
-                write_finished(block=True)
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    write(future)
         except BaseException:
             for future in pending:
                 future.cancel()

@@ -61,7 +61,9 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     b = sub.add_parser("basin", help="which perturbed starts converge to the gait")
     _common(b)
     b.add_argument("--x", default="torso=-0.2:0.2:9", metavar="NAME=START:STOP:COUNT",
-                   help="first component and its range (default torso=-0.2:0.2:9 [rad])")
+                   help="first component and its range of changes from Z* (default "
+                        "torso=-0.2:0.2:9 [rad]; an angle's within ±π/2 rad, a rate's "
+                        "within ±2π rad/s)")
     b.add_argument("--y", default="torso_rate=-1.5:1.5:9", metavar="NAME=START:STOP:COUNT",
                    help="second component (default torso_rate=-1.5:1.5:9 [rad/s])")
     b.add_argument("--samples", type=int, default=None,
@@ -86,7 +88,8 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     u.add_argument("--max-impulse", type=float, default=push.DEFAULT_MAX_IMPULSE,
                    help="largest size walked [N s] (default %(default)g)")
     u.add_argument("--tolerance", type=float, default=push.DEFAULT_TOLERANCE,
-                   help="step between the sizes walked [N s] (default %(default)g)")
+                   help="step between the sizes walked [N s] (default %(default)g; at "
+                        f"most {push.MAX_SIZES} sizes up to --max-impulse)")
     u.add_argument("--steps-after", type=int, default=push.DEFAULT_STEPS_AFTER,
                    help="touchdowns after the push that make it survived "
                         "(default %(default)d)")
@@ -183,8 +186,9 @@ def _fixed_point(setup: Any) -> tuple[Any, int, Any]:
 #: The unit of each column the tables on stdout may show ("" for words and counts).
 _UNITS = {
     "phase": "-", "push_time": "s", "largest_survived": "N s", "smallest_failed": "N s",
-    "speed": "m/s", "step_time": "s", "mean_speed": "m/s", "cycle_error": "-",
-    "max_abs_torque": "N m", "failure_step": "", "steps_walked": "",
+    "speed": "m/s", "step_time": "s", "mean_speed": "m/s", "cycle_error": "rad, rad/s",
+    "max_abs_torque": "N m", "max_friction_ratio": "-", "cost_of_transport": "-",
+    "spectral_radius": "-",
 }
 
 
@@ -266,14 +270,18 @@ def _basin(args: argparse.Namespace) -> int:
                            steps=args.steps, outcome=outcome)
 
     _, report = _sweep(args, make, table)
-    fraction = converged_fraction(report.rows)
+    walked = [r for r in report.rows if r["status"] == "ok"]
+    errors = len(report.rows) - len(walked)  # starts not walked: see their message
     kinds: dict[str, int] = {}
-    for r in report.rows:
+    for r in walked:
         if r["converged"] != "true":
             kinds[start_outcome(r)] = kinds.get(start_outcome(r), 0) + 1
-    total = len(report.rows)
-    print(f"converged: {total - sum(kinds.values())} of {total} starts ({100 * fraction:.1f} %);"
-          " not: " + (", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) or "none"))
+    line = (f"converged: {len(walked) - sum(kinds.values())} of {len(walked)} starts walked "
+            f"({100 * converged_fraction(walked):.1f} %)") if walked else "no start walked"
+    if errors:
+        line += f", {errors} not walked (rows with status error: see their message)"
+    print(line + "; not converged: "
+          + (", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) or "none"))
     print(f"wrote {basin_png(report.rows, x[0], y[0], png)}")
     return 0
 
