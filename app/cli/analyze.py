@@ -183,7 +183,7 @@ def _fixed_point(setup: Any) -> tuple[Any, int, Any]:
     return periodic_state(setup.biped(), setup.gait, setup.simulation_options())
 
 
-#: The unit of each column the tables on stdout may show ("" for words and counts).
+#: The unit of each column the tables on stdout may show (none for words and counts).
 _UNITS = {
     "phase": "-", "push_time": "s", "largest_survived": "N s", "smallest_failed": "N s",
     "speed": "m/s", "step_time": "s", "mean_speed": "m/s", "cycle_error": "rad, rad/s",
