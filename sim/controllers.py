@@ -29,7 +29,14 @@ Reference = ArrayLike | PostureScript
 
 
 def _vector4(name: str, value: ArrayLike, nonnegative: bool = False) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)).copy()
+    """One number for the four joints, or four in Xc order, as a read-only (4,) array."""
+    try:
+        if np.iscomplexobj(value):
+            raise TypeError("complex")
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (4,)).copy()
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "must be one real number or four, in Xc order "
+                             "(hip_st, hip_sw, knee_st, knee_sw)") from None
     if not np.isfinite(arr).all():
         raise ParameterError(name, value, "must be finite")
     if nonnegative and (arr < 0).any():

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -33,11 +36,15 @@ def pinned_initial_state(
     Raises
     ------
     SimulationInputError
-        ``z`` has the wrong shape or is not finite, or ``stance`` is not 0 or 1.
+        ``z`` has the wrong shape or is not finite, ``foot_x`` is not a finite number, or
+        ``stance`` is not 0 or 1.
     """
     arr = np.asarray(z, dtype=float)
     if arr.shape != (10,) or not np.isfinite(arr).all():
         raise SimulationInputError(f"Z must be a finite array of shape (10,), got {arr!r}")
+    if not (isinstance(foot_x, numbers.Real) and not isinstance(foot_x, bool)
+            and math.isfinite(foot_x)):
+        raise SimulationInputError(f"foot_x must be a finite number of metres, got {foot_x!r}")
     try:
         return state_from_z(biped, biped.create_data(), arr, stance, float(foot_x))
     except StateError as exc:

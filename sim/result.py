@@ -319,7 +319,12 @@ class WalkResult:
         return SimulationOptions.from_dict(values)
 
     def summary(self) -> dict[str, Any]:
-        """Headline numbers of the walk, JSON-serialisable (NaN becomes ``None``)."""
+        """Headline numbers of the walk, JSON-serialisable (NaN becomes ``None``).
+
+        ``mean_speed`` is the base's x displacement over the whole run divided by its final
+        time [m/s], the start included; :func:`rabbit_pin.app.walk`'s summary gives the
+        mean speed over the last steps instead (the walk's speed once started).
+        """
         td = self.touchdowns
         lengths = np.diff(np.concatenate([[_first_foot_x(self)], td[:, 2]]))
         done = [s for s in self.steps if s.ended_by_impact]

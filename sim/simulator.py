@@ -119,6 +119,8 @@ def _check_controller(controller: Any) -> str:
 
 
 def _check_vector(name: str, value: Any, n: int) -> np.ndarray:
+    if np.iscomplexobj(value):  # NumPy would drop the imaginary part
+        raise SimulationInputTypeError(f"{name} must be real: got complex values")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):

@@ -56,10 +56,12 @@ import numpy as np
 import pinocchio as pin
 
 from rabbit_pin.conventions import NZ1, labeling, pinned_state, xc_joint_names, xc_limits
-from rabbit_pin.exceptions import ControllerOutputError
+from rabbit_pin.exceptions import ControllerOutputError, short_repr
 from rabbit_pin.model import Biped
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: The dtype a torque law's output is read as (its kind ``"f"``: not complex).
+_REAL = np.dtype(float)
 
 #: Signature of the torque law the workspace calls: ``(t, q, v, stance) -> u``.
 TorqueLaw = Callable[[float, np.ndarray, np.ndarray, int], np.ndarray]
@@ -260,10 +262,18 @@ class PinnedSwingModel:
         assert law is not None, "set_torque_law() must be called before evaluate()"
         self.evaluations += 1
         z_law = self._z_law
-        if z_law is not None:
-            u = np.asarray(z_law(t, z.copy()), dtype=float)
-        else:
-            u = np.asarray(law(t, q.copy(), v.copy(), self.stance), dtype=float)
+        raw = z_law(t, z.copy()) if z_law is not None else law(t, q.copy(), v.copy(),
+                                                              self.stance)
+        try:
+            if getattr(raw, "dtype", _REAL).kind == "c":  # NumPy would drop the imaginary part
+                raise TypeError("complex")
+            u = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            raise ControllerOutputError(
+                f"{self._law_name}.torque() at t = {t:.6g} s returned {short_repr(raw)} "
+                f"({type(raw).__name__}); expected 4 real numbers in Xc order (hip_st, "
+                "hip_sw, knee_st, knee_sw) [N·m]"
+            ) from None
         if u.shape != (4,):
             raise ControllerOutputError(
                 f"{self._law_name}.torque() at t = {t:.6g} s returned shape {u.shape}; "

@@ -493,6 +493,36 @@ def test_wrong_torque_shape_is_a_controller_error(biped, stand):
         simulate(biped, ThreeTorques([0, 0, 0, 0]), *stand, 0, 1.0)
 
 
+@pytest.mark.parametrize("output", [np.zeros(4) + 1j, [1j, 0, 0, 0], "abc"])
+def test_complex_or_text_torques_are_a_controller_error(biped, stand, output):
+    """NumPy would drop an imaginary part with a warning, or raise its own error."""
+    class Odd(Scripted):
+        def torque(self, t, q, v, stance, command):
+            return output
+
+    with pytest.raises(ControllerOutputError, match=r"Odd\.torque\(\) at t = 0 s returned .*"
+                                                    r"expected 4 real numbers"):
+        simulate(biped, Odd([0, 0, 0, 0]), *stand, 0, 1.0)
+
+
+def test_a_complex_state_or_a_nan_foot_x_is_refused(biped, stand):
+    q0, v0 = stand
+    with pytest.raises(SimulationInputTypeError, match="q0 must be real: got complex values"):
+        simulate(biped, ZeroTorque(), q0.astype(complex), v0, 0, 1.0)
+    z = np.r_[0.0, 0.3, -0.3, 0.2, 0.5, np.zeros(5)]
+    for foot_x in (float("nan"), float("inf"), True, "0"):
+        with pytest.raises(SimulationInputError, match="foot_x must be a finite number"):
+            pinned_initial_state(biped, z, 0, foot_x)
+    assert pinned_initial_state(biped, z, 0, np.int64(1))[0][0] == pytest.approx(
+        pinned_initial_state(biped, z, 0, 0.0)[0][0] + 1.0, abs=1e-15)
+
+
+@pytest.mark.parametrize("reference", [[0, 0, 0], [1j, 0, 0, 0], "abc"])
+def test_a_posture_reference_of_the_wrong_shape_or_kind_is_named(biped, reference):
+    with pytest.raises(ParameterError, match="reference=.*must be one real number or four"):
+        PDPosture(biped, reference)
+
+
 # --- bad inputs ---------------------------------------------------------------------------
 def _bad_cases(biped, q0, v0):
     q_nan = q0.copy()
