@@ -169,6 +169,8 @@ def _check_inputs(
         )
     if stance not in (0, 1):
         raise SimulationInputError(f"stance must be 0 or 1 (true leg index), got {stance!r}")
+    if isinstance(duration, (np.integer, np.floating)):  # NumPy's numbers are numbers
+        duration = float(duration)
     if isinstance(duration, bool) or not isinstance(duration, (int, float)):
         raise SimulationInputTypeError(
             f"duration={duration!r} must be a positive finite time [s] (int or float), got "

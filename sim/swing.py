@@ -276,8 +276,9 @@ class PinnedSwingModel:
             ) from None
         if u.shape != (4,):
             raise ControllerOutputError(
-                f"{self._law_name}.torque() at t = {t:.6g} s returned shape {u.shape}; "
-                "expected shape (4,) in Xc order (hip_st, hip_sw, knee_st, knee_sw) [N·m]"
+                f"{self._law_name}.torque() at t = {t:.6g} s returned shape {u.shape} "
+                f"({type(raw).__name__}); expected shape (4,) in Xc order (hip_st, hip_sw, "
+                "knee_st, knee_sw) [N·m]"
             )
         if not _all_finite(u):
             raise ControllerOutputError(

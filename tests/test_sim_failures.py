@@ -493,6 +493,23 @@ def test_wrong_torque_shape_is_a_controller_error(biped, stand):
         simulate(biped, ThreeTorques([0, 0, 0, 0]), *stand, 0, 1.0)
 
 
+def test_a_torque_law_returning_none_is_named(biped, stand):
+    class Nothing(Scripted):
+        def torque(self, t, q, v, stance, command):
+            return None
+
+    with pytest.raises(ControllerOutputError, match=r"Nothing.*shape \(\) \(NoneType\)"):
+        simulate(biped, Nothing([0, 0, 0, 0]), *stand, 0, 1.0)
+
+
+def test_a_numpy_duration_is_a_duration(biped, stand):
+    a = simulate(biped, ZeroTorque(), *stand, 0, np.float64(0.1))
+    b = simulate(biped, ZeroTorque(), *stand, 0, 0.1)
+    assert np.array_equal(a.time, b.time) and np.array_equal(a.q, b.q)
+    assert simulate(biped, ZeroTorque(), *stand, 0, np.float32(0.1)).time[-1] == pytest.approx(
+        0.1, abs=1e-8)
+
+
 @pytest.mark.parametrize("output", [np.zeros(4) + 1j, [1j, 0, 0, 0], "abc"])
 def test_complex_or_text_torques_are_a_controller_error(biped, stand, output):
     """NumPy would drop an imaginary part with a warning, or raise its own error."""
