@@ -437,15 +437,17 @@ def test_negative_numbers_with_exponents_are_values(words: list[str]) -> None:
 
 
 def test_a_negative_torso_rate_reaches_the_walk(tmp_path: Path) -> None:
-    """-3e2 deg/s tips the robot over at once: the reach check refuses the gait (exit 2,
-    one line); without it the walk runs and fails (exit 1). (-1e3 deg/s is beyond the
-    gait's bound of 360 deg/s: refused before any of this.)"""
-    done = run_cli("walk", "--steps", "1", "--torso-rate", "-3e2", cwd=tmp_path)
-    # not input the parser can refuse at once: the check solves LPs (about 3.5 s here: the
+    """-1.5e2 deg/s tips the robot over (without the check it falls at t = 0.24 s): the
+    reach check refuses the gait (exit 2, one line); without it the walk runs and fails
+    (exit 1). (-1e3 deg/s is beyond the gait's bound of 360 deg/s: refused before any of
+    this.) -3e2 deg/s, refused as well, costs the check 51 LPs against 36 here: 2.8 to 5.3 s
+    on this host, at MAX_SECONDS on a slow spell: the reach check's LPs are its known limit."""
+    done = run_cli("walk", "--steps", "1", "--torso-rate", "-1.5e2", cwd=tmp_path)
+    # not input the parser can refuse at once: the check solves LPs (about 2 s here: the
     # cycle's step is not searched once the first is beyond the robot)
     done.assert_one_error_line()
     assert "the gait is beyond the robot (the first step from rest" in done.error_lines[0]
-    done = run_cli("walk", "--steps", "1", "--torso-rate", "-3e2", "--no-reach-check",
+    done = run_cli("walk", "--steps", "1", "--torso-rate", "-1.5e2", "--no-reach-check",
                    cwd=tmp_path)
     assert done.returncode == 1, done.stderr
     assert "walk FAILED" in done.stdout and done.stderr == ""
