@@ -251,14 +251,12 @@ def _gait(args: argparse.Namespace) -> int:
 
 def _basin(args: argparse.Namespace) -> int:
     from ..analysis.basin import basin_sweep, check_basin, converged_fraction, start_outcome
-    from ..analysis.manifold import component_direction
     from ..analysis.plots import basin_png
     from ..analysis.ranges import parse_named_range
 
     _check_executor(args)
     x, y = parse_named_range(args.x, "--x"), parse_named_range(args.y, "--y")
-    for name, _ in (x, y):
-        component_direction(name)  # an unknown name is reported before any work
+    # names, ranges, draws and steps are reported before any work
     check_basin(x, y, samples=args.samples, seed=args.seed, steps=args.steps,
                 names=("--x", "--y", "--samples", "--seed", "--steps"))
     setup = _setup(args)
