@@ -623,6 +623,14 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
     _m("sim-slip-cone", "sim/events.py",
        "thr.mu0 * lam_n - abs(lam_t),", "thr.mu0 * lam_n - lam_t,",
        SIM, "the slip event watches one side of the friction cone only"),
+    _m("record-non-finite-last-row-refused", "sim/result.py",
+       'last = rows["samples"] - int(failure is not None and failure.kind == "non-finite")',
+       'last = rows["samples"]',
+       SIM_FAILURES, "the record of a walk that failed with a non-finite state cannot be read"),
+    _m("record-nan-unchecked", "sim/result.py",
+       "    for name in SAMPLED_ARRAYS:\n        bad = np.flatnonzero(",
+       "    for name in ():\n        bad = np.flatnonzero(",
+       ("tests/test_records.py",), "a record with NaN in its states reads as a walk"),
 )
 
 

@@ -758,8 +758,13 @@ def _read_meta(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     return meta
 
 
-def _check_values(arrays: dict[str, np.ndarray], n_steps: int) -> None:
-    """Row counts agree across entries; times, legs and indices are what a walk records."""
+def _check_values(arrays: dict[str, np.ndarray], n_steps: int, failure: Failure | None) -> None:
+    """Row counts agree across entries; times, legs, indices and values are what a walk records.
+
+    Every recorded value is finite, but in the last row of a walk that failed with a
+    non-finite state (``failure.kind == "non-finite"``: the point where it stopped being
+    finite, whose torque, force and height could not be evaluated).
+    """
     rows = {"samples": arrays["time"].shape[0], "steps": n_steps}
     for name, entry in RECORD_ENTRIES.items():
         if entry.rows in rows and arrays[name].shape[0] != rows[entry.rows]:
@@ -781,6 +786,20 @@ def _check_values(arrays: dict[str, np.ndarray], n_steps: int) -> None:
         raise _Damaged("a stance or touchdown leg index is not 0 or 1")
     if not np.array_equal(arrays["steps_index"], np.arange(n_steps)):
         raise _Damaged("entry 'steps_index' is not 0, 1, 2, ...")
+    last = rows["samples"] - int(failure is not None and failure.kind == "non-finite")
+    for name in SAMPLED_ARRAYS:
+        bad = np.flatnonzero(~np.isfinite(arrays[name][:last]).reshape(last, -1).all(axis=1))
+        if bad.size:
+            raise _Damaged(
+                f"entry {name!r} is not finite in row {bad[0]} (only the last row of a walk "
+                "that failed with a non-finite state may be)"
+            )
+    if not np.all(np.isfinite(arrays["steps_z_post_impact_start"])):
+        raise _Damaged("entry 'steps_z_post_impact_start' is not finite")
+    for name in _STEP_OPTIONAL:
+        present = arrays[f"steps_{name}_present"]
+        if not np.all(np.isfinite(arrays[f"steps_{name}"][present])):
+            raise _Damaged(f"entry 'steps_{name}' is not finite where present")
 
 
 def load_result(path: str | Path) -> WalkResult:
@@ -823,9 +842,9 @@ def load_result(path: str | Path) -> WalkResult:
             minimum=0,
             maximum=MAX_RECORD_SAMPLES,
         )
-        _check_values(arrays, n)
-        _check_metadata_fields(_field(meta, "metadata", "the record"))
         failure = _check_failure(_field(meta, "failure", "the record"))
+        _check_values(arrays, n, failure)
+        _check_metadata_fields(_field(meta, "metadata", "the record"))
         steps = []
         for i in range(n):
             kw: dict[str, Any] = {}

@@ -146,6 +146,12 @@ def test_rows_beyond_the_bound_are_refused_from_the_header(saved_walk, tmp_path)
         load_result(record)
 
 
+def _at(a: np.ndarray, index: tuple[int, int], value: float) -> np.ndarray:
+    out = a.copy()
+    out[index] = value
+    return out
+
+
 @pytest.mark.parametrize(
     ("name", "value", "fragment"),
     [
@@ -155,8 +161,15 @@ def test_rows_beyond_the_bound_are_refused_from_the_header(saved_walk, tmp_path)
         ("time", lambda a: a[::-1].copy(), "'time' is not finite and non-decreasing"),
         ("z", lambda a: a[:-1], r"entry 'z' has \d+ rows, expected \d+"),
         ("steps_index", lambda a: a + 1, "'steps_index' is not 0, 1, 2"),
+        ("q", lambda a: _at(a, (3, 2), np.nan), r"'q' is not finite in row 3 \(only the last"),
+        ("z", lambda a: _at(a, (-1, 0), np.inf), r"'z' is not finite in row \d+ \(only"),
+        ("torque", lambda a: _at(a, (0, 1), np.nan), "'torque' is not finite in row 0"),
+        ("steps_z_post_impact_start", lambda a: _at(a, (0, 9), np.nan),
+         "'steps_z_post_impact_start' is not finite"),
+        ("steps_v_post", lambda a: _at(a, (0, 0), np.inf), "'steps_v_post' is not finite where"),
     ],
-    ids=["dtype", "shape", "legs", "time", "rows", "indices"],
+    ids=["dtype", "shape", "legs", "time", "rows", "indices", "nan-q", "inf-z-last",
+         "nan-torque", "nan-start", "inf-present"],
 )
 def test_each_entry_is_checked(saved_walk, tmp_path, name, value, fragment) -> None:
     entries = record_entries(saved_walk)

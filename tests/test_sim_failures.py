@@ -433,6 +433,16 @@ def test_non_finite_state_inside_an_interval(biped):
     assert np.all(np.isfinite(res.z[:-1])) and np.isnan(res.contact_force[-1]).all()
 
 
+def test_a_record_of_a_non_finite_state_reads_back(biped, tmp_path):
+    # its last row is not finite, and is the only one a record may have so (load_result)
+    robot = unlimited(biped)
+    q0, v0 = pinned_initial_state(robot, STAND_Z, 0)
+    res = simulate(robot, Blowup(0.0123), q0, v0, 0, 1.0, options=SimulationOptions(mu0=1e3))
+    assert not np.isfinite(res.q[-1]).all() and res.failure.kind == "non-finite"
+    res.save(tmp_path / "blowup.npz")
+    assert load_result(tmp_path / "blowup.npz") == res
+
+
 @pytest.mark.parametrize(
     "integrator, says",
     [
