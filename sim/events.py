@@ -14,6 +14,10 @@ swing-ground     ``z_sw`` (armed) or                             touchdown or sc
                  ``z_sw + ground_tolerance`` (not armed)         scuff (not armed); downward
 hip-height       ``z_hip − min_hip_height_ratio · ℓ``            ``"fall"``; downward
 torso-angle      ``max_torso_angle − |q1|``                      ``"fall"``; downward
+torso-ground     ``min_f z_f + ground_tolerance`` over the       ``"fall"``; downward (only
+                 frames rigidly attached to the torso            for a robot with such a
+                                                                 frame farther from the hip
+                                                                 than ``min_hip_height``)
 torque-limit     ``min_i (limit_i (1 + δ) − |u_i|)``             ``"torque-limit"`` (policy
                                                                  "fail"), a saturation flag
                                                                  (policy "saturate"); downward
@@ -70,7 +74,7 @@ from rabbit_pin.conventions import XC_LABELS
 from rabbit_pin.model import Biped
 
 from .options import SimulationOptions
-from .swing import PinnedSwingModel
+from .swing import PinnedSwingModel, TorsoFrames
 
 #: Relative tolerance ``δ`` of the effort limits: a torque fails beyond
 #: ``limit·(1 + δ)`` and is *at* the limit from ``limit·(1 − δ)`` on.
@@ -85,6 +89,7 @@ EVENT_NAMES = (
     "swing-ground",
     "hip-height",
     "torso-angle",
+    "torso-ground",
     "torque-limit",
     "joint-range",
     "lift-off",
@@ -97,6 +102,7 @@ EVENT_NAMES = (
 EVENT_KIND = {
     "hip-height": "fall",
     "torso-angle": "fall",
+    "torso-ground": "fall",
     "lift-off": "stance-lift-off",
     "slip": "slip",
     "torque-limit": "torque-limit",
@@ -123,6 +129,10 @@ class Thresholds:
         [m].
     joint_ranges
         Whether a joint beyond its URDF range fails (range policy ``"fail"``).
+    torso_ground
+        Whether a frame rigidly attached to the torso can reach the ground before the hip
+        falls below ``min_hip_height`` (:attr:`~rabbit_pin.sim.swing.TorsoFrames.reach`):
+        the torso-ground event is then watched.
     """
 
     min_hip_height: float
@@ -131,17 +141,20 @@ class Thresholds:
     ground_tolerance: float
     min_step_length: float
     joint_ranges: bool = True
+    torso_ground: bool = False
 
     @classmethod
     def from_options(cls, biped: Biped, options: SimulationOptions) -> Thresholds:
         """Thresholds of ``options`` for ``biped``."""
+        min_hip_height = options.min_hip_height_ratio * biped.leg_length
         return cls(
-            min_hip_height=options.min_hip_height_ratio * biped.leg_length,
+            min_hip_height=min_hip_height,
             max_torso_angle=options.max_torso_angle,
             mu0=options.mu0,
             ground_tolerance=options.ground_tolerance,
             min_step_length=options.min_step_length,
             joint_ranges=options.range_policy == "fail",
+            torso_ground=TorsoFrames(biped).reach >= min_hip_height,
         )
 
 
@@ -224,6 +237,10 @@ class EventSet:
             Event("swing-ground", -1, True),
             Event("hip-height", -1, True),
             Event("torso-angle", -1, True),
+        ]
+        if thr.torso_ground:
+            events.append(Event("torso-ground", -1, True))
+        events += [
             Event("torque-limit", -1, torque_terminal),
         ]
         if thr.joint_ranges:
@@ -247,6 +264,10 @@ class EventSet:
             height + self._level,
             swing.hip_height - thr.min_hip_height,
             thr.max_torso_angle - abs(float(z[0])),
+        ]
+        if thr.torso_ground:
+            g.append(swing.torso_lowest()[0] + thr.ground_tolerance)
+        g += [
             beyond_limit_margin(swing),
         ]
         if thr.joint_ranges:
@@ -285,6 +306,14 @@ def describe(
         return (
             f"torso angle {np.degrees(z[0]):.6f} deg {verb} the limit "
             f"±{np.degrees(thr.max_torso_angle):.6f} deg"
+        )
+    if name == "torso-ground":
+        height, frame = swing.torso_lowest()
+        where = (f"went more than ground_tolerance = {thr.ground_tolerance:g} m below the "
+                 "ground" if located else f"is {-height:.3e} m below the ground")
+        return (
+            f"frame {frame!r}, rigidly attached to the torso, {where}: only the feet may "
+            "touch the ground"
         )
     if name == "lift-off":
         verb = "reached 0" if located else "< 0"
@@ -338,6 +367,8 @@ def check_point(
     checks = (
         ("hip-height", swing.hip_height - thr.min_hip_height),
         ("torso-angle", thr.max_torso_angle - abs(float(z[0]))),
+        ("torso-ground",
+         swing.torso_lowest()[0] + thr.ground_tolerance if thr.torso_ground else 1.0),
         ("torque-limit", beyond_limit_margin(swing) if torque_terminal else 1.0),
         ("joint-range", range_margin(swing, z) if thr.joint_ranges else 1.0),
         ("lift-off", float(swing.lam[0])),

@@ -31,8 +31,9 @@ class Failure:
     kind
         One of :data:`FAILURE_KINDS`:
 
-        * ``"fall"`` — hip below ``min_hip_height_ratio × leg length`` or
-          ``|q1| > max_torso_angle``;
+        * ``"fall"`` — hip below ``min_hip_height_ratio × leg length``,
+          ``|q1| > max_torso_angle``, or a frame rigidly attached to the torso (a locked
+          chain's) more than ``ground_tolerance`` below the ground;
         * ``"stance-lift-off"`` — normal force ``λn < 0`` on the stance foot;
         * ``"slip"`` — ``|λt| > μ0 λn`` on the stance foot;
         * ``"scuff"`` — the swing foot crossed the ground less than ``min_step_length``

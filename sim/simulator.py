@@ -70,7 +70,7 @@ from .pushes import PushResponse, push_response
 from .pushes import describe as describe_push
 from .recorder import Recorder
 from .result import MAX_RECORD_SAMPLES, StepRecord, WalkResult
-from .swing import NonFiniteStateError, PinnedSwingModel
+from .swing import NonFiniteStateError, PinnedSwingModel, TorsoFrames
 
 #: Longest simulated time of one run [s]: the bound of ``rabbit_pin.app.walk``
 #: (``MAX_WALK_DURATION``, 500 steps of the paper's gait). A run of this length at the
@@ -226,6 +226,17 @@ def _check_inputs(
     if swing_z < -options.ground_tolerance:
         raise SimulationInputError(
             f"initial swing foot (leg {1 - st}) is {-swing_z:.3e} m below the ground"
+        )
+    torso = TorsoFrames(biped)
+    data = biped.create_data()
+    pin.forwardKinematics(biped.model, data, q)
+    height, i = torso.lowest(data.oMi[torso.joint].rotation,
+                             float(data.oMi[torso.hip].translation[2]))
+    if height < -options.ground_tolerance:
+        raise SimulationInputError(
+            f"initial state puts frame {torso.names[i]!r}, rigidly attached to the torso, "
+            f"{-height:.3e} m below the ground: only the feet may touch it (a locked chain "
+            "must be locked clear of the ground)"
         )
     return name, q, v, st, float(duration)
 

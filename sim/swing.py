@@ -101,6 +101,51 @@ def _all_finite(x: np.ndarray) -> bool:
     return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
 
 
+class TorsoFrames:
+    """The frames rigidly attached to the torso, the frames of locked chains included.
+
+    Only the feet may touch the ground; one of these reaching it (a locked third leg, a
+    tail, a part hanging below the hips) is a fall. Their origins are checked, not the
+    bodies' shapes, which the model does not have.
+
+    Attributes
+    ----------
+    joint
+        The torso's joint (the planar base).
+    names
+        The frames' names.
+    hip
+        The joint of leg 0's hip, from which the origins are measured.
+    positions
+        Their origins relative to that hip, in the torso's joint frame (F, 3) [m].
+    reach
+        The largest distance of an origin from the hip [m]: none of them can reach the
+        ground while the hip is higher than this.
+    """
+
+    def __init__(self, biped: Biped) -> None:
+        model = biped.model
+        self.hip = biped.legs[0].hip_joint
+        self.joint = int(model.parents[self.hip])
+        frames = [f for f in model.frames if f.parentJoint == self.joint]
+        # a body's frame first: of two frames at one point it is the one named
+        frames.sort(key=lambda f: f.type != pin.FrameType.BODY)
+        self.names = tuple(f.name for f in frames)
+        origins = np.array([f.placement.translation for f in frames]).reshape(-1, 3)
+        self.positions = origins - model.jointPlacements[self.hip].translation
+        self.reach = float(np.linalg.norm(self.positions, axis=1).max(initial=0.0))
+
+    def lowest(self, rotation: np.ndarray, hip_height: float) -> tuple[float, int]:
+        """Height [m] of the lowest origin and its index in :attr:`names`.
+
+        ``rotation``: the torso's orientation in the world (3, 3); ``hip_height``: the
+        height of the hip [m].
+        """
+        heights = self.positions @ rotation[2] + hip_height
+        i = int(np.argmin(heights))
+        return float(heights[i]), i
+
+
 class PinnedSwingModel:
     """Workspace that evaluates ``Ż = f(t, Z)`` and the contact and event quantities.
 
@@ -131,6 +176,8 @@ class PinnedSwingModel:
         self._nq = self.model.nq
         hip_joint = biped.legs[0].hip_joint
         self._hip_frame = self.model.getFrameId(self.model.names[hip_joint], pin.FrameType.JOINT)
+        #: The frames rigidly attached to the torso (:meth:`torso_lowest`).
+        self.torso = TorsoFrames(biped)
         a, b = biped.legs
         #: Indices in ``v`` of the joints in joint order ``(hip₀, knee₀, hip₁, knee₁)``.
         self.joint_v_index = np.array([a.hip_v, a.knee_v, b.hip_v, b.knee_v])
@@ -348,3 +395,8 @@ class PinnedSwingModel:
     def hip_height(self) -> float:
         """Height of the hip [m]."""
         return float(self._hip[2] + self._base_xz[1])
+
+    def torso_lowest(self) -> tuple[float, str]:
+        """Height [m] and name of the lowest frame rigidly attached to the torso."""
+        height, i = self.torso.lowest(self.data.oMi[self.torso.joint].rotation, self.hip_height)
+        return height, self.torso.names[i]

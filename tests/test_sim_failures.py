@@ -18,6 +18,7 @@ from rabbit_pin.exceptions import (
     SimulationInputError,
     SimulationInputTypeError,
 )
+from rabbit_pin.resources import urdf_path
 from rabbit_pin.sim import (
     FAILURE_KINDS,
     CubicPosture,
@@ -30,6 +31,7 @@ from rabbit_pin.sim import (
     pinned_initial_state,
     simulate,
 )
+from rabbit_pin.sim.events import Thresholds
 
 STANCE_POSTURE = np.array([-0.1, -0.3, 0.2, 0.6])  # stance foot under the hip, swing foot up
 STAND_Z = np.r_[0.0, STANCE_POSTURE, np.zeros(5)]
@@ -431,6 +433,57 @@ def test_non_finite_state_inside_an_interval(biped):
     # the samples up to it are kept, and the last one is the non-finite point
     assert res.time[:-1].tolist() == [0.0, 0.005, 0.01]
     assert np.all(np.isfinite(res.z[:-1])) and np.isnan(res.contact_force[-1]).all()
+
+
+def _with_tail(biped, tmp_path, height):
+    """RABBIT with a massless link ``tail`` fixed to the torso, 0.1 m ahead of the hip and
+    ``height`` [m] above the ground in the stand ``STAND_Z`` (torso upright)."""
+    q0, _ = pinned_initial_state(biped, STAND_Z, 0)
+    data = biped.model.createData()
+    pin.forwardKinematics(biped.model, data, q0)
+    hip = data.oMi[biped.legs[0].hip_joint].translation  # the torso's frame is at the hip
+    xyz = f"0.1 0 {float(height - hip[2])!r}"
+    tail = (f'<joint name="tail_joint" type="fixed"><parent link="torso"/>'
+            f'<child link="tail"/><origin xyz="{xyz}"/></joint><link name="tail"/>')
+    path = tmp_path / "rabbit_tail.urdf"
+    path.write_text(urdf_path().read_text().replace("</robot>", tail + "\n</robot>"))
+    return load_biped(path)
+
+
+def test_a_frame_on_the_torso_reaching_the_ground_is_a_fall(biped, tmp_path):
+    # a locked leg or a tail under the torso must not go through the ground: only the feet
+    # may touch it. Zero torque from the stand: the robot sinks, and the tail, 5 mm above
+    # the ground, reaches it long before the hip reaches the fall threshold.
+    robot = _with_tail(biped, tmp_path, 5e-3)
+    opts = SimulationOptions()
+    assert Thresholds.from_options(robot, opts).torso_ground
+    assert not Thresholds.from_options(biped, opts).torso_ground  # RABBIT: no such event
+    res = simulate(robot, ZeroTorque(), *pinned_initial_state(robot, STAND_Z, 0), 0, 1.0)
+    f = check(res, "fall", 0.05, 0.09)
+    assert "frame 'tail', rigidly attached to the torso" in f.message
+    # Pinocchio's own frame kinematics on the recorded configurations: above the ground
+    # until the failure, located at -ground_tolerance
+    model, data = robot.model, robot.model.createData()
+    fid = model.getFrameId("tail")
+    heights = []
+    for q in res.q:
+        pin.framesForwardKinematics(model, data, q)
+        heights.append(data.oMf[fid].translation[2])
+    assert min(heights[:-1]) > 0.0
+    assert heights[-1] == pytest.approx(-opts.ground_tolerance, abs=1e-12)
+    # the tail is massless: without it, RABBIT moves the same and fails later (a scuff)
+    plain = simulate(biped, ZeroTorque(), *pinned_initial_state(biped, STAND_Z, 0), 0, 1.0)
+    assert plain.failure is not None and plain.failure.time > f.time + 0.03
+    n = res.time.size - 1
+    np.testing.assert_array_equal(plain.time[:n], res.time[:n])
+    np.testing.assert_allclose(plain.z[:n], res.z[:n], rtol=0, atol=1e-12)
+
+
+def test_an_initial_state_with_a_torso_frame_in_the_ground_is_refused(biped, tmp_path):
+    robot = _with_tail(biped, tmp_path, -1e-3)
+    with pytest.raises(SimulationInputError,
+                       match=r"'tail', rigidly attached to the torso, 1\.000e-03 m below"):
+        simulate(robot, ZeroTorque(), *pinned_initial_state(robot, STAND_Z, 0), 0, 1.0)
 
 
 def test_a_record_of_a_non_finite_state_reads_back(biped, tmp_path):
