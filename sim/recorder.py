@@ -144,13 +144,49 @@ class Recorder:
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(lam[:, 0] > 0, np.abs(lam[:, 1]) / lam[:, 0], np.inf)
         ratio[np.isnan(lam[:, 0])] = np.nan
-        mid = (t >= start + 0.25 * duration) & (t <= start + 0.75 * duration)
+        lo, hi = start + 0.25 * duration, start + 0.75 * duration
+        mid = (t >= lo) & (t <= hi)
+        # the window's ends too, between the samples: where the foot still rises (or
+        # already sinks) the smallest height is at an end, and the samples alone would
+        # give one that moves with the output grid
+        ends = [self._height_at(i0, t, h, end) for end in (lo, hi)] if mid.any() else []
         return {
             "max_abs_torque": _nan_reduce(np.max, np.abs(u)),
             "min_normal_force": _nan_reduce(np.min, lam[:, 0]),
             "max_friction_ratio": _nan_reduce(np.max, ratio),
-            "min_swing_clearance": _nan_reduce(np.min, h[mid]),
+            "min_swing_clearance": _nan_reduce(np.min, np.append(h[mid], ends)),
         }
+
+    def _height_at(self, i0: int, t: np.ndarray, h: np.ndarray, at: float) -> float:
+        """The swing-foot height at ``at`` [s], inside the rows ``i0:`` (times ``t``).
+
+        The cubic Hermite interpolant of the height and its rate at the two samples around
+        ``at``: within ``Δt⁴/384 · max|h⁗|`` of the height (about 1e-9 m for the paper's
+        5 ms output step), as against ``Δt · |ḣ|`` for the nearest sample. NaN where
+        there is no sample on one side, or a sample is not finite.
+        """
+        k = int(np.searchsorted(t, at, side="left"))  # first sample at or after ``at``
+        if k == t.size:
+            return math.nan
+        if t[k] == at:
+            return float(h[k])
+        if k == 0:
+            return math.nan
+        j = k - 1
+        (h0, r0), (h1, r1) = (self._height_rate(i0 + i) for i in (j, k))
+        dt = float(t[k] - t[j])
+        s = (at - float(t[j])) / dt
+        return ((2 * s**3 - 3 * s**2 + 1) * h0 + (s**3 - 2 * s**2 + s) * dt * r0
+                + (-2 * s**3 + 3 * s**2) * h1 + (s**3 - s**2) * dt * r1)
+
+    def _height_rate(self, row: int) -> tuple[float, float]:
+        """Swing-foot height [m] and its rate [m/s] at a recorded row."""
+        model, data = self.biped.model, self._data
+        foot = labeling(self.biped, self._stance[row]).swing_foot
+        pin.forwardKinematics(model, data, self._q[row], self._v[row])
+        height = float(pin.updateFramePlacement(model, data, foot).translation[2])
+        rate = float(pin.getFrameVelocity(model, data, foot, _LWA).linear[2])
+        return height, rate
 
 
 def _nan_reduce(fun: Any, values: np.ndarray) -> float:

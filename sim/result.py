@@ -167,9 +167,11 @@ class StepRecord:
     max_friction_ratio
         Largest ``|λt| / λn`` over the step's samples [-].
     min_swing_clearance
-        Smallest swing-foot height over the output samples in the middle half of the step,
+        Smallest swing-foot height over the middle half of the step,
         ``start + duration/4 ≤ t ≤ start + 3·duration/4`` (away from lift-off and
-        touchdown, where it is 0 by definition) [m]; NaN if no sample falls there.
+        touchdown, where it is 0 by definition) [m]: over the output samples there and at
+        the window's two ends (interpolated, so that it does not move with the output
+        grid; ``docs/simulator.md``); NaN if no sample falls there.
     torque_saturated
         Whether the controller asked for a torque beyond its effort limit during the step
         (policy ``"saturate"``; the torque was clipped).

@@ -192,3 +192,32 @@ def test_the_exact_start_leaves_the_walk_as_piqp_alone_gives_it(biped, monkeypat
     a, b = fast.result, piqp_only.result
     np.testing.assert_allclose(a.touchdowns, b.touchdowns, rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(a.z[-1], b.z[-1], rtol=0.0, atol=1e-12)
+
+
+def test_min_swing_clearance_does_not_depend_on_the_output_grid(biped):
+    # Step 0's smallest height over the middle half of the step is at an end of that window
+    # (the foot still rising or already sinking there). It is interpolated at the end, not
+    # read at the nearest sample, so the figure is the same on any output grid; checked on
+    # a 0.5 ms grid, where linear interpolation between the recorded samples around the
+    # end is within (0.5 ms)²·max|z̈|/8 of the height.
+    from rabbit_pin.sim import SimulationOptions
+
+    runs = {dt: walk(biped, GaitParameters(), steps=1,
+                     options=SimulationOptions(output_step=dt)).result
+            for dt in (0.005, 0.0037, 0.0005)}
+    clear = {dt: r.steps[0].min_swing_clearance for dt, r in runs.items()}
+    assert max(clear.values()) - min(clear.values()) <= 1e-9, clear
+    fine = runs[0.0005]
+    s = fine.steps[0]
+    t, h = fine.time, fine.swing_height
+    lo, hi = s.start_time + 0.25 * s.duration, s.start_time + 0.75 * s.duration
+    inside = np.flatnonzero((t >= lo) & (t <= hi))
+    at_end = {lo: np.interp(lo, t, h), hi: np.interp(hi, t, h)}
+    lowest = min(at_end.values())
+    assert lowest < h[inside].min()  # the window's minimum is at an end, between samples
+    assert clear[0.0005] == pytest.approx(lowest, abs=1e-6)
+    # ... which the 5 ms grid's samples alone miss by about a millimetre
+    coarse = runs[0.005]
+    t5 = coarse.time
+    sampled = coarse.swing_height[(t5 >= lo) & (t5 <= hi)].min()
+    assert sampled - clear[0.005] > 1e-4
