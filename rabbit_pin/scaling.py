@@ -198,6 +198,25 @@ def scale_factors(leg_length: float, gravity: float = GRAVITY) -> tuple[float, f
     return length, math.sqrt(length * (REFERENCE_GRAVITY / g))
 
 
+def _sample_time_for(step_time: Any, sample_time: float) -> Any:
+    """The derived sample time for a given step time: ``t_f/N``, ``N`` an integer.
+
+    The derived ``τ`` itself where it divides ``t_f`` (RABBIT's 0.05 s for 0.8, 1.0 or
+    1.5 s); otherwise ``t_f`` over the nearest whole number of such samples (at least 2).
+    A step time that is not a finite positive number is left for the gait to refuse.
+    """
+    try:
+        ratio = float(step_time) / sample_time
+    except (TypeError, ValueError):
+        return sample_time
+    if not (math.isfinite(ratio) and ratio > 0.0):
+        return sample_time
+    n = round(ratio)
+    if n >= 2 and abs(ratio - n) <= 1e-9 * ratio:
+        return sample_time
+    return float(step_time) / max(2, n)
+
+
 def derive_gait(biped: Biped, *, paper: bool = False, **given: Any) -> DerivedGait:
     """The gait of ``biped``: the paper's dimensionless gait at its size, then ``given``.
 
@@ -211,7 +230,9 @@ def derive_gait(biped: Biped, *, paper: bool = False, **given: Any) -> DerivedGa
     **given
         Gait fields the caller sets, by name (``speed=0.1``); they override the derived
         values. ``None`` means "not given", except for ``post_impact_speed``, whose
-        ``None`` is already the default.
+        ``None`` is already the default. A ``step_time`` given without ``sample_time``
+        keeps ``t_f/τ`` an integer (eq. 53): the derived ``τ`` where it divides the step
+        time, else the step time over the nearest whole number of derived samples.
 
     Returns
     -------
@@ -244,6 +265,8 @@ def derive_gait(biped: Biped, *, paper: bool = False, **given: Any) -> DerivedGa
             if name not in given:
                 derived.append(name)
     values.update(given)
+    if not paper and "step_time" in given and "sample_time" not in given:
+        values["sample_time"] = _sample_time_for(values["step_time"], values["sample_time"])
     gait = replace(reference, **values)
     return DerivedGait(
         gait=gait,

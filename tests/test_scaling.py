@@ -107,6 +107,31 @@ def test_given_values_override_the_derived_ones(every_biped) -> None:
     assert paper.gait.step_time == 2.4 and paper.gait.sample_time == 0.05
 
 
+def test_a_step_time_given_alone_keeps_a_whole_number_of_samples(every_biped) -> None:
+    # t_f = N·τ (eq. 53): with the step time given and the sample time derived, τ is the
+    # derived one where it divides t_f, else t_f over the nearest whole number of them
+    tau = derive_gait(every_biped).gait.sample_time
+    for step_time in (0.8, 1.0, 1.23, 24 * tau * 1.5):
+        gait = derive_gait(every_biped, step_time=step_time).gait
+        n = step_time / tau
+        expected = tau if abs(n - round(n)) <= 1e-9 * n else step_time / round(n)
+        assert gait.step_time == step_time and gait.sample_time == expected
+        ratio = gait.step_time / gait.sample_time
+        assert abs(ratio - round(ratio)) <= 1e-9 * ratio and round(ratio) == round(n)
+    # RABBIT's 0.05 s divides its step times: unchanged, bit for bit
+    assert derive_gait(every_biped, step_time=24 * tau).gait.sample_time == tau
+    # a sample time given is kept, and must divide the step time
+    with pytest.raises(ParameterError, match="must be an integer"):
+        derive_gait(every_biped, step_time=1.23, sample_time=0.05)
+    # the paper's literal gait keeps its τ = 0.05 s
+    with pytest.raises(ParameterError, match="must be an integer"):
+        derive_gait(every_biped, paper=True, step_time=1.23)
+    # at least two samples a step; a bad step time is the gait's to refuse
+    assert derive_gait(every_biped, step_time=0.4 * tau).gait.sample_time == 0.2 * tau
+    with pytest.raises(ParameterError, match="step_time"):
+        derive_gait(every_biped, step_time=-1.0)
+
+
 def test_unknown_or_bad_values_are_refused(biped) -> None:
     with pytest.raises(ParameterError, match="no such gait parameter"):
         derive_gait(biped, sped=0.1)
