@@ -304,9 +304,12 @@ def test_analyze_gait_never_writes_over_its_urdf(tmp_path: Path) -> None:
         (["walk", "--plots", "no_such_folder/figures"],
          r"cannot create the plots folder 'no_such_folder/figures': its parent folder "
          r"'.*no_such_folder' does not exist; create it first"),
+        (["walk", "my robot.urdf"], r"unrecognized arguments: my robot\.urdf; give the robot "
+         r"as --urdf 'my robot\.urdf' \(see 'rabbit-pin --help'\)"),
+        (["walk", "extra"], r"unrecognized arguments: extra \(see 'rabbit-pin --help'\)$"),
     ],
     ids=["rate-without-view", "speeds-speed", "speeds-step-time", "push-tolerance",
-         "negative-range", "plots-parent"],
+         "negative-range", "plots-parent", "bare-urdf", "bare-word"],
 )
 def test_meaningless_options_are_refused(tmp_path: Path, args: list[str], pattern) -> None:
     run_cli(*args, cwd=tmp_path).assert_one_error_line(pattern)

@@ -6,6 +6,7 @@ import argparse
 import math
 import os
 import re
+import shlex
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
@@ -53,6 +54,23 @@ class Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
+
+    def parse_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> argparse.Namespace:
+        """:meth:`argparse.ArgumentParser.parse_args`, pointing a bare URDF to ``--urdf``.
+
+        A URDF given as a bare word where the command takes none (``rabbit-pin walk
+        robot.urdf``) is named in the error with the ``--urdf`` to use.
+        """
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            message = "unrecognized arguments: " + " ".join(extras)
+            urdf = next((w for w in extras if w.lower().endswith((".urdf", ".xml"))), None)
+            if urdf is not None:
+                message += f"; give the robot as --urdf {shlex.quote(urdf)}"
+            self.error(message)
+        return parsed
 
     def error(self, message: str) -> NoReturn:
         """A usage error as one line, like every other error of the CLI, and exit 2."""
