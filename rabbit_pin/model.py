@@ -368,6 +368,13 @@ def _check_numbers(path: Path, root: ET.Element) -> None:
                     raise URDFError(str(path), f"{kind} {name!r}: {what}")
 
 
+#: The ``<limit>`` attributes that are magnitudes (never negative), and what they bound.
+_LIMIT_MAGNITUDES = {
+    "effort": "torque (N·m; N for a prismatic joint)",
+    "velocity": "speed (rad/s; m/s for a prismatic joint)",
+}
+
+
 def _check_elements(path: Path, root: ET.Element) -> None:
     """The links' and joints' elements say what the model will do, or the file is refused.
 
@@ -399,6 +406,13 @@ def _check_elements(path: Path, root: ET.Element) -> None:
                 str(path), f"joint {name!r}: <limit lower={lower:g} upper={upper:g}> has its "
                 "lower end above its upper one (a missing end is 0); give lower <= upper",
             )
+        for attribute, what in _LIMIT_MAGNITUDES.items():
+            value = float(limit.get(attribute, 0.0))
+            if value < 0.0:
+                raise URDFError(
+                    str(path), f"joint {name!r}: <limit {attribute}={value:g}> is negative; "
+                    f"give the joint's largest {what}, a positive number",
+                )
 
 
 @contextmanager

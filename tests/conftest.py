@@ -630,6 +630,20 @@ BAD_URDFS: tuple[BadURDF, ...] = (
         text=_edit('lower="-1.2" upper="1.2"', 'lower="1.2" upper="-1.2"'),
     ),
     BadURDF(
+        "effort_negative",
+        URDFError,
+        r"joint 'left_hip': <limit effort=-150> is negative; give the joint's largest torque",
+        text=_edit('lower="-1.2" upper="1.2" effort="150"',
+                   'lower="-1.2" upper="1.2" effort="-150"'),
+    ),
+    BadURDF(
+        "velocity_negative",
+        URDFError,
+        r"joint 'left_hip': <limit velocity=-20> is negative; give the joint's largest speed",
+        text=_edit('lower="-1.2" upper="1.2" effort="150" velocity="20"',
+                   'lower="-1.2" upper="1.2" effort="150" velocity="-20"'),
+    ),
+    BadURDF(
         "range_upper_missing",
         URDFError,
         r"joint 'left_hip': <limit lower=0\.1 upper=0> .*\(a missing end is 0\)",
