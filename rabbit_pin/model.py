@@ -876,6 +876,16 @@ def _foot_frame(model: pin.Model, knee: int, named: Sequence[int] = ()) -> int:
         if d >= _STRAIGHT_TOL:
             candidates.append((d, fid))
     if not candidates:
+        # a link fixed to the shank at the knee itself: a foot there, not a missing one
+        at_knee = [frame.name for frame in model.frames
+                   if frame.parentJoint == knee and frame.type == pin.FrameType.BODY
+                   and model.frames[frame.parentFrame].type == pin.FrameType.FIXED_JOINT]
+        if at_knee:
+            raise NotAPlanarBipedError(
+                f"the leg ending at joint {model.names[knee]!r} has its foot frame(s) "
+                f"{at_knee} at the knee: a tibia of zero length; put the foot's fixed joint "
+                "at the tip of the shank (its <origin>)"
+            )
         raise NotAPlanarBipedError(
             f"the leg ending at joint {model.names[knee]!r} has no foot frame; add a fixed "
             "joint and a link at the tip of the shank"
@@ -961,6 +971,27 @@ _NO_TORSO_INERTIA = (
     "with a BODY frame for it, model.addBodyFrame('torso', 0, pin.SE3.Identity(), 0)"
 )
 #: What a massless root link that carries joints is told (a boom the loader did not take).
+def _root_hint(model: pin.Model, hips: Sequence[int]) -> str:
+    """Why the root link carries fewer than two legs, as far as the model tells."""
+    root = next(f.name for f in model.frames
+                if f.parentJoint == 1 and f.type == pin.FrameType.BODY)
+    kind = {"JointModelFreeFlyer": "floating", "JointModelPlanar": "planar"}.get(
+        model.joints[hips[0]].shortname() if len(hips) == 1 else "")
+    if kind is not None:
+        return (
+            f"; the root link {root!r} is joined to the robot by the {kind} joint "
+            f"{model.names[hips[0]]!r} and kept as the torso because it has a mass, an "
+            "inertia or a visual: a root link that stands for the world has none of them "
+            "(then it and its joint are dropped, and the link below is the torso)"
+        )
+    if model.inertias[1].mass == 0.0 and hips:
+        return _BOOM_HINT
+    return (
+        f"; the root link (the one that is no joint's child) is {root!r}: it must be the "
+        "torso, with both legs' hips on it, so re-root the tree at the torso"
+    )
+
+
 _BOOM_HINT = (
     "; the root link has no mass: if these joints are a planar base made of joints (a "
     "boom), remove them so that the torso is the root link, or joined to a massless root "
@@ -1167,8 +1198,8 @@ def _identify_legs(model: pin.Model, feet: Sequence[str] | None = None) -> tuple
         raise NotAPlanarBipedError(
             f"the torso carries {len(hips)} chain(s) of joints "
             f"({[model.names[h] for h in hips]}); a biped has exactly two legs"
-            + (_extra_chains_hint(model, children, hips) if len(hips) > 2 else "")
-            + (_BOOM_HINT if model.inertias[1].mass == 0.0 and hips else "")
+            + (_extra_chains_hint(model, children, hips) if len(hips) > 2
+               else _root_hint(model, hips))
         )
     if model.njoints - 2 != 4:
         extra = _not_sagittal(model, data)

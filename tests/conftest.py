@@ -383,6 +383,17 @@ def _tilted_boom() -> str:
     return _rabbit_text().replace('<robot name="rabbit">\n', '<robot name="rabbit">\n' + boom, 1)
 
 
+def _visible_world() -> str:
+    """RABBIT under a ``world`` link that has a visual, by a floating joint: kept as a body."""
+    world = (
+        '  <link name="world"><visual><geometry><box size="1 1 0.01"/></geometry></visual>'
+        '</link>\n'
+        '  <joint name="float" type="floating"><parent link="world"/><child link="torso"/>'
+        '</joint>\n'
+    )
+    return _rabbit_text().replace('<robot name="rabbit">\n', '<robot name="rabbit">\n' + world, 1)
+
+
 _LAUGHS = """<?xml version="1.0"?>
 <!DOCTYPE robot [
   <!ENTITY lol "lol">
@@ -628,6 +639,21 @@ BAD_URDFS: tuple[BadURDF, ...] = (
         URDFError,
         r"joint 'left_hip': <limit lower=1\.2 upper=-1\.2> has its lower end above its upper",
         text=_edit('lower="-1.2" upper="1.2"', 'lower="1.2" upper="-1.2"'),
+    ),
+    BadURDF(
+        "world_with_visual",
+        NotAPlanarBipedError,
+        r"the root link 'world' is joined to the robot by the floating joint 'float' and kept "
+        r"as the torso because it has a mass, an inertia or a visual",
+        text=_visible_world,
+    ),
+    BadURDF(
+        "foot_at_knee",
+        NotAPlanarBipedError,
+        r"the leg ending at joint 'left_knee' has its foot frame\(s\) \['left_foot'\] at the "
+        r"knee: a tibia of zero length",
+        text=_edit('<origin xyz="0 0 -0.4" rpy="0 0 0"/>\n  </joint>\n  <link name="left_foot">',
+                   '<origin xyz="0 0 0" rpy="0 0 0"/>\n  </joint>\n  <link name="left_foot">'),
     ),
     BadURDF(
         "effort_negative",
