@@ -36,7 +36,18 @@ table and writes JSON (``--json``, default ``benchmarks/results.json``).
   run, each repeat of it right after the current tree's: ``REV`` is exported with
   ``git archive`` into a temporary folder, installed into a temporary virtualenv (from
   the same package index), measured by ``benchmarks/_probe.py`` run with that
-  interpreter, and deleted afterwards.
+  interpreter, and deleted afterwards. The baseline's processes run without the
+  caller's ``PYTHONPATH`` (which could point at the current tree), and each baseline
+  repeat checks that the ``rabbit_pin`` it imported is the one in that temporary folder.
+  ``base/cur`` is the baseline's median over the current tree's: above 1 the current
+  tree takes less time (or has the smaller count), except on the real-time-factor rows,
+  where higher is better and below 1 means the current tree is faster.
+
+The options are checked before anything is measured: ``--repeats`` an integer ≥ 1,
+``--baseline`` a commit of this git checkout, ``--json`` a file (not a folder) whose
+folder exists or can be created and written to. A bad one is one line on stderr and
+exit status 2; a JSON file that still cannot be written at the end is one line and exit
+status 1, the results then saved to a temporary file whose name the line gives.
 """
 
 from __future__ import annotations
@@ -61,11 +72,12 @@ from collections.abc import Iterator  # noqa: E402
 from contextlib import contextmanager  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
+from typing import Any, NoReturn  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBE = Path(__file__).resolve().parent / "_probe.py"
 DEFAULT_JSON = ROOT / "benchmarks" / "results.json"
+PROG = "python -m benchmarks"
 THREADS_ENV = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 #: Walk figures: key, label, unit, scale to the unit.
@@ -108,9 +120,149 @@ class Config:
 
 
 def config(quick: bool, repeats: int | None) -> Config:
+    """The run's sizes; ``repeats`` ``None`` is the default (5, or 1 with ``quick``)."""
+    if repeats is not None and repeats < 1:
+        raise ValueError(f"repeats must be an integer >= 1, not {repeats}")
     if quick:
-        return Config(True, repeats or 1, 1, 200, 1, 1, 1000, (0.05, 0.025), 2)
-    return Config(False, repeats or 5, 10, 2000, 10, 3, 10, (0.05, 0.025, 0.01, 0.005), 4)
+        return Config(True, 1 if repeats is None else repeats, 1, 200, 1, 1, 1000,
+                      (0.05, 0.025), 2)
+    return Config(False, 5 if repeats is None else repeats, 10, 2000, 10, 3, 10,
+                  (0.05, 0.025, 0.01, 0.005), 4)
+
+
+# --- the command line ------------------------------------------------------------------------
+class Parser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose usage errors are one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """``python -m benchmarks: error: <message> (see '... --help')`` and exit 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def positive_int(text: str) -> int:
+    """An option's integer value, at least 1 (argparse ``type``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not an integer: give a whole number >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is less than 1: give a whole number >= 1")
+    return value
+
+
+def resolve_revision(rev: str, repo: Path = ROOT) -> str:
+    """The full commit id that ``rev`` names in the git checkout ``repo``.
+
+    Raises ``ValueError`` with a one-line message when ``repo`` is not the top of a git
+    checkout (git missing, no ``.git``, or ``repo`` inside another project's checkout) or
+    when ``rev`` names no commit there.
+    """
+    def git(*cmd: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(["git", *cmd], cwd=repo, capture_output=True, text=True)
+
+    try:
+        top = git("rev-parse", "--show-toplevel")
+    except OSError as exc:
+        raise ValueError(f"--baseline needs git, which cannot be run here ({exc})") from None
+    why = None
+    if top.returncode != 0:
+        why = (top.stderr.strip().splitlines() or ["git rev-parse failed"])[0]
+        why = why.removeprefix("fatal: ")
+    elif Path(top.stdout.strip()).resolve() != repo.resolve():
+        why = f"it is inside the checkout {top.stdout.strip()}"
+    if why is not None:
+        raise ValueError(
+            f"{repo} is not a git checkout ({why}): --baseline takes a revision of the "
+            "repository's history; run from a git clone of rabbit-pin")
+    sha = None
+    if rev and not rev.startswith("-"):  # an option to git, not a revision
+        proc = git("rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}")
+        sha = proc.stdout.strip() if proc.returncode == 0 else None
+    if not sha:
+        raise ValueError(f"no git revision {rev!r} in {repo}: give a commit, tag or branch")
+    return sha
+
+
+def check_output(path: Path) -> Path:
+    """``path`` as the JSON to write: not a folder, its folder created and writable.
+
+    Raises ``ValueError`` with a one-line message otherwise; creates the missing folders.
+    """
+    if path.is_dir():
+        raise ValueError(f"--json {path} is a folder: give a file name, "
+                         f"e.g. --json {path / 'results.json'}")
+    folder = path.parent
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"--json {path}: {existing} is a file, not a folder: "
+                         "give a file in a folder you can write to")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if path.exists():
+            with path.open("a"):  # writable, and left as it is (nothing appended)
+                pass
+        else:
+            with tempfile.NamedTemporaryFile(dir=folder, prefix=".benchmarks-", suffix=".tmp"):
+                pass
+    except OSError as exc:
+        where = exc.filename or folder
+        raise ValueError(f"--json {path}: cannot write there ({exc.strerror or exc}: "
+                         f"{where}): give a file in a folder you can write to") from None
+    return path
+
+
+@dataclass(frozen=True)
+class Arguments:
+    """The command line, checked: what to measure and where to write it."""
+
+    cfg: Config
+    json: Path
+    baseline: str | None
+    baseline_sha: str | None
+
+
+def parse_arguments(argv: list[str] | None = None) -> Arguments:
+    """The checked command line; a bad option exits with one line and status 2."""
+    summary = (__doc__ or "").split("\n")[0]
+    parser = Parser(prog=PROG, description=summary)
+    parser.add_argument("--quick", action="store_true", help="one tiny case of each")
+    parser.add_argument("--repeats", type=positive_int, default=None, metavar="N",
+                        help="repeats, an integer >= 1 (default 5, quick 1)")
+    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, metavar="FILE",
+                        help="where to write the JSON (default benchmarks/results.json)")
+    parser.add_argument("--baseline", metavar="REV",
+                        help="also measure git revision REV (a commit, tag or branch)")
+    args = parser.parse_args(argv)
+    sha = None
+    try:
+        cfg = config(args.quick, args.repeats)
+        if args.baseline is not None:
+            sha = resolve_revision(args.baseline)
+        out = check_output(args.json)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return Arguments(cfg, out, args.baseline, sha)
+
+
+def write_results(path: Path, results: dict[str, Any]) -> int:
+    """Write the JSON; 0, or 1 with one line on stderr (and a temporary copy) if it fails."""
+    text = json.dumps(results, indent=2) + "\n"
+    try:
+        path.write_text(text)
+    except OSError as exc:
+        try:
+            fd, spare = tempfile.mkstemp(prefix="benchmarks-results-", suffix=".json")
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            saved = f"saved to {spare} instead"
+        except OSError:
+            saved = "not saved (the table above has the figures)"
+        print(f"{PROG}: error: cannot write --json {path} ({exc.strerror or exc}); "
+              f"the results are {saved}", file=sys.stderr)
+        return 1
+    print(f"\nwritten: {path}")
+    return 0
 
 
 # --- subprocesses ------------------------------------------------------------------------
@@ -118,22 +270,64 @@ def _env() -> dict[str, str]:
     return {**os.environ, **THREADS_ENV}
 
 
-def run_probe(python: str, cfg: Config, cwd: Path) -> dict[str, Any]:
+def baseline_env() -> dict[str, str]:
+    """The environment of the baseline's processes: the caller's, without ``PYTHONPATH``.
+
+    An inherited ``PYTHONPATH`` (``PYTHONPATH=/path/to/rabbit-pin``, to run the benchmarks
+    from another folder) is searched before the baseline virtualenv's site-packages: the
+    "baseline" would import the current tree. The virtualenv has everything the baseline
+    needs; user site-packages are left out too.
+    """
+    env = {k: v for k, v in _env().items() if k != "PYTHONPATH"}
+    env["PYTHONNOUSERSITE"] = "1"
+    return env
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A baseline revision installed: its interpreter, its command, its commit, its folder."""
+
+    python: str
+    cli: list[str]
+    sha: str
+    folder: Path
+
+
+class WrongBaseline(RuntimeError):
+    """The baseline's processes did not import the baseline's code."""
+
+
+def check_baseline_import(row: dict[str, Any], folder: Path) -> None:
+    """Raise :class:`WrongBaseline` unless the probe ``row`` imported ``rabbit_pin`` from
+    ``folder`` (the baseline's temporary snapshot and virtualenv).
+    """
+    module = row.get("module_file")
+    inside = module is not None and Path(module).resolve().is_relative_to(folder.resolve())
+    if not inside:
+        raise WrongBaseline(
+            f"the baseline probe imported rabbit_pin from {module}, not from the baseline's "
+            f"snapshot in {folder}: the comparison would measure the wrong code")
+
+
+def run_probe(python: str, cfg: Config, cwd: Path,
+              env: dict[str, str] | None = None) -> dict[str, Any]:
     """One repeat of the walk and rhs figures, by ``python`` (its installed rabbit-pin)."""
     cmd = [python, str(PROBE), "--steps", str(cfg.steps), "--rhs-calls", str(cfg.rhs_calls)]
-    proc = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=cwd, env=_env() if env is None else env,
+                          capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"probe failed ({python}):\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def run_cli(cli: list[str], cfg: Config, cwd: Path, *extra: str,
-            prefix: str = "cli") -> dict[str, Any]:
+            prefix: str = "cli", env: dict[str, str] | None = None) -> dict[str, Any]:
     """Wall time of ``rabbit-pin walk --steps N [extra]`` as a process, and its simulated time."""
     summary = cwd / "cli-walk.json"
     cmd = [*cli, "walk", "--steps", str(cfg.steps), "--json", str(summary), *extra]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=cwd, env=_env() if env is None else env,
+                          capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
@@ -147,12 +341,11 @@ def current_cli() -> list[str]:
 
 
 @contextmanager
-def baseline_install(rev: str) -> Iterator[tuple[str, list[str], str]]:
-    """Export ``rev`` to a temporary folder, install it in a temporary venv; remove both."""
-    sha = subprocess.run(
-        ["git", "rev-parse", "--verify", f"{rev}^{{commit}}"],
-        cwd=ROOT, capture_output=True, text=True, check=True,
-    ).stdout.strip()
+def baseline_install(rev: str, sha: str) -> Iterator[Baseline]:
+    """Export commit ``sha`` (named ``rev``) to a temporary folder, install it in a
+    temporary venv (without the caller's ``PYTHONPATH``: :func:`baseline_env`); remove both.
+    """
+    env = baseline_env()
     tmp = Path(tempfile.mkdtemp(prefix="rabbit-pin-baseline-"))
     try:
         archive = subprocess.run(
@@ -163,15 +356,15 @@ def baseline_install(rev: str) -> Iterator[tuple[str, list[str], str]]:
         with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
             tar.extractall(src, filter="data")
         venv = tmp / "venv"
-        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, env=env)
         python = str(venv / "bin" / "python")
         print(f"baseline {rev} ({sha[:10]}): installing into {venv} ...", flush=True)
         subprocess.run(
             [python, "-m", "pip", "install", "-q", str(src)],
-            check=True, capture_output=True, text=True,
+            check=True, capture_output=True, text=True, env=env,
         )
         cli = venv / "bin" / "rabbit-pin"
-        yield python, ([str(cli)] if cli.exists() else []), sha
+        yield Baseline(python, [str(cli)] if cli.exists() else [], sha, tmp)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -198,12 +391,13 @@ def summarise_walks(rows: list[dict[str, Any]]) -> dict[str, Any]:
     A figure that is a ratio of two others (:func:`_in_forward_dynamics`) was taken in each
     repeat: its median is that of the repeats' ratios, not the ratio of two medians.
     """
-    out = {key: summarise([r.get(key) for r in rows]) for key, *_ in WALK_FIGURES}
+    out: dict[str, Any] = {key: summarise([r.get(key) for r in rows]) for key, *_ in WALK_FIGURES}
     out["status"] = sorted({str(r.get("status")) for r in rows})
+    out["module_file"] = sorted({str(r["module_file"]) for r in rows if r.get("module_file")})
     return out
 
 
-def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> dict[str, Any]:
+def measure_walks(cfg: Config, baseline: Baseline | None) -> dict[str, Any]:
     """The walk figures, current tree and baseline interleaved repeat by repeat."""
     runs: dict[str, list[dict[str, Any]]] = {"current": [], "baseline": []}
     with tempfile.TemporaryDirectory() as work:
@@ -216,10 +410,12 @@ def measure_walks(cfg: Config, baseline: tuple[str, list[str], str] | None) -> d
             row.update(run_cli(current_cli(), cfg, cwd, "--no-reach-check", prefix="cli_walk"))
             runs["current"].append(row)
             if baseline is not None:
-                python, cli, _ = baseline
+                env = baseline_env()
                 print(f"repeat {r + 1}/{cfg.repeats}: walk (baseline)", flush=True)
-                row = _in_forward_dynamics(run_probe(python, cfg, cwd))
-                row.update(run_cli(cli, cfg, cwd) if cli else {})
+                row = run_probe(baseline.python, cfg, cwd, env)
+                check_baseline_import(row, baseline.folder)
+                row = _in_forward_dynamics(row)
+                row.update(run_cli(baseline.cli, cfg, cwd, env=env) if baseline.cli else {})
                 runs["baseline"].append(row)
     out: dict[str, Any] = {}
     for side, rows in runs.items():
@@ -304,14 +500,9 @@ def table(results: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    summary = (__doc__ or "").split("\n")[0]
-    parser = argparse.ArgumentParser(prog="python -m benchmarks", description=summary)
-    parser.add_argument("--quick", action="store_true", help="one tiny case of each")
-    parser.add_argument("--repeats", type=int, default=None, help="repeats (default 5, quick 1)")
-    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help="where to write the JSON")
-    parser.add_argument("--baseline", metavar="REV", help="also measure git revision REV")
-    args = parser.parse_args(argv)
-    cfg = config(args.quick, args.repeats)
+    """Check the options, measure, print the table, write the JSON; the exit status."""
+    args = parse_arguments(argv)  # before anything is measured
+    cfg = args.cfg
 
     from benchmarks import horizon, qp  # after the thread pinning
 
@@ -322,10 +513,14 @@ def main(argv: list[str] | None = None) -> int:
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                     "platform": platform.platform()},
     }
-    if args.baseline:
-        with baseline_install(args.baseline) as base:
-            results["baseline"] = {"rev": args.baseline, "sha": base[2]}
-            results["walk"] = measure_walks(cfg, base)
+    if args.baseline is not None and args.baseline_sha is not None:
+        with baseline_install(args.baseline, args.baseline_sha) as base:
+            results["baseline"] = {"rev": args.baseline, "sha": base.sha}
+            try:
+                results["walk"] = measure_walks(cfg, base)
+            except WrongBaseline as exc:
+                print(f"{PROG}: error: {exc}", file=sys.stderr)
+                return 1
     else:
         results["walk"] = measure_walks(cfg, None)
     print("QP (54): capturing and solving the instances", flush=True)
@@ -336,10 +531,7 @@ def main(argv: list[str] | None = None) -> int:
     text = table(results)
     print()
     print(text)
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"\nwritten: {args.json}")
-    return 0
+    return write_results(args.json, results)
 
 
 if __name__ == "__main__":

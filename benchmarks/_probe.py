@@ -5,7 +5,7 @@ current tree) or with a temporary virtualenv's (a baseline revision). It uses on
 installed package and the standard library, adapts to the older layout (before commit
 2bb8994 the simulator was the top-level ``sim`` and the walk ``rabbit_pin_cli.walk.walk``)
 and reports ``null`` for a figure that does not exist in that revision. It prints one JSON
-object on its last line.
+object on its last line, with ``module_file``, the file of the ``rabbit_pin`` it imported.
 
 Usage: ``python benchmarks/_probe.py --steps 10 --rhs-calls 2000``
 """
@@ -181,12 +181,28 @@ def measure_rhs(z: list[float], stance: int, calls: int) -> dict[str, Any]:
     }
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not an integer >= 1")
+    return value
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--steps", type=int, default=10)
-    parser.add_argument("--rhs-calls", type=int, default=2000)
+    parser.add_argument("--steps", type=_positive_int, default=10)
+    parser.add_argument("--rhs-calls", type=_positive_int, default=2000)
     args = parser.parse_args()
+    import rabbit_pin
+
+    # which rabbit_pin this interpreter imports: python -m benchmarks checks that a
+    # baseline's is the baseline's snapshot, not the current tree
+    module_file = str(rabbit_pin.__file__)
     out = measure_walk(args.steps)
+    out["module_file"] = module_file
     z, stance = out.pop("_state")
     out.update(measure_rhs(z, stance, args.rhs_calls))
     print(json.dumps(out))
