@@ -39,7 +39,7 @@ def measure(taus: list[float], samples: int) -> dict[str, Any]:
             times.append(time.perf_counter() - t0)
             return result
 
-        controller.update = timed  # type: ignore[method-assign]
+        controller.update = timed  # type: ignore[method-assign, assignment]
         _, q0, v0, stance = standing_start(controller.dyn, gait)
         simulate(biped, controller, q0, v0, stance, (samples - 0.5) * tau, simulation_options(gait))
         rows.append(

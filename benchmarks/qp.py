@@ -186,6 +186,7 @@ def compare(
                 solutions.append(x)
                 loose = distance(solve_naive(problem, settings), x)
                 worst["naive_loose"] = max(worst["naive_loose"], loose)
+            assert x_primal is not None
             d = distance(x_primal, solutions[i])
             if not raw and d > EXACT:
                 raise AssertionError(f"instance {i}: primal and dual routes differ by {d:.2e}")

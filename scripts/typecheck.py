@@ -1,4 +1,6 @@
-"""Run mypy on the package as it installs: ``rabbit_pin`` with ``sim/``, ``viewer/`` and ``app/``.
+"""Run mypy on the package as it installs (``rabbit_pin`` with ``sim/``, ``viewer/``, ``app/``).
+
+The benchmark suite (``benchmarks/``) is checked with it.
 
 The repository keeps ``sim/``, ``viewer/`` and ``app/`` as top-level folders and
 ``pyproject.toml`` installs them as ``rabbit_pin.sim``, ``rabbit_pin.viewer`` and
@@ -31,8 +33,10 @@ def main() -> int:
             (pkg / path.name).symlink_to(path)
         for name, folder in MAPPED.items():
             (pkg / name).symlink_to(REPO / folder, target_is_directory=True)
+        # the benchmark suite too (it imports the package as installed)
+        (Path(tmp) / "benchmarks").symlink_to(REPO / "benchmarks", target_is_directory=True)
         cmd = [sys.executable, "-m", "mypy", "--config-file", str(REPO / "pyproject.toml"),
-               "-p", "rabbit_pin"]
+               "-p", "rabbit_pin", "-p", "benchmarks"]
         proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True,
                               env={**os.environ, "MYPYPATH": tmp})
         out = proc.stdout.replace(f"rabbit_pin{os.sep}", "")
