@@ -857,3 +857,377 @@ def test_feet_of_frames_equal_the_simulators_feet(biped: Biped, simulated_walk) 
         assert abs(feet[1 - stance][2] - r.swing_height[j]) <= 1e-9, t
         checked += 1
     assert checked >= 0.9 * len(frames), (checked, len(frames))
+
+
+# --- refusals of the Python API: types, ranges, paths, absurd records -------------------
+
+
+def _no_server(monkeypatch: pytest.MonkeyPatch) -> list[int | None]:
+    """Replace the player's server by one that records its creation and never starts."""
+    from rabbit_pin.viewer import player
+
+    created: list[int | None] = []
+
+    class Server:
+        def __init__(self, port: int | None = None) -> None:
+            created.append(port)
+
+    monkeypatch.setattr(player, "MeshcatServer", Server)
+    return created
+
+
+@pytest.mark.parametrize("port", [True, np.bool_(False), 7.5, 7000.0, "7000", [7000]],
+                         ids=["True", "np-False", "7.5", "7000.0", "str", "list"])
+def test_a_port_that_is_not_an_int_is_a_type_error(
+    biped: Biped, walk: Walk, port: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    with pytest.raises(ParameterTypeError) as err:
+        viewer.MeshcatServer(port=port)  # type: ignore[arg-type]
+    assert err.value.name == "port" and isinstance(err.value, TypeError)
+    assert "must be an integer" in str(err.value)
+    created = _no_server(monkeypatch)
+    with pytest.raises(ParameterTypeError, match=r"^port="):
+        viewer.animate(biped, walk, port=port)  # type: ignore[arg-type]
+    assert created == [], "the port is checked before any server is made"
+
+
+@pytest.mark.parametrize("port", [0, -1, 65536, 10**30])
+def test_a_port_out_of_range_is_a_value_error(port: int) -> None:
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    with pytest.raises(ParameterError, match="must be a TCP port from 1 to 65535") as err:
+        viewer.MeshcatServer(port=port)
+    assert not isinstance(err.value, ParameterTypeError) and err.value.name == "port"
+
+
+def test_numpy_integer_ports_are_ports() -> None:
+    for port in (1, 65535, np.int64(7001), np.uint16(7002)):
+        got = viewer.MeshcatServer(port=port).requested_port  # type: ignore[arg-type]
+        assert got == int(port) and type(got) is int
+    assert viewer.MeshcatServer(port=None).requested_port is None
+
+
+@pytest.mark.parametrize("name", ["loop", "follow", "open_browser"])
+@pytest.mark.parametrize("value", ["no", "yes", None, 1, 0.0],
+                         ids=["no", "yes", "None", "1", "0.0"])
+def test_animate_options_must_be_bools(
+    biped: Biped, walk: Walk, name: str, value: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    created = _no_server(monkeypatch)
+    with pytest.raises(ParameterTypeError, match="must be True or False") as err:
+        viewer.animate(biped, walk, **{name: value})  # type: ignore[arg-type]
+    assert err.value.name == name and created == []
+
+
+@pytest.mark.parametrize("name", ["loop", "follow"])
+@pytest.mark.parametrize("value", ["no", "yes", None, 1], ids=["no", "yes", "None", "1"])
+def test_export_options_must_be_bools(
+    biped: Biped, walk: Walk, name: str, value: object, tmp_path: Path
+) -> None:
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    out = tmp_path / "w.html"
+    with pytest.raises(ParameterTypeError, match=f"^{name}=.*must be True or False") as err:
+        viewer.export_html(biped, walk, out, **{name: value})  # type: ignore[arg-type]
+    assert err.value.name == name and isinstance(err.value, TypeError)
+    assert not out.exists()
+
+
+def test_numpy_bools_are_bools(biped: Biped, walk: Walk) -> None:
+    once = walk_html(biped, walk, loop=np.bool_(False), follow=np.bool_(False))
+    (cmd,) = [c for c in decoded_commands(once) if c["type"] == "set_animation"]
+    assert cmd["options"]["repetitions"] == 1
+
+
+def test_follow_false_keeps_the_world_still(biped: Biped, walk: Walk) -> None:
+    """``follow`` is obeyed as a bool: with False the world node never moves."""
+    from rabbit_pin.viewer.scene import WalkScene
+
+    trajectory = viewer.check_trajectory(walk, biped.nq)
+    still, follows = WalkScene(biped, trajectory, follow=False), WalkScene(biped, trajectory)
+    assert still.world_transform(walk.q[0])[0, 3] == still.world_transform(walk.q[-1])[0, 3]
+    assert follows.world_transform(walk.q[0])[0, 3] != follows.world_transform(walk.q[-1])[0, 3]
+    with pytest.raises(TypeError, match="follow"):
+        WalkScene(biped, trajectory, follow="no")  # type: ignore[arg-type]
+
+
+class _NowOnly:
+    def now(self) -> float:
+        return 0.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name", "says"),
+    [
+        ({"clock": object()}, "clock", "without now() and sleep()"),
+        ({"clock": _NowOnly()}, "clock", "without sleep()"),
+        ({"clock": 3.0}, "clock", "must have the methods now()"),
+        ({"print_fn": None}, "print_fn", "must be a function taking one str"),
+        ({"print_fn": "stdout"}, "print_fn", "got str"),
+    ],
+    ids=["object", "now-only", "float", "print-None", "print-str"],
+)
+def test_clock_and_print_fn_are_checked_before_the_server(
+    biped: Biped, walk: Walk, kwargs: dict, name: str, says: str,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    created = _no_server(monkeypatch)
+    with pytest.raises(ParameterTypeError) as err:
+        viewer.animate(biped, walk, **kwargs)
+    assert err.value.name == name and says in str(err.value), str(err.value)
+    assert "\n" not in str(err.value)
+    assert created == [], "no server is made for a bad argument"
+
+
+def test_a_clock_that_fails_during_playback_still_stops_the_server(
+    biped: Biped, walk: Walk, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rabbit_pin.viewer import player
+    from rabbit_pin.viewer.html import RecordingWindow
+
+    events: list[str] = []
+
+    class Server:
+        web_url = "http://127.0.0.1:7000/static/"
+
+        def __init__(self, port: int | None = None) -> None:
+            events.append("made")
+
+        def start(self) -> Server:
+            events.append("started")
+            return self
+
+        def visualizer(self):
+            return meshcat.Visualizer(window=RecordingWindow())
+
+        def stop(self) -> None:
+            events.append("stopped")
+
+    class BrokenClock:
+        def now(self) -> float:
+            raise RuntimeError("the clock broke")
+
+        def sleep(self, seconds: float) -> None:
+            pass
+
+    monkeypatch.setattr(player, "MeshcatServer", Server)
+    with pytest.raises(RuntimeError, match="the clock broke"):
+        viewer.animate(biped, walk, clock=BrokenClock(), print_fn=lambda _: None)
+    assert events == ["made", "started", "stopped"]
+
+
+def test_frame_count_refuses_a_negative_duration() -> None:
+    for duration in (-1.0, -1e-12):
+        with pytest.raises(ParameterError, match=r"^duration=.*must be ≥ 0") as err:
+            frame_count(duration)
+        assert err.value.name == "duration"
+    assert frame_count(-0.0) == 1
+
+
+def _far(walk: Walk, sample: int, value: float, column: int = 0) -> Walk:
+    q = walk.q.copy()
+    q[sample, column] = value
+    return Walk(walk.time, q, walk.stance_leg, walk.touchdowns)
+
+
+@pytest.mark.parametrize(("column", "value"), [(0, 1e300), (0, -2e6), (1, 1e7)],
+                         ids=["x-1e300", "x-minus-2e6", "z-1e7"])
+def test_positions_beyond_the_bound_are_refused(
+    biped: Biped, walk: Walk, tmp_path: Path, column: int, value: float
+) -> None:
+    import warnings
+
+    bad = _far(walk, 100, value, column)
+    out = tmp_path / "far.html"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "overflow encountered in cast" on the way
+        with pytest.raises(ViewerError) as err:
+            viewer.export_html(biped, bad, out)
+    message = str(err.value)
+    assert "\n" not in message and not out.exists()
+    assert "at sample 100 (t = 0.5 s)" in message, message  # 101 samples a step
+    assert "1e+06 m" in message and "re-run the walk" in message
+
+
+def test_positions_within_the_bound_are_drawn(biped: Biped, walk: Walk) -> None:
+    from rabbit_pin.viewer.scene import MAX_POSITION
+
+    assert MAX_POSITION == 1e6
+    # the whole walk moved 0.9e6 m ahead: the hip stays within the bound
+    q = walk.q.copy()
+    q[:, 0] += 0.9e6
+    td = walk.touchdowns.copy()
+    td[:, 2] += 0.9e6
+    html = walk_html(biped, Walk(walk.time, q, walk.stance_leg, td))
+    assert "set_animation" in {c["type"] for c in decoded_commands(html)}
+
+
+def test_a_touchdown_beyond_the_bound_is_refused(biped: Biped, walk: Walk) -> None:
+    td = walk.touchdowns.copy()
+    td[2, 3] = -1e300
+    with pytest.raises(ViewerError, match=r"touchdown 2 \(t = 1.5 s\) is at .*-1e\+300"):
+        walk_html(biped, Walk(walk.time, walk.q, walk.stance_leg, td))
+
+
+def test_the_cli_refuses_a_record_beyond_the_bound(simulated_walk, tmp_path: Path) -> None:
+    """``rabbit-pin view`` of a saved walk with ``q[100, 0] = 1e300``: status 2, one line,
+    no RuntimeWarning, no HTML."""
+    from bounded import record_entries, run_cli, write_record
+
+    from rabbit_pin.sim import load_result
+
+    record = tmp_path / "walk.npz"
+    simulated_walk.save(record)
+    entries = record_entries(record)
+    entries["q"] = entries["q"].copy()
+    entries["q"][100, 0] = 1e300
+    huge = write_record(tmp_path / "e_x_huge.npz", entries)
+    t100 = float(load_result(huge).time[100])  # a finite record that loads
+    html = tmp_path / "xh.html"
+    done = run_cli("view", str(huge), "--html", str(html), cwd=tmp_path, timeout=60)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert "Warning" not in done.stderr, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "at sample 100" in lines[0] and f"t = {t100:.9g} s" in lines[0]
+    assert not html.exists()
+
+
+def test_demo_is_reachable_from_the_package() -> None:
+    """docs/viewer.md: ``from rabbit_pin import viewer`` then ``viewer.demo.scripted_walk``."""
+    code = (
+        "import sys\n"
+        "from rabbit_pin import viewer\n"
+        "from rabbit_pin.model import load_biped\n"
+        "w = viewer.demo.scripted_walk(load_biped(), n_steps=1)\n"
+        "print(isinstance(w, viewer.WalkTrajectory), 'meshcat' in sys.modules)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, cwd=Path(__file__).parent)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "False"]  # and importing it imports no meshcat
+
+
+def test_the_port_in_use_message_says_what_to_do() -> None:
+    """The server child's message (``_server_main``), without starting meshcat."""
+    from rabbit_pin.viewer import _server_main
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = subprocess.run(
+            [sys.executable, "-m", "rabbit_pin.viewer._server_main", "--port", str(port)],
+            capture_output=True, text=True, timeout=60, cwd=Path(__file__).parent,
+        )
+    assert proc.returncode == _server_main.EXIT_PORT_IN_USE, proc.stderr
+    (line,) = proc.stdout.splitlines()
+    assert line.startswith(f"error=web port {port} on 127.0.0.1 is not available")
+    assert "give another port" in line and "or stop the program that listens on it" in line
+
+
+# --- screenshot arguments (no browser: they are refused before Chromium runs) ----------
+
+NO_CHROMIUM = "/nonexistent/chromium"  # reached only if the arguments pass
+
+
+@pytest.fixture
+def page(tmp_path: Path) -> Path:
+    html = tmp_path / "page.html"
+    html.write_text("<!DOCTYPE html><html><body>x</body></html>", encoding="utf-8")
+    return html
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name", "kind"),
+    [
+        ({"width": 0}, "width", ParameterError),
+        ({"width": -5}, "width", ParameterError),
+        ({"height": 0}, "height", ParameterError),
+        ({"width": 100_000, "height": 100_000}, "width", ParameterError),
+        ({"height": 4097}, "height", ParameterError),
+        ({"width": 800.0}, "width", TypeError),
+        ({"height": True}, "height", TypeError),
+        ({"width": "800"}, "width", TypeError),
+        ({"virtual_time_ms": -1}, "virtual_time_ms", ParameterError),
+        ({"virtual_time_ms": 1.5}, "virtual_time_ms", TypeError),
+        ({"timeout": 0}, "timeout", ParameterError),
+        ({"timeout": -1.0}, "timeout", ParameterError),
+        ({"timeout": float("nan")}, "timeout", ParameterError),
+        ({"timeout": "60"}, "timeout", TypeError),
+        ({"chromium": 7}, "chromium", TypeError),
+    ],
+    ids=["width-0", "width-neg", "height-0", "huge", "height-4097", "width-float",
+         "height-bool", "width-str", "vt-neg", "vt-float", "timeout-0", "timeout-neg",
+         "timeout-nan", "timeout-str", "chromium-int"],
+)
+def test_screenshot_arguments_are_checked(
+    page: Path, tmp_path: Path, kwargs: dict, name: str, kind: type
+) -> None:
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    args = {"chromium": NO_CHROMIUM, **kwargs}
+    with pytest.raises(ParameterError) as err:
+        viewer.screenshot_html(page, tmp_path / "shot.png", **args)
+    assert err.value.name == name, str(err.value)
+    assert isinstance(err.value, kind)
+    if kind is ParameterError:
+        assert not isinstance(err.value, ParameterTypeError)
+    assert not (tmp_path / "shot.png").exists()
+
+
+def test_screenshot_sizes_within_the_bounds_reach_chromium(page: Path, tmp_path: Path) -> None:
+    from rabbit_pin.viewer.browser import MAX_WINDOW_SIZE
+
+    assert MAX_WINDOW_SIZE == 4096
+    for width, height, vt in ((1, 1, 0), (MAX_WINDOW_SIZE, MAX_WINDOW_SIZE, 0),
+                              (np.int64(800), 450, np.int32(10))):
+        with pytest.raises(ViewerError, match="cannot run Chromium"):
+            viewer.screenshot_html(page, tmp_path / "s.png", width=width, height=height,
+                                   virtual_time_ms=vt, chromium=NO_CHROMIUM)
+
+
+def test_screenshot_never_overwrites_its_page(page: Path, tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    before = page.read_bytes()
+    monkeypatch.chdir(tmp_path)
+    link = tmp_path / "link.html"
+    link.symlink_to(page)
+    for png in (page, "page.html", "./sub/../page.html", link):
+        if "sub" in str(png):
+            (tmp_path / "sub").mkdir(exist_ok=True)
+        with pytest.raises(ParameterError, match=r"^png_path=.*would overwrite it") as err:
+            viewer.screenshot_html(page, png, chromium=NO_CHROMIUM)
+        assert err.value.name == "png_path"
+        with pytest.raises(ParameterError, match="would overwrite it"):
+            viewer.screenshot_html(png, page, chromium=NO_CHROMIUM)
+    assert page.read_bytes() == before
+
+
+def test_screenshot_refuses_a_missing_folder_as_export_does(
+    biped: Biped, walk: Walk, page: Path, tmp_path: Path
+) -> None:
+    missing = tmp_path / "no" / "such"
+    with pytest.raises(ViewerError) as exported:
+        viewer.export_html(biped, walk, missing / "w.html")
+    with pytest.raises(ViewerError, match="no folder .*create it first") as shot:
+        viewer.screenshot_html(page, missing / "s.png", chromium=NO_CHROMIUM)
+    for err in (exported, shot):
+        assert "\n" not in str(err.value) and str(missing) in str(err.value)
+    assert not (tmp_path / "no").exists(), "no folder is created"
+    with pytest.raises(ViewerError, match="it is a folder"):
+        viewer.screenshot_html(page, tmp_path, chromium=NO_CHROMIUM)
+
+
+def test_screenshot_timeout_is_printed_as_given(page: Path, tmp_path: Path) -> None:
+    slow = tmp_path / "slow-chromium"
+    slow.write_text("#!/bin/sh\nsleep 5\n", encoding="utf-8")
+    slow.chmod(0o755)
+    with pytest.raises(ViewerError, match=r"did not finish within 0\.01 s") as err:
+        viewer.screenshot_html(page, tmp_path / "s.png", timeout=0.01, chromium=str(slow))
+    assert "within 0 s" not in str(err.value)

@@ -19,12 +19,15 @@ Public API
     Check, before a walk, that its robot can be drawn (meshcat installed, meshes found).
 :func:`finite_prefix`
     A record up to its last finite configuration (a walk that failed as non-finite).
+:mod:`demo`
+    ``viewer.demo.scripted_walk(biped)``: a scripted kinematic walk, to try the viewer.
 """
 
 from __future__ import annotations
 
 from rabbit_pin.model import Biped
 
+from . import demo  # numpy and pinocchio only, already imported: viewer.demo.scripted_walk
 from .browser import find_chromium, screenshot_html
 from .frames import DEFAULT_FPS, MAX_FRAMES, AnimationFrames, frame_count, sample_configurations
 from .html import export_html, external_urls, walk_html
@@ -43,6 +46,7 @@ __all__ = [
     "animation_frames",
     "check_drawable",
     "check_trajectory",
+    "demo",
     "export_html",
     "external_urls",
     "find_chromium",

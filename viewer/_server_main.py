@@ -68,7 +68,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bridge = bridge_cls(zmq_url=f"tcp://{LOOPBACK}:*", host=LOOPBACK, port=args.port)
     except OSError as exc:
-        print(f"error=web port {args.port} on {LOOPBACK} is not available ({exc.strerror})")
+        print(
+            f"error=web port {args.port} on {LOOPBACK} is not available ({exc.strerror}): "
+            "give another port (port=None takes the first free one from 7000 on), or stop "
+            "the program that listens on it (another Meshcat server?)"
+        )
         sys.stdout.flush()
         return EXIT_PORT_IN_USE
     bridge.zmq_url = bridge.zmq_socket.getsockopt(zmq.LAST_ENDPOINT).decode("utf-8")

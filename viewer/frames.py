@@ -104,7 +104,7 @@ def frame_count(duration: float, rate: float = 1.0, fps: float = DEFAULT_FPS) ->
     Parameters
     ----------
     duration
-        Walk duration ``t_end − t_0`` [s], non-negative.
+        Walk duration ``t_end − t_0`` [s], finite and ``≥ 0``.
     rate
         Playback factor.
     fps
@@ -118,12 +118,16 @@ def frame_count(duration: float, rate: float = 1.0, fps: float = DEFAULT_FPS) ->
     Raises
     ------
     ParameterError
-        ``rate`` or ``fps`` is not positive and finite, ``duration`` is not finite, or
-        there would be more than :data:`MAX_FRAMES` frames.
+        ``rate`` or ``fps`` is not positive and finite, ``duration`` is not finite or is
+        negative, or there would be more than :data:`MAX_FRAMES` frames.
     """
     check_rate(rate, fps)
     duration = require_number(duration, "duration", "[s]")
-    x = max(duration, 0.0) * fps / rate
+    if duration < 0.0:
+        raise ParameterError(
+            "duration", duration, "must be ≥ 0 [s]: it is the walk's last time minus its first"
+        )
+    x = duration * fps / rate
     if not x < MAX_FRAMES:  # checked before any frame is computed
         count = f"{math.floor(x) + 1}" if x < 1e15 else f"{x:.3g}"
         raise ParameterError(

@@ -22,7 +22,7 @@ from typing import Any
 
 from rabbit_pin.exceptions import ViewerError
 from rabbit_pin.model import Biped
-from rabbit_pin.validation import require_biped, require_path
+from rabbit_pin.validation import require_biped, require_bool, require_path
 
 from ._meshcat import import_meshcat
 from .frames import DEFAULT_FPS, compute_frames
@@ -144,8 +144,22 @@ def walk_html(
     -------
     str
         The HTML text.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``loop`` or ``follow`` is not a bool (``"no"`` and ``None`` are not).
+    ParameterError
+        ``rate`` or ``fps`` is not positive.
+    ViewerError
+        meshcat is not installed, or a drawn position is beyond
+        :data:`~rabbit_pin.viewer.scene.MAX_POSITION`.
+    ResultFileError
+        The walk record is malformed.
     """
     biped = require_biped(biped)
+    loop = require_bool(loop, "loop")
+    follow = require_bool(follow, "follow")
     meshcat = import_meshcat()
     trajectory = check_trajectory(result, biped.nq)
     frames = compute_frames(trajectory, rate=rate, fps=fps)
@@ -195,9 +209,12 @@ def export_html(
     Raises
     ------
     ViewerError
-        The file cannot be written, or meshcat is not installed.
+        The file cannot be written, meshcat is not installed, or a drawn position is
+        beyond :data:`~rabbit_pin.viewer.scene.MAX_POSITION`.
     ResultFileError
         The walk record is malformed.
+    ParameterTypeError
+        ``path`` is not a path, or ``loop`` or ``follow`` is not a bool.
     ParameterError
         ``rate`` or ``fps`` is not positive.
     """

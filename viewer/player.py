@@ -5,15 +5,15 @@ from __future__ import annotations
 import time
 import webbrowser
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol, cast
 
-from rabbit_pin.exceptions import ViewerError
+from rabbit_pin.exceptions import ParameterTypeError, ViewerError
 from rabbit_pin.model import Biped
-from rabbit_pin.validation import require_biped
+from rabbit_pin.validation import require_biped, require_bool
 
 from .frames import DEFAULT_FPS, compute_frames
 from .scene import WalkScene
-from .server import MeshcatServer
+from .server import MeshcatServer, check_port
 from .trajectory import WalkTrajectory, check_trajectory
 
 
@@ -39,6 +39,40 @@ class WallClock:
     def sleep(self, seconds: float) -> None:
         """:func:`time.sleep`."""
         time.sleep(seconds)
+
+
+def require_callable(value: Any, name: str, what: str) -> Any:
+    """Return ``value`` if it can be called; otherwise raise a typed error naming it.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``value`` is not callable (``None``, a string).
+    """
+    if not callable(value):
+        raise ParameterTypeError(
+            name, value, f"must be a function {what}, got {type(value).__name__}"
+        )
+    return value
+
+
+def check_clock(clock: Any) -> Clock:
+    """Return ``clock`` if it has the :class:`Clock` methods ``now()`` and ``sleep(seconds)``.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``clock`` lacks one of them (or has one that cannot be called).
+    """
+    missing = [m for m in ("now", "sleep") if not callable(getattr(clock, m, None))]
+    if missing:
+        raise ParameterTypeError(
+            "clock", clock,
+            "must have the methods now() -> seconds and sleep(seconds) (a viewer.player.Clock),"
+            f" or be None for the wall clock; got {type(clock).__name__}, without "
+            + " and ".join(f"{m}()" for m in missing),
+        )
+    return cast(Clock, clock)
 
 
 def animate(
@@ -76,15 +110,17 @@ def animate(
     open_browser
         Open the URL in the default web browser.
     port
-        Web port; ``None`` takes the first free port from 7000 on.
+        Web port, an ``int`` from 1 to 65535; ``None`` takes the first free port from 7000
+        on.
     fps
         Display rate [frames/s].
     follow
         Keep the robot centred in the view.
     print_fn
-        Where the URL and the stop hint are written.
+        Where the URL and the stop hint are written: a function of one ``str``.
     clock
-        Time source of the playback; :class:`WallClock` by default (tests give a fake).
+        Time source of the playback, with ``now()`` and ``sleep(seconds)``
+        (:class:`Clock`); :class:`WallClock` by default (tests give a fake).
 
     Raises
     ------
@@ -93,12 +129,22 @@ def animate(
         it stops responding.
     ResultFileError
         The walk record is malformed.
+    ParameterTypeError
+        ``loop``, ``open_browser`` or ``follow`` is not a bool, ``port`` not an integer,
+        ``print_fn`` not callable, or ``clock`` lacks ``now()`` or ``sleep()``; checked
+        before the server starts.
     ParameterError
-        ``rate`` or ``fps`` is not positive.
+        ``rate`` or ``fps`` is not positive, or ``port`` is outside ``[1, 65535]``.
     """
     import zmq
 
     biped = require_biped(biped)
+    loop = require_bool(loop, "loop")
+    open_browser = require_bool(open_browser, "open_browser")
+    follow = require_bool(follow, "follow")
+    port = check_port(port)
+    print_fn = require_callable(print_fn, "print_fn", "taking one str, such as print")
+    clock = WallClock() if clock is None else check_clock(clock)
     trajectory = check_trajectory(result, biped.nq)
     frames = compute_frames(trajectory, rate=rate, fps=fps)
     scene = WalkScene(biped, trajectory, follow=follow)
@@ -111,7 +157,6 @@ def animate(
         print_fn(f"Meshcat viewer: {server.web_url}  (Ctrl-C to stop)")
         if open_browser:
             webbrowser.open(server.web_url, new=2)
-        clock = WallClock() if clock is None else clock
         while True:
             start = clock.now()
             for k in range(len(frames)):

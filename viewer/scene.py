@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from rabbit_pin.exceptions import ViewerError
 from rabbit_pin.model import Biped
+from rabbit_pin.validation import require_bool
 
 from .frames import AnimationFrames
 from .geometry import leg_colors, visual_model
@@ -36,11 +38,53 @@ MARKER_RADIUS = 0.0375  # [leg lengths]
 GROUND_THICKNESS = 0.02  # [m]
 #: Width of the ground across the sagittal plane [leg lengths].
 GROUND_WIDTH = 1.5
+#: Largest distance from the origin of a drawn position (hip, touchdown point) [m]. Meshcat
+#: sends positions as float32 (1e6 m is still drawn to 0.06 m, and 3.4e38 is infinite);
+#: a walk record beyond it is corrupt or diverged, and is refused with a ViewerError.
+MAX_POSITION = 1e6
 
 
 def _rgb_int(rgba: tuple[float, ...]) -> int:
     r, g, b = (int(round(255 * min(max(c, 0.0), 1.0))) for c in rgba[:3])
     return (r << 16) | (g << 8) | b
+
+
+def check_positions(hip_path: np.ndarray, trajectory: CheckedTrajectory) -> None:
+    """Refuse a walk whose drawn positions leave the ``±MAX_POSITION`` box.
+
+    Parameters
+    ----------
+    hip_path
+        ``(T, 3)`` hip positions of the samples [m].
+    trajectory
+        The checked walk record, for the sample times and the touchdown points.
+
+    Raises
+    ------
+    ViewerError
+        One line naming the first sample (or touchdown) beyond the bound, and what to do.
+    """
+    what = (
+        f"outside the ±{MAX_POSITION:g} m that the viewer draws (viewer.scene.MAX_POSITION): "
+        "the record is corrupt or the walk diverged; re-run the walk, or show only"
+    )
+    far = ~np.all(np.abs(hip_path[:, [0, 2]]) <= MAX_POSITION, axis=1)
+    if far.any():
+        k = int(np.argmax(far))
+        x, z = hip_path[k, 0], hip_path[k, 2]
+        raise ViewerError(
+            f"walk record: the hip is at (x, z) = ({x:.6g}, {z:.6g}) m at sample {k} "
+            f"(t = {trajectory.time[k]:.9g} s), {what} the samples before it"
+        )
+    touchdowns = trajectory.touchdowns
+    far = ~np.all(np.abs(touchdowns[:, 2:4]) <= MAX_POSITION, axis=1)
+    if far.any():
+        i = int(np.argmax(far))
+        t, _, x, z = touchdowns[i]
+        raise ViewerError(
+            f"walk record: touchdown {i} (t = {t:.9g} s) is at (x, z) = ({x:.6g}, {z:.6g}) m, "
+            f"{what} the touchdowns before it"
+        )
 
 
 class WalkScene:
@@ -54,12 +98,18 @@ class WalkScene:
         The checked walk record.
     follow
         Translate the world so that the hip stays at the centre of the view.
+
+    Raises
+    ------
+    ViewerError
+        A hip position or a touchdown point is beyond :data:`MAX_POSITION`
+        (:func:`check_positions`).
     """
 
     def __init__(self, biped: Biped, trajectory: CheckedTrajectory, follow: bool = True) -> None:
         self.biped = biped
         self.trajectory = trajectory
-        self.follow = follow
+        self.follow = require_bool(follow, "follow")
         self.geom = visual_model(biped)
         self.geom_data = self.geom.createData()
         self.data = biped.model.createData()
@@ -67,6 +117,7 @@ class WalkScene:
         self.visual_group = f"{self.robot_node}/visuals"
         self.hip_joint = biped.legs[0].hip_joint
         self.hip_path = self._hip_path(trajectory.q)
+        check_positions(self.hip_path, trajectory)
         #: Height of the point the camera looks at [m].
         self.look_height = 0.85 * biped.leg_length
         self.leg_colors = leg_colors(biped, self.geom)

@@ -26,7 +26,8 @@ from types import TracebackType
 from typing import IO, Any
 
 import rabbit_pin
-from rabbit_pin.exceptions import ViewerError
+from rabbit_pin.exceptions import ParameterError, ViewerError
+from rabbit_pin.validation import require_int
 
 from ._meshcat import import_meshcat
 
@@ -36,6 +37,10 @@ START_TIMEOUT = 30.0
 REQUEST_TIMEOUT = 10.0
 #: Time allowed for the server to exit after SIGTERM before it is killed [s].
 STOP_TIMEOUT = 5.0
+#: Range of an explicit web port (``port=None`` takes the first free one from FIRST_PORT on).
+MIN_PORT, MAX_PORT = 1, 65535
+#: First port tried by meshcat when no port is given.
+FIRST_PORT = 7000
 
 
 def _reader(stream: IO[bytes], lines: queue.Queue[str | None]) -> None:
@@ -44,20 +49,53 @@ def _reader(stream: IO[bytes], lines: queue.Queue[str | None]) -> None:
     lines.put(None)
 
 
+def check_port(port: Any) -> int | None:
+    """Return ``port`` as an ``int`` if it is ``None`` or a TCP port number; otherwise raise.
+
+    Parameters
+    ----------
+    port
+        ``None`` (the first free port from :data:`FIRST_PORT` on) or an integer in
+        ``[1, 65535]``; a ``bool``, a float or a string is not a port.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``port`` is not an integer (``True``, ``7.5``, ``"7000"``).
+    ParameterError
+        ``port`` is outside ``[1, 65535]``.
+    """
+    if port is None:
+        return None
+    number = require_int(port, "port")
+    if not MIN_PORT <= number <= MAX_PORT:
+        raise ParameterError(
+            "port", port, f"must be a TCP port from {MIN_PORT} to {MAX_PORT}, or None for the "
+            f"first free port from {FIRST_PORT} on",
+        )
+    return number
+
+
 class MeshcatServer:
     """Start and own a Meshcat server subprocess listening on 127.0.0.1 only.
 
     Parameters
     ----------
     port
-        Web port. ``None`` takes the first free port from 7000 on. An explicit port that
-        is in use raises :class:`~rabbit_pin.exceptions.ViewerError`.
+        Web port, an ``int`` from 1 to 65535 (:func:`check_port`). ``None`` takes the
+        first free port from 7000 on. An explicit port that is in use makes :meth:`start`
+        raise :class:`~rabbit_pin.exceptions.ViewerError`.
+
+    Raises
+    ------
+    ParameterTypeError
+        ``port`` is not an integer (a ``bool``, a float, a string).
+    ParameterError
+        ``port`` is outside ``[1, 65535]``.
     """
 
     def __init__(self, port: int | None = None) -> None:
-        if port is not None and not (0 < int(port) < 65536):
-            raise ViewerError(f"port {port} is not a valid TCP port (1-65535)")
-        self.requested_port = port
+        self.requested_port = check_port(port)
         self.process: subprocess.Popen[bytes] | None = None
         self.zmq_url = ""
         self.web_url = ""
@@ -87,7 +125,7 @@ class MeshcatServer:
             "--parent-pid", str(os.getpid()),
         ]
         if self.requested_port is not None:
-            args += ["--port", str(int(self.requested_port))]
+            args += ["--port", str(self.requested_port)]
         env = dict(os.environ)
         # the folder that ``rabbit_pin`` is imported from, for a child started from a checkout
         package_parent = str(Path(rabbit_pin.__file__).resolve().parent.parent)
