@@ -826,6 +826,9 @@ def load_result(path: str | Path) -> WalkResult:
         the entry or field at fault.
     """
     p = require_path(path, "path")
+    if p.is_dir():
+        raise ResultFileError(f"{str(p)!r} is a folder, not a walk record: give the .npz file "
+                              "that --save (WalkResult.save) wrote")
     if not p.is_file():
         raise ResultFileError(f"walk record {str(p)!r} not found")
     stage = "is not a rabbit-pin walk record"
@@ -933,7 +936,14 @@ def load_record_robot(
     feet = tuple(str(name) for name in meta["feet"])
 
     def load(path: str | Path) -> Biped:  # as the walk's robot was loaded
-        return load_biped(path, locked=locked or None, feet=feet, package_dirs=package_dirs)
+        try:
+            return load_biped(path, locked=locked or None, feet=feet, package_dirs=package_dirs)
+        except RabbitPinError as exc:  # the right file: what the record says of it is wrong
+            raise ResultFileError(
+                f"the record's robot {str(path)!r} cannot be loaded as the record says (feet "
+                f"{list(feet)}, locked {locked}): {' '.join(str(exc).split())[:300]}; the "
+                "record's metadata is damaged, or it was made by another rabbit-pin"
+            ) from None
 
     if urdf is not None:
         given = require_path(urdf, "urdf").expanduser().resolve()

@@ -13,7 +13,7 @@ from bounded import record_entries, write_record
 
 from rabbit_pin.exceptions import ResultFileError
 from rabbit_pin.sim import load_result
-from rabbit_pin.sim.result import MAX_RECORD_SAMPLES, RECORD_ENTRIES
+from rabbit_pin.sim.result import MAX_RECORD_SAMPLES, RECORD_ENTRIES, load_record_robot
 
 
 class _Planted:
@@ -217,6 +217,26 @@ def test_metadata_is_checked_field_by_field(saved_walk, tmp_path, edit, fragment
     entries["metadata"] = np.array(json.dumps(meta))
     with pytest.raises(ResultFileError, match=fragment) as info:
         load_result(write_record(tmp_path / "bad.npz", entries))
+    assert "\n" not in str(info.value)
+
+
+def test_a_folder_is_not_a_walk_record(tmp_path) -> None:
+    with pytest.raises(ResultFileError, match=r"is a folder, not a walk record: give the "
+                       r"\.npz file that --save"):
+        load_result(tmp_path)
+
+
+def test_feet_the_robot_does_not_have_are_the_record_s_fault(saved_walk, tmp_path) -> None:
+    # the URDF is the recorded one (same SHA-256): what the record says of it is wrong
+    entries = record_entries(saved_walk)
+    meta = json.loads(str(entries["metadata"][()]))
+    meta["metadata"]["feet"] = ["a", "b"]
+    entries["metadata"] = np.array(json.dumps(meta))
+    result = load_result(write_record(tmp_path / "feet.npz", entries))
+    with pytest.raises(ResultFileError, match=r"cannot be loaded as the record says \(feet "
+                       r"\['a', 'b'\], locked \{\}\): .*'a'.*; the record's metadata is "
+                       r"damaged") as info:
+        load_record_robot(result)
     assert "\n" not in str(info.value)
 
 

@@ -77,6 +77,17 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
 
 
+def path_argument(text: str) -> Path:
+    """A path option's value (argparse ``type``); an empty one is refused.
+
+    ``Path("")`` is the current folder: ``--html ""`` would be read as "write the HTML over
+    the folder ``.``", ``--urdf ""`` as the folder of the command.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path: give the file or folder to use")
+    return Path(text)
+
+
 class Subcommand(NamedTuple):
     """One subcommand of ``rabbit-pin``.
 
@@ -100,7 +111,7 @@ def add_urdf_argument(
     help: str = "URDF of a planar five-link biped (default: the built-in RABBIT)",
 ) -> None:
     """Add the common ``--urdf PATH`` option."""
-    parser.add_argument("--urdf", type=Path, default=None, metavar="PATH", help=help)
+    parser.add_argument("--urdf", type=path_argument, default=None, metavar="PATH", help=help)
 
 
 def add_robot_arguments(
@@ -118,7 +129,7 @@ def add_robot_arguments(
     from rabbit_pin.robots import robots
 
     if positional:
-        parser.add_argument("urdf", nargs="?", type=Path, default=None, metavar="URDF",
+        parser.add_argument("urdf", nargs="?", type=path_argument, default=None, metavar="URDF",
                             help=urdf_help)
     else:
         add_urdf_argument(parser, urdf_help)
@@ -128,7 +139,7 @@ def add_robot_arguments(
                         help="lock joints at values [rad], e.g. FL_HAA=0,FR_HAA=0")
     parser.add_argument("--feet", metavar="FRAME,FRAME", default=None,
                         help="names of the two foot frames, e.g. FL_FOOT,FR_FOOT")
-    parser.add_argument("--package-dir", dest="package_dirs", action="append", type=Path,
+    parser.add_argument("--package-dir", dest="package_dirs", action="append", type=path_argument,
                         default=[], metavar="DIR",
                         help="folder in which package:// mesh names resolve (repeatable)")
 
@@ -303,7 +314,7 @@ def gait_from(args: argparse.Namespace, biped: Biped) -> DerivedGait:
 def add_view_options(p: argparse.ArgumentParser) -> None:
     """``--view``, ``--html FILE`` and ``--rate``, shared by ``walk`` and ``view``."""
     p.add_argument("--view", action="store_true", help="play the walk in Meshcat (127.0.0.1)")
-    p.add_argument("--html", type=Path, metavar="FILE", help="write a self-contained HTML")
+    p.add_argument("--html", type=path_argument, metavar="FILE", help="write a self-contained HTML")
     p.add_argument("--rate", type=float, default=None,
                    help="playback speed factor of --view or --html (default 1)")
 

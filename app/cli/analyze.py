@@ -22,6 +22,7 @@ from ._base import (
     add_robot_arguments,
     check_outputs,
     gait_from,
+    path_argument,
     robot_choice,
 )
 
@@ -37,10 +38,10 @@ def _common(p: argparse.ArgumentParser, sweep: bool = True, figure: bool = True)
                    help="run on a Dask cluster: 'local' (a LocalCluster of --workers workers) "
                         "or a scheduler address tcp://HOST:PORT")
     if sweep:
-        p.add_argument("--table", type=Path, metavar="FILE.csv", default=None,
+        p.add_argument("--table", type=path_argument, metavar="FILE.csv", default=None,
                        help="result table, one row per job (default analysis-NAME.csv)")
         if figure:
-            p.add_argument("--png", type=Path, metavar="FILE.png", default=None,
+            p.add_argument("--png", type=path_argument, metavar="FILE.png", default=None,
                            help="figure (default: the table's name with .png)")
         p.add_argument("--resume", action="store_true",
                        help="keep the finished rows of the table and run only the others")
@@ -56,7 +57,7 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
                    metavar=("H1", "H2"), help="two central-difference steps [rad, rad/s] "
                         "(default 1e-6 1e-5, each at most 1e-2)")
     g.add_argument("--noise", action="store_true", help="also measure the map's noise floor")
-    g.add_argument("--json", type=Path, metavar="FILE", help="write the results as JSON")
+    g.add_argument("--json", type=path_argument, metavar="FILE", help="write the results as JSON")
 
     b = sub.add_parser("basin", help="which perturbed starts converge to the gait")
     _common(b)

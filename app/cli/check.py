@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from rabbit_pin.exceptions import ParameterError
 
-from ._base import EXIT_ERROR, Subcommand, add_robot_arguments, robot_options
+from ._base import EXIT_ERROR, Subcommand, add_robot_arguments, path_argument, robot_options
 
 
 def _add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser, positional=True)
     # the option of walk, info and analyze, as well as the positional URDF
-    parser.add_argument("--urdf", dest="urdf_option", type=Path, default=None, metavar="PATH",
+    parser.add_argument("--urdf", dest="urdf_option", type=path_argument, default=None,
+                        metavar="PATH",
                         help="URDF of a planar biped, as the positional URDF (give one of the two)")
     parser.add_argument(
         "--gait",

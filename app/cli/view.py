@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rabbit_pin.exceptions import ParameterError, RobotMismatchError
@@ -20,6 +19,7 @@ from ._base import (
     check_outputs,
     check_view_options,
     load_robot_from,
+    path_argument,
 )
 
 if TYPE_CHECKING:
@@ -93,7 +93,8 @@ def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
 
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("result", type=Path, metavar="RESULT.npz", help="a walk record (--save)")
+    p.add_argument("result", type=path_argument, metavar="RESULT.npz",
+                   help="a walk record (--save)")
     add_robot_arguments(
         p,
         urdf_help=(

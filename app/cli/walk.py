@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from rabbit_pin.exceptions import ResultFileError
 
@@ -20,6 +19,7 @@ from ._base import (
     gait_from,
     load_robot_from,
     make_folder,
+    path_argument,
 )
 from .view import check_drawable, show
 
@@ -28,9 +28,9 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     add_robot_arguments(p)
     p.add_argument("--steps", type=int, default=10, help="steps to walk (default 10)")
     add_gait_arguments(p)
-    p.add_argument("--json", type=Path, metavar="FILE", help="write the JSON summary")
-    p.add_argument("--plots", type=Path, metavar="DIR", help="write figures 3-7 as PNG")
-    p.add_argument("--save", type=Path, metavar="FILE.npz", help="save the walk record")
+    p.add_argument("--json", type=path_argument, metavar="FILE", help="write the JSON summary")
+    p.add_argument("--plots", type=path_argument, metavar="DIR", help="write figures 3-7 as PNG")
+    p.add_argument("--save", type=path_argument, metavar="FILE.npz", help="save the walk record")
     p.add_argument(
         "--no-reach-check",
         action="store_true",
