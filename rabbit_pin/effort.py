@@ -312,7 +312,13 @@ class Reach:
             why = effort.binding(gait)
             if why:
                 parts.append(f"{name}: {why}")
-        return "; ".join(parts)
+        if not parts:
+            return ""
+        return "; ".join(parts) + (
+            "; a lower speed, another step time, impact velocity or torso rate, or larger "
+            "effort limits or friction may bring it within reach (rabbit-pin walk "
+            "--no-reach-check walks it anyway, to see where it fails)"
+        )
 
     def as_dict(self) -> dict[str, dict[str, float | str | None]]:
         """JSON-ready numbers (``inf`` as ``None``)."""

@@ -246,12 +246,14 @@ def _final_state_at(
         rows, box = _active_set(A_ineq, gait.velocity_bound, z2f)
         active = [_INEQ_ROWS[i] for i in rows]
         if box:
-            active.append(f"velocity box |Z2f| <= {gait.velocity_bound} rad/s")
+            active.append(f"velocity box |Z2f| <= {gait.velocity_bound:.4g} rad/s")
         raise InfeasibleGaitError(
             "the impact conditions (42)-(47) cannot all hold",
             f"'{_EQ_ROWS[worst]}' misses by {residual[worst]:.3g} at v+ = {v_plus:.4g} m/s; "
             "binding: "
-            + (", ".join(active) if active else "none found (A_eq may be ill-conditioned)"),
+            + (", ".join(active) if active else "none found (A_eq may be ill-conditioned)")
+            + "; try a lower speed, or another step time, impact velocity or post-impact speed"
+            + (" (GaitParameters.velocity_bound sets the box)" if box else ""),
         )
     zf = np.concatenate([z1f, z2f])
     q, K_prime = pinned_configuration(dyn.biped, dyn.data, z1f, 0, 0.0)

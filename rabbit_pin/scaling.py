@@ -267,7 +267,17 @@ def derive_gait(biped: Biped, *, paper: bool = False, **given: Any) -> DerivedGa
     values.update(given)
     if not paper and "step_time" in given and "sample_time" not in given:
         values["sample_time"] = _sample_time_for(values["step_time"], values["sample_time"])
-    gait = replace(reference, **values)
+    try:
+        gait = replace(reference, **values)
+    except ParameterError as exc:
+        if exc.name not in derived:
+            raise
+        raise ParameterError(
+            exc.name, exc.value, f"{exc.reason} (derived: the paper's gait at a leg of "
+            f"{biped.leg_length:.4g} m, {length:.4g} times RABBIT's; give it, "
+            f"derive_gait(biped, {exc.name}=...), or use the paper's literal gait, --gait "
+            "paper)"
+        ) from None
     return DerivedGait(
         gait=gait,
         leg_length=biped.leg_length,

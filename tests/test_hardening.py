@@ -447,6 +447,8 @@ def test_a_negative_torso_rate_reaches_the_walk(tmp_path: Path) -> None:
     # cycle's step is not searched once the first is beyond the robot)
     done.assert_one_error_line()
     assert "the gait is beyond the robot (the first step from rest" in done.error_lines[0]
+    assert done.error_lines[0].endswith("(rabbit-pin walk --no-reach-check walks it anyway, "
+                                        "to see where it fails))")  # and what to change
     done = run_cli("walk", "--steps", "1", "--torso-rate", "-1.5e2", "--no-reach-check",
                    cwd=tmp_path)
     assert done.returncode == 1, done.stderr

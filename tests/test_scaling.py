@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import asdict, fields
@@ -130,6 +131,18 @@ def test_a_step_time_given_alone_keeps_a_whole_number_of_samples(every_biped) ->
     assert derive_gait(every_biped, step_time=0.4 * tau).gait.sample_time == 0.2 * tau
     with pytest.raises(ParameterError, match="step_time"):
         derive_gait(every_biped, step_time=-1.0)
+
+
+def test_a_derived_value_out_of_range_says_it_was_derived(biped) -> None:
+    # a robot 50 times RABBIT's size: its derived clearance (1 m) is beyond the gait's bound
+    huge = dataclasses.replace(biped, legs=tuple(
+        dataclasses.replace(leg, femur_length=20.0, tibia_length=20.0) for leg in biped.legs))
+    assert huge.leg_length == 40.0
+    with pytest.raises(ParameterError, match=r"swing_clearance=1\.0: must lie in \[0, 0\.5\) m "
+                       r"\(derived: the paper's gait at a leg of 40 m, 50 times RABBIT's; give "
+                       r"it, derive_gait\(biped, swing_clearance=\.\.\.\)"):
+        derive_gait(huge)
+    assert derive_gait(huge, swing_clearance=0.4).gait.swing_clearance == 0.4
 
 
 def test_unknown_or_bad_values_are_refused(biped) -> None:
