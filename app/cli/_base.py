@@ -259,7 +259,9 @@ def add_gait_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"t_f [s] ({scaled} {d.step_time:g} for RABBIT)")
     p.add_argument("--sample-time", type=float, default=None,
                    help=f"tau [s] ({scaled} {d.sample_time:g} for RABBIT: "
-                   f"{d.samples_per_step} samples per step)")
+                   f"{d.samples_per_step} samples per step; with --step-time alone, the "
+                   "scaled tau if it divides t_f, else t_f over the nearest whole number "
+                   "of them)")
     p.add_argument("--impact-velocity", type=float, default=None,
                    help=f"v_p < 0 [m/s] ({scaled} {d.impact_velocity:g} for RABBIT)")
     p.add_argument(
