@@ -1309,17 +1309,28 @@ def _check_bodies(model: pin.Model, in_code: bool = False) -> None:
         name = body_name(model, j)
         # the root joint is the floating base the loader adds: its body is the URDF's root
         body = "the base body" if j == 1 else f"the body moved by joint {model.names[j]!r}"
+        in_model = f"the model's inertia of joint {model.names[j]!r}: pin.Inertia(mass, lever, I)"
+        numbers = np.concatenate(([inertia.mass], inertia.lever, inertia.inertia.ravel()))
+        if not np.all(np.isfinite(numbers)):
+            raise InertialParameterError(
+                name, f"{body} has a mass, centre of mass or inertia that is not finite "
+                f"(mass {inertia.mass:g} kg, lever {inertia.lever}); give finite ones"
+                + (f" ({in_model})" if in_code else "")
+            )
         if inertia.mass <= 0.0:
             hint = ("; give its link a positive <mass value=...> inside <inertial> (a "
                     "missing or misspelled <inertial> tag also gives 0 kg: parsers skip tags "
-                    "they do not know)" if inertia.mass == 0.0 else "")
-            if in_code and j == 1 and inertia.mass == 0.0:
-                hint = _NO_TORSO_INERTIA
+                    "they do not know)" if inertia.mass == 0.0 else "; give it a positive mass")
+            if in_code:
+                hint = (_NO_TORSO_INERTIA if j == 1 and inertia.mass == 0.0
+                        else f"; give it a positive mass ({in_model})")
             raise InertialParameterError(name, f"{body} has mass {inertia.mass:g} kg{hint}")
         eig = symmetric_eigenvalues(inertia.inertia)
         if not np.all(eig > 0.0):
+            needs = (f"a body with mass needs a positive-definite inertia, and I_yy > 0 above "
+                     f"all ({in_model}, I positive definite)" if in_code else _NEEDS_IYY)
             raise InertialParameterError(
-                name, f"{body} has a non-positive-definite inertia {eig}; {_NEEDS_IYY}"
+                name, f"{body} has a non-positive-definite inertia {eig}; {needs}"
             )
         low, high = BODY_MASS_RANGE
         if not low <= inertia.mass <= high:

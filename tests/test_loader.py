@@ -545,6 +545,24 @@ def test_a_model_in_code_without_a_torso_frame_is_told_what_is_missing() -> None
     assert "<inertial>" not in str(info.value)
 
 
+@pytest.mark.parametrize(
+    ("mass", "says"),
+    [(float("nan"), r"has a mass, centre of mass or inertia that is not finite \(mass nan kg"),
+     (-1.0, r"has mass -1 kg; give it a positive mass")],
+    ids=["nan", "negative"],
+)
+def test_a_bad_mass_in_a_model_in_code_is_told_how_to_set_it(mass, says) -> None:
+    model = _model_in_code()
+    knee = model.getJointId("l_knee")
+    old = model.inertias[knee]
+    model.inertias[knee] = pin.Inertia(mass, old.lever, old.inertia)
+    with pytest.raises(InertialParameterError, match=says) as info:
+        load_biped(model)
+    assert ("(the model's inertia of joint 'l_knee': pin.Inertia(mass, lever, I))"
+            in str(info.value))
+    assert "<inertial>" not in str(info.value) and "<mass" not in str(info.value)
+
+
 def test_a_link_without_rotational_inertia_is_told_it_needs_iyy(tmp_path, bad_urdfs) -> None:
     with pytest.raises(InertialParameterError) as info:
         load_biped(bad_urdfs["zero_inertia"].materialise(tmp_path))
