@@ -253,7 +253,7 @@ def _final_state_at(
             "binding: "
             + (", ".join(active) if active else "none found (A_eq may be ill-conditioned)")
             + "; try a lower speed, or another step time, impact velocity or post-impact speed"
-            + (" (GaitParameters.velocity_bound sets the box)" if box else ""),
+            + (" (the box is GaitParameters.velocity_bound, in the Python API)" if box else ""),
         )
     zf = np.concatenate([z1f, z2f])
     q, K_prime = pinned_configuration(dyn.biped, dyn.data, z1f, 0, 0.0)

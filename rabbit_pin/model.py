@@ -970,16 +970,17 @@ _NO_TORSO_INERTIA = (
     "inertia, pin.SE3.Identity()) for a fixed-base model (the root joint's id otherwise), "
     "with a BODY frame for it, model.addBodyFrame('torso', 0, pin.SE3.Identity(), 0)"
 )
-#: What a massless root link that carries joints is told (a boom the loader did not take).
+
+
 def _root_hint(model: pin.Model, hips: Sequence[int]) -> str:
     """Why the root link carries fewer than two legs, as far as the model tells."""
-    root = next(f.name for f in model.frames
-                if f.parentJoint == 1 and f.type == pin.FrameType.BODY)
+    root = next((repr(f.name) for f in model.frames  # a model in code may name it nowhere
+                 if f.parentJoint == 1 and f.type == pin.FrameType.BODY), "unnamed")
     kind = {"JointModelFreeFlyer": "floating", "JointModelPlanar": "planar"}.get(
         model.joints[hips[0]].shortname() if len(hips) == 1 else "")
     if kind is not None:
         return (
-            f"; the root link {root!r} is joined to the robot by the {kind} joint "
+            f"; the root link ({root}) is joined to the robot by the {kind} joint "
             f"{model.names[hips[0]]!r} and kept as the torso because it has a mass, an "
             "inertia or a visual: a root link that stands for the world has none of them "
             "(then it and its joint are dropped, and the link below is the torso)"
@@ -987,11 +988,12 @@ def _root_hint(model: pin.Model, hips: Sequence[int]) -> str:
     if model.inertias[1].mass == 0.0 and hips:
         return _BOOM_HINT
     return (
-        f"; the root link (the one that is no joint's child) is {root!r}: it must be the "
+        f"; the root link (the one that is no joint's child, {root}) must be the "
         "torso, with both legs' hips on it, so re-root the tree at the torso"
     )
 
 
+#: What a massless root link that carries joints is told (a boom the loader did not take).
 _BOOM_HINT = (
     "; the root link has no mass: if these joints are a planar base made of joints (a "
     "boom), remove them so that the torso is the root link, or joined to a massless root "

@@ -678,7 +678,7 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "    if False:\n        raise ResultFileError(",
        ("tests/test_records.py",), "a folder given as a walk record is reported as missing"),
     _m("cli-empty-path-accepted", "app/cli/_base.py",
-       "    if not text.strip():\n        raise argparse.ArgumentTypeError(",
+       '    if text == "":\n        raise argparse.ArgumentTypeError(',
        "    if False:\n        raise argparse.ArgumentTypeError(",
        ("tests/test_refusals.py",), "--html '' is read as the current folder"),
     _m("record-non-finite-last-row-refused", "sim/result.py",

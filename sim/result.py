@@ -765,7 +765,8 @@ def _check_values(arrays: dict[str, np.ndarray], n_steps: int, failure: Failure 
 
     Every recorded value is finite, but in the last row of a walk that failed with a
     non-finite state (``failure.kind == "non-finite"``: the point where it stopped being
-    finite, whose torque, force and height could not be evaluated).
+    finite, whose torque, force and height could not be evaluated), and a step's statistics
+    where the walk leaves them NaN (no finite sample) or a friction ratio +inf (λn ≤ 0).
     """
     rows = {"samples": arrays["time"].shape[0], "steps": n_steps}
     for name, entry in RECORD_ENTRIES.items():
@@ -790,14 +791,26 @@ def _check_values(arrays: dict[str, np.ndarray], n_steps: int, failure: Failure 
         raise _Damaged("entry 'steps_index' is not 0, 1, 2, ...")
     last = rows["samples"] - int(failure is not None and failure.kind == "non-finite")
     for name in SAMPLED_ARRAYS:
-        bad = np.flatnonzero(~np.isfinite(arrays[name][:last]).reshape(last, -1).all(axis=1))
+        finite = np.isfinite(arrays[name][:last])
+        bad = np.flatnonzero(~finite.all(axis=tuple(range(1, finite.ndim))))
         if bad.size:
             raise _Damaged(
                 f"entry {name!r} is not finite in row {bad[0]} (only the last row of a walk "
                 "that failed with a non-finite state may be)"
             )
-    if not np.all(np.isfinite(arrays["steps_z_post_impact_start"])):
-        raise _Damaged("entry 'steps_z_post_impact_start' is not finite")
+    if not np.all(np.isfinite(arrays["touchdowns"])):
+        raise _Damaged("entry 'touchdowns' is not finite")
+    for name in ("steps_start_time", "steps_duration", "steps_time_at_torque_limit",
+                 "steps_z_post_impact_start"):
+        if not np.all(np.isfinite(arrays[name])):
+            raise _Damaged(f"entry {name!r} is not finite")
+    # a step's statistics are NaN where none of its samples is finite, and a friction
+    # ratio is +inf where λn ≤ 0; nothing else is infinite
+    for name in ("steps_max_abs_torque", "steps_min_normal_force", "steps_min_swing_clearance"):
+        if np.any(np.isinf(arrays[name])):
+            raise _Damaged(f"entry {name!r} is infinite")
+    if np.any(arrays["steps_max_friction_ratio"] == -np.inf):
+        raise _Damaged("entry 'steps_max_friction_ratio' is -inf")
     for name in _STEP_OPTIONAL:
         present = arrays[f"steps_{name}_present"]
         if not np.all(np.isfinite(arrays[f"steps_{name}"][present])):

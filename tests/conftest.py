@@ -643,7 +643,8 @@ BAD_URDFS: tuple[BadURDF, ...] = (
     BadURDF(
         "world_with_visual",
         NotAPlanarBipedError,
-        r"the root link 'world' is joined to the robot by the floating joint 'float' and kept "
+        r"the root link \('world'\) is joined to the robot by the floating joint 'float' and "
+        r"kept "
         r"as the torso because it has a mass, an inertia or a visual",
         text=_visible_world,
     ),

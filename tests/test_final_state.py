@@ -195,7 +195,8 @@ def test_too_fast_for_the_velocity_box_names_it(dyn):
     with pytest.raises(InfeasibleGaitError) as info:
         solve_final_state(dyn, GaitParameters(speed=0.3))
     assert "velocity box |Z2f| <= 3 rad/s; try a lower speed" in str(info.value)
-    assert str(info.value).endswith("(GaitParameters.velocity_bound sets the box))")
+    assert str(info.value).endswith("(the box is GaitParameters.velocity_bound, in the "
+                                    "Python API))")
     # a wider box makes the same gait feasible, with the equalities met exactly
     fs = solve_final_state(dyn, GaitParameters(speed=0.3, velocity_bound=5.0))
     np.testing.assert_allclose(fs.A_eq @ fs.z[NZ1:], fs.b_eq, atol=1e-10)

@@ -545,6 +545,23 @@ def test_a_model_in_code_without_a_torso_frame_is_told_what_is_missing() -> None
     assert "<inertial>" not in str(info.value)
 
 
+def test_a_one_legged_model_in_code_without_frames_is_a_typed_error() -> None:
+    # no BODY frame names the root: the message says so rather than failing to find one
+    m = pin.Model()
+    m.appendBodyToJoint(0, pin.Inertia(16.0, np.array([0, 0, 0.3]), np.diag([1.6, 1.6, 0.2])),
+                        pin.SE3.Identity())
+    h = m.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "hip")
+    m.appendBodyToJoint(h, pin.Inertia(8.0, np.array([0, 0, -0.27]), np.diag([0.2, 0.2, 0.01])),
+                        pin.SE3.Identity())
+    k = m.addJoint(h, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, 0, -0.6])), "knee")
+    m.appendBodyToJoint(k, pin.Inertia(4.0, np.array([0, 0, -0.24]), np.diag([0.1, 0.1, 0.01])),
+                        pin.SE3.Identity())
+    with pytest.raises(NotAPlanarBipedError, match=r"the torso carries 1 chain\(s\) of joints "
+                       r"\(\['hip'\]\); a biped has exactly two legs; the root link \(the one "
+                       r"that is no joint's child, unnamed\) must be the torso"):
+        load_biped(m)
+
+
 @pytest.mark.parametrize(
     ("mass", "says"),
     [(float("nan"), r"has a mass, centre of mass or inertia that is not finite \(mass nan kg"),

@@ -167,9 +167,16 @@ def _at(a: np.ndarray, index: tuple[int, int], value: float) -> np.ndarray:
         ("steps_z_post_impact_start", lambda a: _at(a, (0, 9), np.nan),
          "'steps_z_post_impact_start' is not finite"),
         ("steps_v_post", lambda a: _at(a, (0, 0), np.inf), "'steps_v_post' is not finite where"),
+        ("touchdowns", lambda a: _at(a, (0, 2), np.nan), "'touchdowns' is not finite"),
+        ("steps_duration", lambda a: np.full_like(a, np.nan), "'steps_duration' is not finite"),
+        ("steps_max_abs_torque", lambda a: np.full_like(a, np.inf),
+         "'steps_max_abs_torque' is infinite"),
+        ("steps_max_friction_ratio", lambda a: np.full_like(a, -np.inf),
+         "'steps_max_friction_ratio' is -inf"),
     ],
     ids=["dtype", "shape", "legs", "time", "rows", "indices", "nan-q", "inf-z-last",
-         "nan-torque", "nan-start", "inf-present"],
+         "nan-torque", "nan-start", "inf-present", "nan-touchdown", "nan-duration",
+         "inf-torque-peak", "minus-inf-ratio"],
 )
 def test_each_entry_is_checked(saved_walk, tmp_path, name, value, fragment) -> None:
     entries = record_entries(saved_walk)

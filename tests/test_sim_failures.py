@@ -494,6 +494,12 @@ def test_a_record_of_a_non_finite_state_reads_back(biped, tmp_path):
     assert not np.isfinite(res.q[-1]).all() and res.failure.kind == "non-finite"
     res.save(tmp_path / "blowup.npz")
     assert load_result(tmp_path / "blowup.npz") == res
+    # one sample, not finite from the start: its step's statistics are NaN
+    z = np.r_[STAND_Z[:5], 0, 0, 0, 0, 1e160]
+    res = simulate(biped, ZeroTorque(), *pinned_initial_state(biped, z, 0), 0, 1.0)
+    assert res.time.size == 1 and np.isnan(res.steps[0].max_abs_torque)
+    res.save(tmp_path / "at_once.npz")
+    assert load_result(tmp_path / "at_once.npz") == res
 
 
 @pytest.mark.parametrize(

@@ -83,7 +83,7 @@ def path_argument(text: str) -> Path:
     ``Path("")`` is the current folder: ``--html ""`` would be read as "write the HTML over
     the folder ``.``", ``--urdf ""`` as the folder of the command.
     """
-    if not text.strip():
+    if text == "":
         raise argparse.ArgumentTypeError("an empty path: give the file or folder to use")
     return Path(text)
 
@@ -256,12 +256,14 @@ def add_gait_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", type=float, default=None,
                    help=f"mean speed [m/s] ({scaled} {d.speed:g} for RABBIT)")
     p.add_argument("--step-time", type=float, default=None,
-                   help=f"t_f [s] ({scaled} {d.step_time:g} for RABBIT)")
+                   help=f"t_f [s] ({scaled} {d.step_time:g} for RABBIT; alone, with the "
+                   "derived gait, it moves tau to keep a whole number of samples: see "
+                   "--sample-time)")
     p.add_argument("--sample-time", type=float, default=None,
                    help=f"tau [s] ({scaled} {d.sample_time:g} for RABBIT: "
-                   f"{d.samples_per_step} samples per step; with --step-time alone, the "
-                   "scaled tau if it divides t_f, else t_f over the nearest whole number "
-                   "of them)")
+                   f"{d.samples_per_step} samples per step; with --step-time alone and the "
+                   "derived gait, the scaled tau if it divides t_f, else t_f over the nearest "
+                   "whole number of them)")
     p.add_argument("--impact-velocity", type=float, default=None,
                    help=f"v_p < 0 [m/s] ({scaled} {d.impact_velocity:g} for RABBIT)")
     p.add_argument(
