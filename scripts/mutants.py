@@ -686,8 +686,8 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        'last = rows["samples"]',
        SIM_FAILURES, "the record of a walk that failed with a non-finite state cannot be read"),
     _m("record-nan-unchecked", "sim/result.py",
-       "    for name in SAMPLED_ARRAYS:\n        bad = np.flatnonzero(",
-       "    for name in ():\n        bad = np.flatnonzero(",
+       "    for name in SAMPLED_ARRAYS:\n        finite = np.isfinite(arrays[name][:last])",
+       "    for name in ():\n        finite = np.isfinite(arrays[name][:last])",
        ("tests/test_records.py",), "a record with NaN in its states reads as a walk"),
 )
 
