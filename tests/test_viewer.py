@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 import urllib.request
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -442,6 +443,28 @@ def test_export_is_self_contained(biped: Biped, walk: Walk, tmp_path: Path) -> N
     urls = set(re.findall(r"https?://[^\s\"'<>)]+", html))
     assert urls <= _NAMESPACES, urls - _NAMESPACES
     assert not re.search(r"<(script|link|img|iframe)\b[^>]*\b(src|href)\s*=", html, re.IGNORECASE)
+
+
+def test_the_same_walk_exports_to_the_same_bytes(biped: Biped, walk: Walk) -> None:
+    # meshcat's ids are uuid1 (time and host); the export renames them by rank
+    first, second = walk_html(biped, walk), walk_html(biped, walk)
+    assert first == second
+    ids: set[str] = set()
+
+    def collect(value: object) -> None:
+        if isinstance(value, str) and re.fullmatch(r"[0-9a-f-]{36}", value):
+            ids.add(value)
+        elif isinstance(value, dict):
+            for v in value.values():
+                collect(v)
+        elif isinstance(value, list):
+            for v in value:
+                collect(v)
+
+    for command in decoded_commands(first):
+        collect(command)
+    ranks = sorted(uuid.UUID(i).int for i in ids)
+    assert ranks == list(range(1, len(ranks) + 1)) and len(ranks) > 10
 
 
 def test_exported_animation_has_one_key_per_frame(biped: Biped, walk: Walk) -> None:

@@ -17,6 +17,7 @@ plays on load without any extra script. ``loop=True`` sets ``repetitions`` to in
 from __future__ import annotations
 
 import re
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -55,21 +56,44 @@ EXTERNAL_URL = re.compile(
 )
 
 
+#: A UUID as meshcat writes its objects', geometries' and materials' ids (``uuid1``).
+_UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
+
+
 class RecordingWindow:
-    """Stand-in for ``meshcat.visualizer.ViewerWindow`` that records the scene offline."""
+    """Stand-in for ``meshcat.visualizer.ViewerWindow`` that records the scene offline.
+
+    meshcat names every object, geometry and material by a ``uuid1`` (the time and the
+    host): the page would differ from one export to the next. Each id is renamed, in the
+    order it is first sent, to a UUID built from that rank, so that the same walk exports
+    to the same bytes.
+    """
 
     def __init__(self) -> None:
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
         self.web_url = ""
+        self._ids: dict[str, str] = {}
+
+    def _renamed(self, value: Any) -> Any:
+        """``value`` with every UUID string in it renamed by rank (nested dicts, lists)."""
+        if isinstance(value, str):
+            if _UUID.fullmatch(value):
+                return self._ids.setdefault(value, str(uuid.UUID(int=len(self._ids) + 1)))
+            return value
+        if isinstance(value, dict):
+            return {k: self._renamed(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return type(value)(self._renamed(v) for v in value)
+        return value
 
     def send(self, command: Any) -> None:
         """Apply one meshcat command to the scene tree, as the server does."""
         import umsgpack
         from meshcat.servers.tree import SceneTree, find_node
 
-        lowered = command.lower()
+        lowered = self._renamed(command.lower())
         kind = lowered["type"]
         path = [p for p in lowered["path"].split("/") if p]
         data = umsgpack.packb(lowered)
