@@ -27,6 +27,7 @@ from .exceptions import InfeasibleGaitError
 from .gait import GaitParameters
 from .joint_ranges import NO_MOTION, no_motion, require_forward_knees, urdf_range
 from .model import Biped
+from .torso_frames import GROUND_TOLERANCE, TorsoFrames
 from .validation import require_gait, require_instance
 
 #: The stance leg of the first step.
@@ -100,6 +101,15 @@ def standing_start(
         z0[NZ1 + 1 : NZ1 + 3] = -gait.initial_torso_rate
     _require_in_ranges(dyn.biped, z0[1:NZ1], gait.initial_knee_flexion)
     q0, v0 = state_from_z(dyn.biped, dyn.data, z0, FIRST_STANCE, 0.0)
+    torso = TorsoFrames(dyn.biped)
+    height, i = torso.lowest_at(dyn.biped, q0)
+    if height < -GROUND_TOLERANCE:
+        raise InfeasibleGaitError(
+            "the standing start clear of the ground",
+            f"frame {torso.names[i]!r}, rigidly attached to the torso, would be "
+            f"{-height:.3e} m below the ground: only the feet may touch it; lock that chain "
+            "clear of the ground (--lock, locked=...)",
+        )
     return z0, q0, v0, FIRST_STANCE
 
 

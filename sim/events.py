@@ -72,9 +72,10 @@ import numpy as np
 
 from rabbit_pin.conventions import XC_LABELS
 from rabbit_pin.model import Biped
+from rabbit_pin.torso_frames import TorsoFrames
 
 from .options import SimulationOptions
-from .swing import PinnedSwingModel, TorsoFrames
+from .swing import PinnedSwingModel
 
 #: Relative tolerance ``δ`` of the effort limits: a torque fails beyond
 #: ``limit·(1 + δ)`` and is *at* the limit from ``limit·(1 − δ)`` on.

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from rabbit_pin.exceptions import ParameterError
+from rabbit_pin.torso_frames import GROUND_TOLERANCE
 from rabbit_pin.validation import require_number, require_numbers
 
 from .pushes import check_pushes
@@ -101,7 +102,7 @@ class SimulationOptions:
     output_step: float = 0.005  # [s]
     mu0: float = 0.6  # [-]
     min_step_length: float = 0.5 * NOMINAL_STEP_LENGTH  # [m]
-    ground_tolerance: float = 1e-9  # [m]
+    ground_tolerance: float = GROUND_TOLERANCE  # [m] (1e-9)
     min_hip_height_ratio: float = 0.6  # [leg lengths]
     max_torso_angle: float = math.radians(45.0)  # [rad]
     torque_policy: str = "fail"

@@ -52,6 +52,7 @@ from rabbit_pin.dynamics import BipedDynamics
 from rabbit_pin.exceptions import IntegrationError, SimulationInputError, SimulationInputTypeError
 from rabbit_pin.impact import apply_impact
 from rabbit_pin.model import Biped
+from rabbit_pin.torso_frames import TorsoFrames
 
 from .controller import Controller
 from .events import (
@@ -70,7 +71,7 @@ from .pushes import PushResponse, push_response
 from .pushes import describe as describe_push
 from .recorder import Recorder
 from .result import MAX_RECORD_SAMPLES, StepRecord, WalkResult
-from .swing import NonFiniteStateError, PinnedSwingModel, TorsoFrames
+from .swing import NonFiniteStateError, PinnedSwingModel
 
 #: Longest simulated time of one run [s]: the bound of ``rabbit_pin.app.walk``
 #: (``MAX_WALK_DURATION``, 500 steps of the paper's gait). A run of this length at the
@@ -228,10 +229,7 @@ def _check_inputs(
             f"initial swing foot (leg {1 - st}) is {-swing_z:.3e} m below the ground"
         )
     torso = TorsoFrames(biped)
-    data = biped.create_data()
-    pin.forwardKinematics(biped.model, data, q)
-    height, i = torso.lowest(data.oMi[torso.joint].rotation,
-                             float(data.oMi[torso.hip].translation[2]))
+    height, i = torso.lowest_at(biped, q)
     if height < -options.ground_tolerance:
         raise SimulationInputError(
             f"initial state puts frame {torso.names[i]!r}, rigidly attached to the torso, "

@@ -58,6 +58,7 @@ import pinocchio as pin
 from rabbit_pin.conventions import NZ1, labeling, pinned_state, xc_joint_names, xc_limits
 from rabbit_pin.exceptions import ControllerOutputError, short_repr
 from rabbit_pin.model import Biped
+from rabbit_pin.torso_frames import TorsoFrames
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: The dtype a torque law's output is read as (its kind ``"f"``: not complex).
@@ -99,51 +100,6 @@ def _all_finite(x: np.ndarray) -> bool:
     falls back to the exact element-wise test.
     """
     return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
-
-
-class TorsoFrames:
-    """The frames rigidly attached to the torso, the frames of locked chains included.
-
-    Only the feet may touch the ground; one of these reaching it (a locked third leg, a
-    tail, a part hanging below the hips) is a fall. Their origins are checked, not the
-    bodies' shapes, which the model does not have.
-
-    Attributes
-    ----------
-    joint
-        The torso's joint (the planar base).
-    names
-        The frames' names.
-    hip
-        The joint of leg 0's hip, from which the origins are measured.
-    positions
-        Their origins relative to that hip, in the torso's joint frame (F, 3) [m].
-    reach
-        The largest distance of an origin from the hip [m]: none of them can reach the
-        ground while the hip is higher than this.
-    """
-
-    def __init__(self, biped: Biped) -> None:
-        model = biped.model
-        self.hip = biped.legs[0].hip_joint
-        self.joint = int(model.parents[self.hip])
-        frames = [f for f in model.frames if f.parentJoint == self.joint]
-        # a body's frame first: of two frames at one point it is the one named
-        frames.sort(key=lambda f: f.type != pin.FrameType.BODY)
-        self.names = tuple(f.name for f in frames)
-        origins = np.array([f.placement.translation for f in frames]).reshape(-1, 3)
-        self.positions = origins - model.jointPlacements[self.hip].translation
-        self.reach = float(np.linalg.norm(self.positions, axis=1).max(initial=0.0))
-
-    def lowest(self, rotation: np.ndarray, hip_height: float) -> tuple[float, int]:
-        """Height [m] of the lowest origin and its index in :attr:`names`.
-
-        ``rotation``: the torso's orientation in the world (3, 3); ``hip_height``: the
-        height of the hip [m].
-        """
-        heights = self.positions @ rotation[2] + hip_height
-        i = int(np.argmin(heights))
-        return float(heights[i]), i
 
 
 class PinnedSwingModel:

@@ -486,6 +486,22 @@ def test_an_initial_state_with_a_torso_frame_in_the_ground_is_refused(biped, tmp
         simulate(robot, ZeroTorque(), *pinned_initial_state(robot, STAND_Z, 0), 0, 1.0)
 
 
+def test_a_standing_start_with_a_torso_frame_in_the_ground_is_refused(biped, tmp_path):
+    # what rabbit-pin walk and check start from: refused before any walk, as infeasible
+    from rabbit_pin.check import check_robot
+    from rabbit_pin.exceptions import InfeasibleGaitError
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.scenario import standing_start
+
+    robot = _with_tail(biped, tmp_path, -0.1)  # 0.1 m below the ground in STAND_Z
+    with pytest.raises(InfeasibleGaitError, match=r"the standing start clear of the ground "
+                       r"\(frame 'tail', rigidly attached to the torso, would be .* m below"):
+        standing_start(robot, GaitParameters())
+    report = check_robot(robot.urdf, reach=False)
+    assert not report.usable and "the standing start clear of the ground" in report.problem
+    standing_start(_with_tail(biped, tmp_path, 0.1), GaitParameters())  # clear: no error
+
+
 def test_a_record_of_a_non_finite_state_reads_back(biped, tmp_path):
     # its last row is not finite, and is the only one a record may have so (load_result)
     robot = unlimited(biped)
