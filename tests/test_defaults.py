@@ -57,9 +57,10 @@ def test_walk_help_shows_the_defaults(monkeypatch: pytest.MonkeyPatch, capsys) -
     for shown in (
         "--steps STEPS steps to walk (default 10)",
         "--speed SPEED mean speed [m/s] (default: scaled to the robot; 0.132 for RABBIT)",
-        "--step-time STEP_TIME t_f [s] (default: scaled to the robot; 1.2 for RABBIT)",
+        "--step-time STEP_TIME t_f [s] (default: scaled to the robot; 1.2 for RABBIT; "
+        "alone, with the derived gait, it moves tau to keep a whole number of samples",
         "--sample-time SAMPLE_TIME tau [s] (default: scaled to the robot; 0.05 for RABBIT: "
-        "24 samples per step)",
+        "24 samples per step;",
         "--impact-velocity IMPACT_VELOCITY v_p < 0 [m/s] (default: scaled to the robot; "
         "-0.07 for RABBIT)",
         "--torso-rate TORSO_RATE initial torso rate q1dot(0) [deg/s] (default: scaled to "
