@@ -270,12 +270,13 @@ def derive_gait(biped: Biped, *, paper: bool = False, **given: Any) -> DerivedGa
     try:
         gait = replace(reference, **values)
     except ParameterError as exc:
-        if exc.name not in derived:
+        field = exc.name  # the gait field refused
+        if field not in derived:
             raise
         raise ParameterError(
-            exc.name, exc.value, f"{exc.reason} (derived: the paper's gait at a leg of "
-            f"{biped.leg_length:.4g} m, {length:.4g} times RABBIT's; give it, "
-            f"derive_gait(biped, {exc.name}=...), or use the paper's literal gait, --gait "
+            field, exc.value, f"{exc.reason} (derived: the paper's gait at a leg of "
+            f"{biped.leg_length:.4g} m, {length:.4g} times the paper's; give it, "
+            f"derive_gait(biped, {field}=...), or use the paper's literal gait, --gait "
             "paper)"
         ) from None
     return DerivedGait(

@@ -139,7 +139,7 @@ def test_a_derived_value_out_of_range_says_it_was_derived(biped) -> None:
         dataclasses.replace(leg, femur_length=20.0, tibia_length=20.0) for leg in biped.legs))
     assert huge.leg_length == 40.0
     with pytest.raises(ParameterError, match=r"swing_clearance=1\.0: must lie in \[0, 0\.5\) m "
-                       r"\(derived: the paper's gait at a leg of 40 m, 50 times RABBIT's; give "
+                       r"\(derived: the paper's gait at a leg of 40 m, 50 times the paper's; give "
                        r"it, derive_gait\(biped, swing_clearance=\.\.\.\)"):
         derive_gait(huge)
     assert derive_gait(huge, swing_clearance=0.4).gait.swing_clearance == 0.4
