@@ -61,14 +61,18 @@ class Parser(argparse.ArgumentParser):
         """:meth:`argparse.ArgumentParser.parse_args`, pointing a bare URDF to ``--urdf``.
 
         A URDF given as a bare word where the command takes none (``rabbit-pin walk
-        robot.urdf``) is named in the error with the ``--urdf`` to use.
+        robot.urdf``) is named in the error with the ``--urdf`` to use; one given besides
+        a robot already named is said to be one too many.
         """
         parsed, extras = self.parse_known_args(args, namespace)
         if extras:
             message = "unrecognized arguments: " + " ".join(extras)
             urdf = next((w for w in extras if w.lower().endswith((".urdf", ".xml"))), None)
+            named = any(getattr(parsed, key, None) is not None
+                        for key in ("urdf", "urdf_option", "robot"))
             if urdf is not None:
-                message += f"; give the robot as --urdf {shlex.quote(urdf)}"
+                message += ("; a command takes one robot, and one is given already" if named
+                            else f"; give the robot as --urdf {shlex.quote(urdf)}")
             self.error(message)
         return parsed
 
