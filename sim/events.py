@@ -132,7 +132,7 @@ class Thresholds:
         Whether a joint beyond its URDF range fails (range policy ``"fail"``).
     torso_ground
         Whether a frame rigidly attached to the torso can reach the ground before the hip
-        falls below ``min_hip_height`` (:attr:`~rabbit_pin.sim.swing.TorsoFrames.reach`):
+        falls below ``min_hip_height`` (:attr:`~rabbit_pin.torso_frames.TorsoFrames.reach`):
         the torso-ground event is then watched.
     """
 

@@ -92,30 +92,6 @@ def test_quick_benchmark_prints_the_table_and_writes_json(tmp_path):
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def test_update_in_forward_dynamics_is_the_median_of_each_repeat_s_ratio(monkeypatch):
-    """Two repeats, (1 ms, 2 µs) and (2 ms, 10 µs): 500 and 200 calls, median 350.
-
-    The ratio of the two repeats' medians would be 1.5 ms / 6 µs = 250. A third repeat,
-    without its bare-call time, has no ratio (and no value), not a wrong one.
-    """
-    for var in THREAD_VARIABLES:  # importing the benchmark sets them: restored after
-        if var in os.environ:
-            monkeypatch.setenv(var, os.environ[var])
-        else:
-            monkeypatch.delenv(var, raising=False)
-    monkeypatch.syspath_prepend(str(ROOT))  # the benchmarks are not installed
-    from benchmarks.__main__ import _in_forward_dynamics, summarise_walks
-
-    rows = [_in_forward_dynamics({"update_median": 1e-3, "forward_dynamics_us": 2.0}),
-            _in_forward_dynamics({"update_median": 2e-3, "forward_dynamics_us": 10.0}),
-            _in_forward_dynamics({"update_median": 3e-3, "forward_dynamics_us": None})]
-    figure = summarise_walks(rows)["update_in_forward_dynamics"]
-    assert figure["values"] == pytest.approx([500.0, 200.0], rel=1e-15)
-    assert figure["median"] == pytest.approx(350.0, rel=1e-15)
-    assert (figure["min"], figure["max"]) == pytest.approx((200.0, 500.0), rel=1e-15)
-
-
-# --- refusals: every bad option is one line on stderr and exit status 2, before measuring ---
 @pytest.fixture
 def bench(monkeypatch):
     """``benchmarks.__main__``, imported with the thread variables restored afterwards."""
@@ -128,6 +104,25 @@ def bench(monkeypatch):
     import benchmarks.__main__ as module
 
     return module
+
+
+def test_update_in_forward_dynamics_is_the_median_of_each_repeat_s_ratio(bench):
+    """Two repeats, (1 ms, 2 µs) and (2 ms, 10 µs): 500 and 200 calls, median 350.
+
+    The ratio of the two repeats' medians would be 1.5 ms / 6 µs = 250. A third repeat,
+    without its bare-call time, has no ratio (and no value), not a wrong one.
+    """
+    _in_forward_dynamics, summarise_walks = bench._in_forward_dynamics, bench.summarise_walks
+    rows = [_in_forward_dynamics({"update_median": 1e-3, "forward_dynamics_us": 2.0}),
+            _in_forward_dynamics({"update_median": 2e-3, "forward_dynamics_us": 10.0}),
+            _in_forward_dynamics({"update_median": 3e-3, "forward_dynamics_us": None})]
+    figure = summarise_walks(rows)["update_in_forward_dynamics"]
+    assert figure["values"] == pytest.approx([500.0, 200.0], rel=1e-15)
+    assert figure["median"] == pytest.approx(350.0, rel=1e-15)
+    assert (figure["min"], figure["max"]) == pytest.approx((200.0, 500.0), rel=1e-15)
+
+
+# --- refusals: every bad option is one line on stderr and exit status 2, before measuring ---
 
 
 IS_CHECKOUT = (ROOT / ".git").exists()

@@ -133,6 +133,24 @@ def test_a_step_time_given_alone_keeps_a_whole_number_of_samples(every_biped) ->
         derive_gait(every_biped, step_time=-1.0)
 
 
+def test_a_step_time_given_alone_on_rabbit_and_heron_by_hand(biped, robot_folder) -> None:
+    # written out: RABBIT's 0.05 s divides 0.8 s (16 samples, kept bit for bit); 1.23 s is
+    # 24.6 of them, so 25 samples of 0.0492 s. HERON's leg is 0.95 m: its derived tau is
+    # 0.05·√(0.95/0.8) = 0.054486 s, and 1.2 s is 22.02 of them: 22 samples of 1.2/22 s.
+    from conftest import load_robot_named
+
+    assert derive_gait(biped, step_time=0.8).gait.sample_time == 0.05
+    assert derive_gait(biped, step_time=1.23).gait.sample_time == pytest.approx(0.0492,
+                                                                                rel=1e-15)
+    heron = load_robot_named("heron", robot_folder)
+    assert heron.leg_length == pytest.approx(0.95, rel=1e-12)
+    assert derive_gait(heron).gait.sample_time == pytest.approx(0.05 * math.sqrt(0.95 / 0.8),
+                                                                rel=1e-12)
+    gait = derive_gait(heron, step_time=1.2).gait
+    assert gait.sample_time == pytest.approx(1.2 / 22, rel=1e-15)
+    assert gait.samples_per_step == 22
+
+
 def test_a_derived_value_out_of_range_says_it_was_derived(biped) -> None:
     # a robot 50 times RABBIT's size: its derived clearance (1 m) is beyond the gait's bound
     huge = dataclasses.replace(biped, legs=tuple(
