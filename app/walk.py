@@ -24,7 +24,13 @@ from rabbit_pin.scenario import standing_start
 from rabbit_pin.sim import SimulationOptions, WalkResult, simulate
 from rabbit_pin.sim.result import MAX_RECORD_SAMPLES, StepRecord
 from rabbit_pin.symmetry import cycle_error, leg_symmetry
-from rabbit_pin.validation import require_biped, require_gait, require_instance, require_int
+from rabbit_pin.validation import (
+    require_biped,
+    require_bool,
+    require_gait,
+    require_instance,
+    require_int,
+)
 
 #: Number of final steps over which the mean speed is measured.
 MEAN_SPEED_STEPS = 5
@@ -195,31 +201,37 @@ def walk(
     return Walk(result=result, controller=controller, summary=summary, requested_steps=steps)
 
 
-def check_reach(biped: Biped, gait: GaitParameters) -> Reach:
-    """The least peak torque and friction ratio of the gait's steps; refuse one beyond reach.
+def check_reach(biped: Biped, gait: GaitParameters, least: bool = False) -> Reach:
+    """Whether the gait's steps are within the robot's reach; refuse one beyond it.
 
     Parameters
     ----------
     biped, gait
         The robot and the gait.
+    least
+        ``False`` (what ``rabbit-pin walk`` runs): a step is within reach when inputs are
+        found that meet every row (:func:`rabbit_pin.effort.inputs_within_rows`), and only
+        a step without them is searched for its least peaks. ``True``: every step is
+        searched (what ``rabbit-pin check`` reports, about 1.5 s for RABBIT).
 
     Returns
     -------
     Reach
-        The least peaks of the first step from rest and of the cycle's step
-        (:func:`rabbit_pin.effort.gait_reach`).
+        The peaks of the first step from rest and of the cycle's step
+        (:func:`rabbit_pin.effort.gait_reach`; :attr:`~rabbit_pin.effort.PeakEffort.least`
+        says which kind).
 
     Raises
     ------
     InfeasibleGaitError
         When no input sequence of the controller keeps a step within the effort limits
-        and ``μ0`` (or meets its other rows): the message gives the number that binds; or
-        the final pose is outside the joint ranges (the joint and its angle), or the
+        and ``μ0`` (or meets its other rows): the message gives the least peak that binds;
+        or the final pose is outside the joint ranges (the joint and its angle), or the
         standing start is.
     """
     biped = require_biped(biped)
     gait = require_gait(gait)
-    reach, why = reach_verdict(biped, gait)
+    reach, why = reach_verdict(biped, gait, least=require_bool(least, "least"))
     if why or reach is None:
         raise InfeasibleGaitError("the gait is beyond the robot", why)
     return reach

@@ -211,7 +211,7 @@ def check_robot(
         return RobotCheck(source, inspection, biped, None, None, lm, gait, fs,
                           reach_skipped=True)
     try:
-        found, why = reach_verdict(biped, gait.gait)
+        found, why = reach_verdict(biped, gait.gait, least=True)  # the margins, searched
     except RabbitPinError as exc:  # a size too large for the controller
         return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
                           f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)

@@ -32,6 +32,13 @@ search's ``σ* ≤ 1 − margin``).
 ``σ* > 1`` or ``ρ* > μ0`` means the gait is beyond the robot for the controller's inputs.
 When no input meets the other rows at all, the row that stays violated is named
 (:meth:`PeakEffort.binding` says which limit binds, in words).
+
+A verdict needs less than the least peaks: inputs that meet every row and the terminal
+conditions prove the step within reach (``σ ≤ 1 − margin`` and ``ρ ≤ αμ0`` there), and
+:func:`inputs_within_rows` finds them with one feasibility LP or a few, where the two
+searches take about 30 each. ``rabbit-pin walk`` asks for that proof
+(:func:`gait_reach` with ``least=False``) and searches only a step without one, so that a
+refusal still gives the least peak that binds; ``rabbit-pin check`` searches both steps.
 """
 
 from __future__ import annotations
@@ -60,6 +67,10 @@ _TORQUES = tuple(ROW_NAMES.index(name) for name in
                  ("u_hip_st", "u_hip_sw", "u_knee_st", "u_knee_sw"))
 #: First trust radius on the inputs, relative to ``1 + max|ṽ|`` of the plan [-].
 _FIRST_RADIUS = 0.25
+#: LPs that :func:`inputs_within_rows` may take before it gives up [-].
+PROOF_LPS = 8
+#: Added to the first trust radius of :func:`inputs_within_rows` [input units: m/s², rad/s²].
+PROOF_RADIUS_FLOOR = 1e-3
 
 
 @dataclass(frozen=True)
@@ -82,7 +93,15 @@ class PeakEffort:
         Empty, or the row that the search for ``σ*`` (``ρ*``) could not meet, when and by
         how much.
     linear_programs
-        LPs solved, both minimisations together.
+        LPs solved, both minimisations together (or the feasibility search's).
+    least
+        ``True``: the least peaks that the two searches found. ``False``: the peaks of
+        inputs found to meet every row and the terminal conditions
+        (:func:`inputs_within_rows`), an upper bound on the least ones that proves the
+        step within reach.
+    inputs
+        Those inputs (the controller's segment inputs of sample 0), when ``least`` is
+        ``False``; else ``None``.
     """
 
     torque_fraction: float
@@ -92,6 +111,8 @@ class PeakEffort:
     torque_unmet: str = ""
     friction_unmet: str = ""
     linear_programs: int = 0
+    least: bool = True
+    inputs: np.ndarray | None = dataclasses.field(default=None, compare=False, repr=False)
 
     def binding(self, gait: GaitParameters) -> str:
         """The limit the gait is beyond, with the number that binds, or ``""``.
@@ -160,43 +181,15 @@ def least_peak_effort(
         The two least peaks, when they occur, and the rows that cannot be met, if any.
     """
     ctl = controller
-    ctl.start_step(step, 0.0, q, v, stance)
-    z = z_from_state(ctl.biped, q, v, stance)
-    plan = ctl._plan
-    assert plan is not None
-    index, before = ctl._cost_index(0, plan), plan.v_before
-    # start from the controller's own answer at sample 0: it meets the rows (the search
-    # only lowers the merit, so it stays feasible), where the row-free plan may be far
-    # outside them and the search could stall on a local minimum of the violation
-    first_plan = plan.V  # the row-free plan of start_step
-    ctl.update(0, 0.0, q, v, stance)
-    plan.v_before = before  # sample 0 again, as it was
-    # after a fallback (no input found even softened) the search starts from the row-free plan
-    start = plan.V if plan.V is not None else first_plan
-    assert start is not None
-    x0 = ctl.cost.segments[index].gather(start)
-    rows_at = ctl.row_linearisation(0, z, plan)
+    x0, rows_at = _from_sample_zero(ctl, q, v, stance, step)
     alpha_mu = ctl.gait.alpha * ctl.gait.mu0
     scale = np.append(ctl.rows[stance].scale, ctl.biped.gravity)
 
     def torques(x: np.ndarray) -> Linearised:
-        at = rows_at(x)
-        peak = np.isin(at.kind, _TORQUES)
-        return _split(at, peak, at.g[peak], at.G[peak])
+        return _torque_forms(rows_at(x))
 
     def friction(x: np.ndarray) -> Linearised:
-        at = rows_at(x)
-        plus, minus = at.kind == _FRICTION_PLUS, at.kind == _FRICTION_MINUS
-        # the rows are (±λt − αμ0 λn)/(m g), in pairs at each point
-        g, G = at.g, at.G
-        lt, G_lt = 0.5 * (g[plus] - g[minus]), 0.5 * (G[plus] - G[minus])
-        ln = -0.5 * (g[plus] + g[minus]) / alpha_mu
-        G_ln = -0.5 * (G[plus] + G[minus]) / alpha_mu
-        # the normal-force row (held) keeps λn ≥ λ_min > 0 where the rows are met
-        ln = np.maximum(ln, 1e-9)
-        ratio = lt / ln
-        J = (G_lt - ratio[:, None] * G_ln) / ln[:, None]
-        return _split(at, plus | minus, ratio, J, at.time[plus])
+        return _friction_forms(rows_at(x), alpha_mu)
 
     radius = _FIRST_RADIUS * (1.0 + float(np.abs(x0).max(initial=0.0)))
     # each peak in units of its value at the start (when above 1): the merit's penalty
@@ -218,6 +211,97 @@ def least_peak_effort(
     s, r = s * (torque_search.unit or 1.0), r * (friction_search.unit or 1.0)
     return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
                       torque_unmet=unmet_s, friction_unmet=unmet_r, linear_programs=lps)
+
+
+def inputs_within_rows(
+    controller: ChemoriController,
+    q: np.ndarray,
+    v: np.ndarray,
+    stance: int,
+    step: int = 0,
+    max_iterations: int = PROOF_LPS,
+) -> PeakEffort | None:
+    """Inputs of the step that meet every row and ``Z_N = Zf``, and their peaks, if found.
+
+    A proof that the step is within reach, far cheaper than the least peaks of
+    :func:`least_peak_effort` (RABBIT's default gait: one LP a step, against about 30).
+    The controller's answer at sample 0 meets the rows, but the terminal conditions only
+    through its cost; a feasibility search (:func:`rabbit_pin.slp.minimise_peak` without
+    peak forms, stopped at the first inputs that meet every row and condition) moves it to
+    inputs that meet them too. Its first trust radius is twice the largest entry of the
+    least-norm step that meets the conditions alone, plus :data:`PROOF_RADIUS_FLOOR`: the
+    inputs stay near the controller's own, and so do their peaks.
+
+    Parameters
+    ----------
+    controller, q, v, stance, step
+        As :func:`least_peak_effort`.
+    max_iterations
+        Linear programs allowed.
+
+    Returns
+    -------
+    PeakEffort or None
+        The peak torque fraction and friction ratio at those inputs (``least`` is
+        ``False``: upper bounds on the least peaks), and the inputs; ``None`` when the
+        search found none, which proves nothing either way.
+    """
+    ctl = controller
+    x0, rows_at = _from_sample_zero(ctl, q, v, stance, step)
+    start = rows_at(x0)
+    d = np.linalg.lstsq(start.A, start.b - start.A @ x0, rcond=None)[0]
+    radius = 2.0 * float(np.abs(d).max(initial=0.0)) + PROOF_RADIUS_FLOOR
+    found = minimise_peak(rows_at, x0, radius, max_iterations, stop_when_feasible=True)
+    at = found.at
+    if not at.feasible():
+        return None
+    s, s_t = _torque_forms(at).peak()
+    r, r_t = _friction_forms(at, ctl.gait.alpha * ctl.gait.mu0).peak()
+    return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
+                      linear_programs=found.linear_programs, least=False, inputs=at.x.copy())
+
+
+def _from_sample_zero(ctl: ChemoriController, q: np.ndarray, v: np.ndarray, stance: int,
+                      step: int) -> tuple[np.ndarray, Callable[[np.ndarray], Linearised]]:
+    """The controller's segment inputs at sample 0 of the step, and its row linearisation.
+
+    The searches start from that answer: it meets the rows (a search only lowers the
+    merit, so it stays within them), where the row-free plan may be far outside them and a
+    search could stall on a local minimum of the violation.
+    """
+    ctl.start_step(step, 0.0, q, v, stance)
+    z = z_from_state(ctl.biped, q, v, stance)
+    plan = ctl._plan
+    assert plan is not None
+    index, before = ctl._cost_index(0, plan), plan.v_before
+    first_plan = plan.V  # the row-free plan of start_step
+    ctl.update(0, 0.0, q, v, stance)
+    plan.v_before = before  # sample 0 again, as it was
+    # after a fallback (no input found even softened) the search starts from the row-free plan
+    start = plan.V if plan.V is not None else first_plan
+    assert start is not None
+    return ctl.cost.segments[index].gather(start), ctl.row_linearisation(0, z, plan)
+
+
+def _torque_forms(at: Linearised) -> Linearised:
+    """``at`` with the torque rows as peak forms: ``u_i/limit_i`` (the rows' scaling)."""
+    peak = np.isin(at.kind, _TORQUES)
+    return _split(at, peak, at.g[peak], at.G[peak])
+
+
+def _friction_forms(at: Linearised, alpha_mu: float) -> Linearised:
+    """``at`` with the friction rows as peak forms: ``λt/λn`` at each point (``αμ0``)."""
+    plus, minus = at.kind == _FRICTION_PLUS, at.kind == _FRICTION_MINUS
+    # the rows are (±λt − αμ0 λn)/(m g), in pairs at each point
+    g, G = at.g, at.G
+    lt, G_lt = 0.5 * (g[plus] - g[minus]), 0.5 * (G[plus] - G[minus])
+    ln = -0.5 * (g[plus] + g[minus]) / alpha_mu
+    G_ln = -0.5 * (G[plus] + G[minus]) / alpha_mu
+    # the normal-force row (held) keeps λn ≥ λ_min > 0 where the rows are met
+    ln = np.maximum(ln, 1e-9)
+    ratio = lt / ln
+    J = (G_lt - ratio[:, None] * G_ln) / ln[:, None]
+    return _split(at, plus | minus, ratio, J, at.time[plus])
 
 
 class _InStartUnits:
@@ -320,8 +404,8 @@ class Reach:
             "--no-reach-check walks it anyway, to see where it fails)"
         )
 
-    def as_dict(self) -> dict[str, dict[str, float | str | None]]:
-        """JSON-ready numbers (``inf`` as ``None``)."""
+    def as_dict(self) -> dict[str, dict[str, float | str | bool | None]]:
+        """JSON-ready numbers (``inf`` as ``None``), and whether they are least peaks."""
 
         def num(x: float) -> float | None:
             return float(x) if np.isfinite(x) else None
@@ -331,16 +415,27 @@ class Reach:
                 "torque_fraction": num(e.torque_fraction), "torque_time": num(e.torque_time),
                 "friction_ratio": num(e.friction_ratio), "friction_time": num(e.friction_time),
                 "torque_unmet": e.torque_unmet, "friction_unmet": e.friction_unmet,
+                "least": e.least,
             }
             for name, e in (("first_step", self.first_step), ("cycle_step", self.cycle_step))
             if e is not None
         }
 
 
-def format_reach(reach: dict[str, dict[str, float | str | None]]) -> str:
-    """One line of :meth:`Reach.as_dict`: the least peaks of each step searched."""
+#: What the peaks of a step are, by :attr:`PeakEffort.least`.
+_PEAKS_ARE = {True: "least peaks found over the controller's inputs",
+              False: "inputs found that meet every row"}
 
-    def one(e: dict[str, float | str | None]) -> str:
+
+def format_reach(reach: dict[str, dict[str, float | str | bool | None]]) -> str:
+    """One line of :meth:`Reach.as_dict`: the peaks of each step, and what they are.
+
+    Least peaks (:func:`least_peak_effort`), or those of inputs that prove the step within
+    reach (:func:`inputs_within_rows`): upper bounds on the least, which ``rabbit-pin
+    check`` searches for. A record written before the ``least`` entry has least peaks.
+    """
+
+    def one(e: dict[str, float | str | bool | None]) -> str:
         t, r = e["torque_fraction"], e["friction_ratio"]
         # a search that met no input for its other rows says which row it missed
         torque = (f"torque {100 * t:.1f}% of the limit" if isinstance(t, float)
@@ -349,38 +444,55 @@ def format_reach(reach: dict[str, dict[str, float | str | None]]) -> str:
                     else f"|λt|/λn not found (no input met {e['friction_unmet']})")
         return f"{torque}, {friction}"
 
-    steps = [f"{label} {one(reach[key])}" for key, label in
+    shown = [(key, label) for key, label in
              (("first_step", "first step"), ("cycle_step", "a cycle step")) if key in reach]
-    return ("within reach: least peaks found over the controller's inputs, "
-            + "; ".join(steps))
+    kinds = [bool(reach[key].get("least", True)) for key, _ in shown]
+    if len(set(kinds)) == 1:  # one kind of peaks: said once
+        steps = [f"{label} {one(reach[key])}" for key, label in shown]
+        tail = "" if kinds[0] else " (upper bounds on the least peaks: rabbit-pin check)"
+        return f"within reach: {_PEAKS_ARE[kinds[0]]}, " + "; ".join(steps) + tail
+    steps = [f"{label} ({_PEAKS_ARE[least]}) {one(reach[key])}"
+             for (key, label), least in zip(shown, kinds, strict=True)]
+    return "within reach: " + "; ".join(steps)
 
 
 def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None = None,
-               ) -> Reach:
-    """:class:`Reach` of the controller's gait on its robot (about 1.5 s for RABBIT).
+               least: bool = True) -> Reach:
+    """:class:`Reach` of the controller's gait on its robot.
 
     ``stop_beyond``: a gait whose limits the first step is judged by
     (:meth:`PeakEffort.binding`); when the first step is already beyond them, the cycle's
     step is not searched (``Reach.cycle_step`` is ``None``): a refusal needs one reason.
-    The controller's plan is replaced; start a step before walking with it.
+    ``least``: search each step for its least peaks (:func:`least_peak_effort`, about
+    1.5 s for RABBIT); ``False``: first look for inputs that prove it within reach
+    (:func:`inputs_within_rows`, about 0.1 s), and search only a step where none are
+    found, so that a refusal still gives the least peak that binds. The controller's plan
+    is replaced; start a step before walking with it.
     """
     ctl = controller
+
+    def effort(q: np.ndarray, v: np.ndarray, stance: int, step: int) -> PeakEffort:
+        found = None if least else inputs_within_rows(ctl, q, v, stance, step=step)
+        return found if found is not None else least_peak_effort(ctl, q, v, stance, step=step)
+
     _, q0, v0, stance = standing_start(ctl.dyn, ctl.gait)
-    first = least_peak_effort(ctl, q0, v0, stance, step=0)
+    first = effort(q0, v0, stance, 0)
     if stop_beyond is not None and first.binding(stop_beyond):
         return Reach(first_step=first, cycle_step=None)
     # the cycle's step starts at the post-impact state of Zf, the new stance leg 1 − stance
     qc, vc = state_from_z(ctl.biped, ctl.dyn.data, ctl.final_state.z_post, 1 - stance, 0.0)
-    cycle = least_peak_effort(ctl, qc, vc, 1 - stance, step=1)
+    cycle = effort(qc, vc, 1 - stance, 1)
     return Reach(first_step=first, cycle_step=cycle)
 
 
-def reach_verdict(biped: Biped, gait: GaitParameters) -> tuple[Reach | None, str]:
+def reach_verdict(biped: Biped, gait: GaitParameters, least: bool = True,
+                  ) -> tuple[Reach | None, str]:
     """:func:`gait_reach` of ``gait`` on ``biped``, and why the gait is beyond it (or ``""``).
 
-    What ``rabbit-pin walk`` (which refuses a gait beyond reach) and ``rabbit-pin check``
-    (whose verdict it is) both ask; the cycle's step is not searched once the first step
-    is beyond the robot. The first condition, before any search, is the final pose inside
+    What ``rabbit-pin walk`` (which refuses a gait beyond reach: ``least=False``, a proof
+    of reach where one is found, :func:`gait_reach`) and ``rabbit-pin check`` (whose verdict
+    it is, with the least peaks) both ask; the cycle's step is not searched once the first
+    step is beyond the robot. The first condition, before any search, is the final pose inside
     the joint ranges less the range margin
     (:func:`rabbit_pin.joint_ranges.final_pose_outside_ranges`): no input sequence meets
     the range rows at ``Zf`` otherwise, and the :class:`Reach` is then ``None``.
@@ -396,9 +508,9 @@ def reach_verdict(biped: Biped, gait: GaitParameters) -> tuple[Reach | None, str
     if outside:
         return None, (f"{FINAL_POSE_IN_RANGES}: {outside} (a condition of the reach check, "
                       "which --no-reach-check skips)")
-    reach = gait_reach(controller, stop_beyond=gait)
+    reach = gait_reach(controller, stop_beyond=gait, least=least)
     return reach, reach.binding(gait)
 
 
-__all__ = ["PeakEffort", "Reach", "format_reach", "gait_reach", "least_peak_effort",
-           "reach_verdict"]
+__all__ = ["PROOF_LPS", "PROOF_RADIUS_FLOOR", "PeakEffort", "Reach", "format_reach",
+           "gait_reach", "inputs_within_rows", "least_peak_effort", "reach_verdict"]

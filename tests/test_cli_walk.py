@@ -113,10 +113,11 @@ def test_a_gait_beyond_the_robot_is_refused_before_walking(tmp_path, capsys):
 def test_the_reach_check_is_reported_and_can_be_skipped(tmp_path, capsys):
     js = tmp_path / "w.json"
     assert main(["walk", "--steps", "1", "--json", str(js)]) == 0
-    assert "within reach: least peaks" in capsys.readouterr().out
+    assert "within reach: inputs found that meet every row" in capsys.readouterr().out
     reach = json.loads(js.read_text())["reach"]
     assert 0.0 < reach["first_step"]["torque_fraction"] < 1.0
     assert 0.0 < reach["cycle_step"]["friction_ratio"] < 0.6
+    assert reach["first_step"]["least"] is False and reach["cycle_step"]["least"] is False
     assert main(["walk", "--steps", "1", "--no-reach-check", "--json", str(js)]) == 0
     assert "within reach" not in capsys.readouterr().out
     assert json.loads(js.read_text())["reach"] is None  # null: not checked

@@ -117,3 +117,13 @@ def test_the_readme_quotes_the_codes_bounds() -> None:
     assert f"{MAX_STEPS} steps and a time limit of {MAX_WALK_DURATION:.0f} s" in text
     assert f"{MAX_FRAMES:,}".replace(",", " ") + " animation frames" in text
     assert f"a URDF of {MAX_URDF_BYTES // 2**20} MiB" in text
+
+
+def test_the_readme_quotes_the_walks_reach_line(biped) -> None:
+    """The reach line of the README's `rabbit-pin walk` output is the code's, to the digit."""
+    from rabbit_pin.app.walk import check_reach
+    from rabbit_pin.effort import format_reach
+    from rabbit_pin.gait import GaitParameters
+
+    line = format_reach(check_reach(biped, GaitParameters()).as_dict())
+    assert line in (REPO / "README.md").read_text(encoding="utf-8").splitlines()

@@ -10,7 +10,8 @@ import pytest
 
 from rabbit_pin.app.walk import walk
 from rabbit_pin.controller import ChemoriController
-from rabbit_pin.effort import least_peak_effort
+from rabbit_pin.conventions import state_from_z
+from rabbit_pin.effort import inputs_within_rows, least_peak_effort, reach_verdict
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import load_biped
 from rabbit_pin.resources import urdf_path
@@ -137,3 +138,85 @@ def test_a_stalled_search_restarts_from_the_other_searchs_inputs_that_meet_its_r
     met = search(np.full(1, 2.0))
     kept, lps = _restart(search, met, search(np.full(1, 3.0)), 0.5, 40, 1e-9)
     assert kept is met and lps == 0
+
+
+def _step_start(ctl, gait, step):
+    """The first step's standing start, or the cycle's step from the post-impact ``Zf``."""
+    _, q, v, stance = standing_start(ctl.dyn, gait)
+    if step:
+        stance = 1 - stance
+        q, v = state_from_z(ctl.biped, ctl.dyn.data, ctl.final_state.z_post, stance, 0.0)
+    return q, v, stance
+
+
+@pytest.mark.parametrize("step", [0, 1])
+def test_inputs_that_prove_a_step_within_reach_meet_every_row_and_zf(biped, step):
+    """The proof's inputs, evaluated again on a fresh controller (the rows on the nonlinear
+    model, exactly at those inputs; the terminal conditions with the residuals of the
+    controller's answer at sample 0, as the search has them): every row within its bounds
+    and ``Z_N = Zf`` to round-off, and the peaks are the rows' own at those inputs."""
+    from rabbit_pin.effort import _friction_forms, _from_sample_zero, _torque_forms
+    from rabbit_pin.slp import FEASIBILITY
+
+    gait = GaitParameters()
+    ctl = ChemoriController(biped, gait)
+    q, v, stance = _step_start(ctl, gait, step)
+    proof = inputs_within_rows(ctl, q, v, stance, step=step)
+    assert proof is not None and not proof.least and proof.inputs is not None
+    assert proof.binding(gait) == ""
+    x0, rows_at = _from_sample_zero(ChemoriController(biped, gait), q, v, stance, step)
+    start = rows_at(x0)
+    assert start.condition_miss() > 10 * FEASIBILITY  # the answer at sample 0 is no proof
+    again = rows_at(proof.inputs)
+    assert float(again.violation().max(initial=0.0)) <= FEASIBILITY
+    assert again.condition_miss() < 1e-12
+    torque, friction = _torque_forms(again).peak(), _friction_forms(
+        again, gait.alpha * gait.mu0).peak()
+    assert proof.torque_fraction == pytest.approx(torque[0], abs=1e-8)
+    assert proof.friction_ratio == pytest.approx(friction[0], abs=1e-8)
+    assert 0.0 < proof.torque_fraction <= 1.0 - gait.torque_margin + FEASIBILITY
+    assert 0.0 < proof.friction_ratio <= gait.alpha * gait.mu0 + FEASIBILITY
+
+
+def test_a_gait_beyond_the_robot_has_no_proof_and_is_refused_by_its_least_peak(tmp_path):
+    """RABBIT at 5 N·m: no input meets the torque rows, so no proof is found, and the walk's
+    verdict (a proof where there is one) is the least-peak search's, to the character."""
+    path = tmp_path / "weak.urdf"
+    path.write_text(urdf_path().read_text().replace('effort="150"', 'effort="5"'))
+    weak, gait = load_biped(path), GaitParameters()
+    ctl = ChemoriController(weak, gait)
+    q, v, stance = _step_start(ctl, gait, 0)
+    assert inputs_within_rows(ctl, q, v, stance, step=0) is None
+    quick, why_quick = reach_verdict(weak, gait, least=False)
+    searched, why = reach_verdict(weak, gait, least=True)
+    assert why and why_quick == why
+    assert quick is not None and quick.first_step.least and quick.cycle_step is None
+    assert quick.as_dict() == searched.as_dict()  # (NaN times as None)
+    assert quick.first_step.linear_programs == searched.first_step.linear_programs
+
+
+def test_the_reach_line_says_which_peaks_it_gives():
+    from rabbit_pin.effort import format_reach
+
+    least = {"torque_fraction": 0.05, "friction_ratio": 0.054, "torque_time": 1.0,
+             "friction_time": 1.0, "torque_unmet": "", "friction_unmet": "", "least": True}
+    proof = dict(least, torque_fraction=0.118, friction_ratio=0.093, least=False)
+    assert format_reach({"first_step": proof, "cycle_step": proof}) == (
+        "within reach: inputs found that meet every row, first step torque 11.8% of the "
+        "limit, |λt|/λn 0.093; a cycle step torque 11.8% of the limit, |λt|/λn 0.093 "
+        "(upper bounds on the least peaks: rabbit-pin check)")
+    assert format_reach({"first_step": proof, "cycle_step": least}) == (
+        "within reach: first step (inputs found that meet every row) torque 11.8% of the "
+        "limit, |λt|/λn 0.093; a cycle step (least peaks found over the controller's inputs) "
+        "torque 5.0% of the limit, |λt|/λn 0.054")
+    # a summary written before the entry existed: least peaks
+    old = {k: v for k, v in least.items() if k != "least"}
+    assert format_reach({"first_step": old}) == format_reach({"first_step": least})
+
+
+def test_check_reach_takes_least_as_a_bool(biped):
+    from rabbit_pin.app.walk import check_reach
+    from rabbit_pin.exceptions import ParameterTypeError
+
+    with pytest.raises(ParameterTypeError, match="least=.yes.: must be True or False"):
+        check_reach(biped, GaitParameters(), least="yes")  # type: ignore[arg-type]
