@@ -212,7 +212,7 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False) -> Reac
         ``False`` (what ``rabbit-pin walk`` runs): a step is within reach when inputs are
         found that meet every row (:func:`rabbit_pin.effort.inputs_within_rows`), and only
         a step without them is searched for its least peaks. ``True``: every step is
-        searched (what ``rabbit-pin check`` reports, about 1.5 s for RABBIT).
+        searched (what ``rabbit-pin check`` reports, 1.5–2.5 s for RABBIT).
 
     Returns
     -------
@@ -375,7 +375,7 @@ def summarize(
 
 
 def _reach_lines(reach: dict[str, Any] | None) -> list[str]:
-    """The least peaks of :func:`check_reach`, if the summary has them."""
+    """The peaks of :func:`check_reach` (:func:`~rabbit_pin.effort.format_reach`), if any."""
     return [format_reach(reach)] if reach else []
 
 

@@ -15,10 +15,11 @@ model of eq. (20) (``a``, ``L0``, ``L2``, :func:`~rabbit_pin.linear_model.linear
 the gait derived from the robot's size (:func:`~rabbit_pin.scaling.derive_gait`) and
 whether its final-state problem (52) is feasible
 (:func:`~rabbit_pin.final_state.solve_final_state`), with the binding condition if not,
-and the reach check that ``rabbit-pin walk`` runs before it walks
-(:func:`~rabbit_pin.effort.gait_reach`): the least peak torque and friction ratio that the
-controller's inputs achieve for the first step from rest and a step of the cycle, under
-every other row (the joint ranges among them).
+and the reach check (:func:`~rabbit_pin.effort.gait_reach`, ``least=True``): the least
+peak torque and friction ratio that the controller's inputs achieve for the first step
+from rest and a step of the cycle, under every other row (the joint ranges among them).
+Its verdict is that of the reach check ``rabbit-pin walk`` runs before it walks, which
+searches only a step for which it finds no inputs that meet every row.
 
 The robot is *usable* when it loads, the final state of its derived gait exists (or of the
 paper's literal gait, with ``paper=True``) and that gait is within its reach: what
@@ -149,7 +150,7 @@ def check_robot(
     paper
         Check the paper's literal gait instead of the one derived from the robot's size.
     reach
-        Also run the reach check of ``rabbit-pin walk`` (about 1.5 s for RABBIT); ``False``:
+        Also run the reach check, with the least peaks (1.5–2.5 s for RABBIT); ``False``:
         usable once the final state exists.
 
     Returns

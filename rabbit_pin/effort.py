@@ -34,11 +34,13 @@ When no input meets the other rows at all, the row that stays violated is named
 (:meth:`PeakEffort.binding` says which limit binds, in words).
 
 A verdict needs less than the least peaks: inputs that meet every row and the terminal
-conditions prove the step within reach (``σ ≤ 1 − margin`` and ``ρ ≤ αμ0`` there), and
-:func:`inputs_within_rows` finds them with one feasibility LP or a few, where the two
-searches take about 30 each. ``rabbit-pin walk`` asks for that proof
-(:func:`gait_reach` with ``least=False``) and searches only a step without one, so that a
-refusal still gives the least peak that binds; ``rabbit-pin check`` searches both steps.
+conditions prove the step within reach (``σ ≤ 1 − margin`` and ``ρ ≤ αμ0`` there, to the
+rows' tolerance :data:`~rabbit_pin.slp.FEASIBILITY`; a proof whose peaks exceed ``1`` or
+``μ0`` is not taken), and :func:`inputs_within_rows` finds them with one feasibility LP or
+a few, where the two searches take about 30 a step between them. ``rabbit-pin walk``
+asks for that proof (:func:`gait_reach` with ``least=False``) and searches only a step
+without one, so that a refusal still gives the least peak that binds; ``rabbit-pin check``
+searches both steps.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from .joint_ranges import FINAL_POSE_IN_RANGES, final_pose_outside_ranges
 from .rows import ROW_DESCRIPTIONS, ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
 from .slp import FEASIBILITY, Linearised, minimise_peak
+from .validation import require_bool
 
 if TYPE_CHECKING:
     from .gait import GaitParameters
@@ -244,7 +247,10 @@ def inputs_within_rows(
     PeakEffort or None
         The peak torque fraction and friction ratio at those inputs (``least`` is
         ``False``: upper bounds on the least peaks), and the inputs; ``None`` when the
-        search found none, which proves nothing either way.
+        search found none, or only inputs whose peaks :meth:`PeakEffort.binding` calls
+        beyond the gait's limits (the rows hold to :data:`~rabbit_pin.slp.FEASIBILITY`, so
+        with a torque margin of 0 a peak can exceed the limit by that much): either proves
+        nothing.
     """
     ctl = controller
     x0, rows_at = _from_sample_zero(ctl, q, v, stance, step)
@@ -257,8 +263,11 @@ def inputs_within_rows(
         return None
     s, s_t = _torque_forms(at).peak()
     r, r_t = _friction_forms(at, ctl.gait.alpha * ctl.gait.mu0).peak()
-    return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
-                      linear_programs=found.linear_programs, least=False, inputs=at.x.copy())
+    proof = PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
+                       linear_programs=found.linear_programs, least=False, inputs=at.x.copy())
+    # the rows hold to FEASIBILITY, not exactly: with no torque margin a proof's peak can
+    # sit a hair above the limit that binding() judges, which proves nothing
+    return None if proof.binding(ctl.gait) else proof
 
 
 def _from_sample_zero(ctl: ChemoriController, q: np.ndarray, v: np.ndarray, stance: int,
@@ -372,7 +381,10 @@ def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str
 
 @dataclass(frozen=True)
 class Reach:
-    """The least peaks of a gait's two kinds of step: the first from rest, and the cycle's.
+    """The peaks of a gait's two kinds of step: the first from rest, and the cycle's.
+
+    Least peaks, or those of inputs that prove a step within reach
+    (:attr:`PeakEffort.least`).
 
     Attributes
     ----------
@@ -422,6 +434,8 @@ class Reach:
         }
 
 
+#: What the line adds when a step's peaks are those of inputs found.
+_UPPER_BOUNDS = " (upper bounds on the least peaks: rabbit-pin check)"
 #: What the peaks of a step are, by :attr:`PeakEffort.least`.
 _PEAKS_ARE = {True: "least peaks found over the controller's inputs",
               False: "inputs found that meet every row"}
@@ -449,11 +463,11 @@ def format_reach(reach: dict[str, dict[str, float | str | bool | None]]) -> str:
     kinds = [bool(reach[key].get("least", True)) for key, _ in shown]
     if len(set(kinds)) == 1:  # one kind of peaks: said once
         steps = [f"{label} {one(reach[key])}" for key, label in shown]
-        tail = "" if kinds[0] else " (upper bounds on the least peaks: rabbit-pin check)"
+        tail = "" if kinds[0] else _UPPER_BOUNDS
         return f"within reach: {_PEAKS_ARE[kinds[0]]}, " + "; ".join(steps) + tail
     steps = [f"{label} ({_PEAKS_ARE[least]}) {one(reach[key])}"
              for (key, label), least in zip(shown, kinds, strict=True)]
-    return "within reach: " + "; ".join(steps)
+    return "within reach: " + "; ".join(steps) + _UPPER_BOUNDS
 
 
 def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None = None,
@@ -463,13 +477,14 @@ def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None
     ``stop_beyond``: a gait whose limits the first step is judged by
     (:meth:`PeakEffort.binding`); when the first step is already beyond them, the cycle's
     step is not searched (``Reach.cycle_step`` is ``None``): a refusal needs one reason.
-    ``least``: search each step for its least peaks (:func:`least_peak_effort`, about
-    1.5 s for RABBIT); ``False``: first look for inputs that prove it within reach
+    ``least``: search each step for its least peaks (:func:`least_peak_effort`, 1.5–2.5 s
+    for RABBIT); ``False``: first look for inputs that prove it within reach
     (:func:`inputs_within_rows`, about 0.1 s), and search only a step where none are
     found, so that a refusal still gives the least peak that binds. The controller's plan
     is replaced; start a step before walking with it.
     """
     ctl = controller
+    least = require_bool(least, "least")
 
     def effort(q: np.ndarray, v: np.ndarray, stance: int, step: int) -> PeakEffort:
         found = None if least else inputs_within_rows(ctl, q, v, stance, step=step)

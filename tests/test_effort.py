@@ -15,6 +15,7 @@ from rabbit_pin.effort import inputs_within_rows, least_peak_effort, reach_verdi
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import load_biped
 from rabbit_pin.resources import urdf_path
+from rabbit_pin.scaling import derive_gait
 from rabbit_pin.scenario import standing_start
 
 
@@ -174,8 +175,11 @@ def test_inputs_that_prove_a_step_within_reach_meet_every_row_and_zf(biped, step
         again, gait.alpha * gait.mu0).peak()
     assert proof.torque_fraction == pytest.approx(torque[0], abs=1e-8)
     assert proof.friction_ratio == pytest.approx(friction[0], abs=1e-8)
+    # the rows hold to FEASIBILITY in their units: the torque's limit, and m g for the
+    # friction row (±λt − αμ0 λn)/(m g), whose λn is at least λ_min = ratio·m g
     assert 0.0 < proof.torque_fraction <= 1.0 - gait.torque_margin + FEASIBILITY
-    assert 0.0 < proof.friction_ratio <= gait.alpha * gait.mu0 + FEASIBILITY
+    assert 0.0 < proof.friction_ratio <= (gait.alpha * gait.mu0
+                                          + FEASIBILITY / gait.min_normal_force_ratio)
 
 
 def test_a_gait_beyond_the_robot_has_no_proof_and_is_refused_by_its_least_peak(tmp_path):
@@ -208,7 +212,8 @@ def test_the_reach_line_says_which_peaks_it_gives():
     assert format_reach({"first_step": proof, "cycle_step": least}) == (
         "within reach: first step (inputs found that meet every row) torque 11.8% of the "
         "limit, |λt|/λn 0.093; a cycle step (least peaks found over the controller's inputs) "
-        "torque 5.0% of the limit, |λt|/λn 0.054")
+        "torque 5.0% of the limit, |λt|/λn 0.054 (upper bounds on the least peaks: "
+        "rabbit-pin check)")
     # a summary written before the entry existed: least peaks
     old = {k: v for k, v in least.items() if k != "least"}
     assert format_reach({"first_step": old}) == format_reach({"first_step": least})
@@ -220,3 +225,33 @@ def test_check_reach_takes_least_as_a_bool(biped):
 
     with pytest.raises(ParameterTypeError, match="least=.yes.: must be True or False"):
         check_reach(biped, GaitParameters(), least="yes")  # type: ignore[arg-type]
+
+
+def test_the_walks_reach_check_searches_only_the_step_without_a_proof(biped):
+    """0.35 m/s at 0.8 s: the first step has inputs that meet every row (found in a few
+    LPs), the cycle's step none (it needs a friction ratio above αμ0): the walk's verdict
+    proves the one, searches the other, and refuses the gait with the search's number."""
+    gait = derive_gait(biped, speed=0.35, step_time=0.8).gait
+    quick, why_quick = reach_verdict(biped, gait, least=False)
+    searched, why = reach_verdict(biped, gait, least=True)
+    assert quick is not None and quick.cycle_step is not None
+    assert searched is not None and searched.cycle_step is not None
+    assert not quick.first_step.least and quick.first_step.binding(gait) == ""
+    assert quick.cycle_step.least
+    assert why and why_quick == why and "a step of the cycle" in why
+    assert quick.as_dict()["cycle_step"] == searched.as_dict()["cycle_step"]
+
+
+def test_a_proof_whose_peak_is_over_the_limit_by_the_rows_tolerance_is_not_taken(tmp_path):
+    """With no torque margin the rows hold the torques to 1 + FEASIBILITY of their limit: RABBIT
+    at 14 N·m has inputs that meet every row only just over the limit (binding() would
+    refuse the gait on them); they prove nothing, and the search finds the step within
+    reach, as the verdict of both paths then says."""
+    path = tmp_path / "weak.urdf"
+    path.write_text(urdf_path().read_text().replace('effort="150"', 'effort="14"'))
+    weak, gait = load_biped(path), GaitParameters(torque_margin=0.0)
+    quick, why_quick = reach_verdict(weak, gait, least=False)
+    assert why_quick == reach_verdict(weak, gait, least=True)[1] == ""
+    assert quick is not None and quick.cycle_step is not None
+    for effort in (quick.first_step, quick.cycle_step):
+        assert effort.binding(gait) == "" and effort.torque_fraction <= 1.0

@@ -25,8 +25,8 @@ def _add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-reach-check",
         action="store_true",
-        help="skip the reach check of 'rabbit-pin walk' (about 1.5 s): usable once the gait "
-        "has a final state",
+        help="skip the reach check, the least peak torque and friction ratio of the gait's "
+        "steps (1.5-2.5 s): usable once the gait has a final state",
     )
 
 

@@ -35,7 +35,7 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
         "--no-reach-check",
         action="store_true",
         help="skip the check, before walking, that the gait is within the robot's torque "
-        "and friction limits for some input (about 1.5 s)",
+        "and friction limits for some input (about 0.1 s; 1-2 s for a gait it refuses)",
     )
     add_view_options(p)
 
