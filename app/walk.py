@@ -201,7 +201,8 @@ def walk(
     return Walk(result=result, controller=controller, summary=summary, requested_steps=steps)
 
 
-def check_reach(biped: Biped, gait: GaitParameters, least: bool = False) -> Reach:
+def check_reach(biped: Biped, gait: GaitParameters, least: bool = False,
+                steps: int | None = None) -> Reach:
     """Whether the gait's steps are within the robot's reach; refuse one beyond it.
 
     Parameters
@@ -213,6 +214,9 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False) -> Reac
         found that meet every row (:func:`rabbit_pin.effort.inputs_within_rows`), and only
         a step without them is searched for its least peaks. ``True``: every step is
         searched (what ``rabbit-pin check`` reports, 1.5–2.5 s for RABBIT).
+    steps
+        The steps the walk will take: ``1`` checks the first step only (a one-step walk
+        takes no step of the cycle); ``None`` (default) or more, both.
 
     Returns
     -------
@@ -231,7 +235,8 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False) -> Reac
     """
     biped = require_biped(biped)
     gait = require_gait(gait)
-    reach, why = reach_verdict(biped, gait, least=require_bool(least, "least"))
+    one = steps is not None and require_int(steps, "steps", minimum=1) == 1
+    reach, why = reach_verdict(biped, gait, least=require_bool(least, "least"), cycle=not one)
     if why or reach is None:
         raise InfeasibleGaitError("the gait is beyond the robot", why)
     return reach

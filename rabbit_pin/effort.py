@@ -361,13 +361,16 @@ def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,
 
 
 def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str]:
-    """The peak at the SLP's answer, or ``inf`` and the row it could not meet."""
+    """The peak at the SLP's answer, or ``inf`` and what it could not meet."""
     if at.feasible():
         return at.peak(), ""
     violation = at.violation()
     if violation.max(initial=0.0) <= FEASIBILITY:
-        return (np.inf, float("nan")), (f"the terminal conditions Z_N = Zf "
-                                         f"(missed by {at.condition_miss():.3g})")
+        # every row met, Zf not: the rows bind together with the end of the step
+        return (np.inf, float("nan")), (
+            f"the terminal conditions Z_N = Zf together with every other row (the inputs "
+            f"found that meet the rows end the step {at.condition_miss():.3g} rad or rad/s "
+            f"from Zf)")
     i = int(np.argmax(violation))
     k = int(at.kind[i])
     name, unit = (("swing-foot lift", "m/s²") if k == LIFT_ROW
@@ -434,19 +437,19 @@ class Reach:
         }
 
 
-#: What the line adds when a step's peaks are those of inputs found.
-_UPPER_BOUNDS = " (upper bounds on the least peaks: rabbit-pin check)"
 #: What the peaks of a step are, by :attr:`PeakEffort.least`.
 _PEAKS_ARE = {True: "least peaks found over the controller's inputs",
               False: "inputs found that meet every row"}
+#: What inputs found are to the least peaks.
+_UPPER_BOUNDS = "upper bounds on the least peaks"
 
 
 def format_reach(reach: dict[str, dict[str, float | str | bool | None]]) -> str:
     """One line of :meth:`Reach.as_dict`: the peaks of each step, and what they are.
 
     Least peaks (:func:`least_peak_effort`), or those of inputs that prove the step within
-    reach (:func:`inputs_within_rows`): upper bounds on the least, which ``rabbit-pin
-    check`` searches for. A record written before the ``least`` entry has least peaks.
+    reach (:func:`inputs_within_rows`): upper bounds on the least. A record written before
+    the ``least`` entry has least peaks.
     """
 
     def one(e: dict[str, float | str | bool | None]) -> str:
@@ -463,15 +466,15 @@ def format_reach(reach: dict[str, dict[str, float | str | bool | None]]) -> str:
     kinds = [bool(reach[key].get("least", True)) for key, _ in shown]
     if len(set(kinds)) == 1:  # one kind of peaks: said once
         steps = [f"{label} {one(reach[key])}" for key, label in shown]
-        tail = "" if kinds[0] else _UPPER_BOUNDS
+        tail = "" if kinds[0] else f" ({_UPPER_BOUNDS})"
         return f"within reach: {_PEAKS_ARE[kinds[0]]}, " + "; ".join(steps) + tail
-    steps = [f"{label} ({_PEAKS_ARE[least]}) {one(reach[key])}"
-             for (key, label), least in zip(shown, kinds, strict=True)]
-    return "within reach: " + "; ".join(steps) + _UPPER_BOUNDS
+    steps = [f"{label} ({_PEAKS_ARE[least]}{'' if least else ': ' + _UPPER_BOUNDS}) "
+             f"{one(reach[key])}" for (key, label), least in zip(shown, kinds, strict=True)]
+    return "within reach: " + "; ".join(steps)
 
 
 def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None = None,
-               least: bool = True) -> Reach:
+               least: bool = True, cycle: bool = True) -> Reach:
     """:class:`Reach` of the controller's gait on its robot.
 
     ``stop_beyond``: a gait whose limits the first step is judged by
@@ -480,11 +483,12 @@ def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None
     ``least``: search each step for its least peaks (:func:`least_peak_effort`, 1.5–2.5 s
     for RABBIT); ``False``: first look for inputs that prove it within reach
     (:func:`inputs_within_rows`, about 0.1 s), and search only a step where none are
-    found, so that a refusal still gives the least peak that binds. The controller's plan
-    is replaced; start a step before walking with it.
+    found, so that a refusal still gives the least peak that binds. ``cycle=False``: the
+    first step only (a walk of one step takes no other; ``Reach.cycle_step`` is ``None``).
+    The controller's plan is replaced; start a step before walking with it.
     """
     ctl = controller
-    least = require_bool(least, "least")
+    least, cycle = require_bool(least, "least"), require_bool(cycle, "cycle")
 
     def effort(q: np.ndarray, v: np.ndarray, stance: int, step: int) -> PeakEffort:
         found = None if least else inputs_within_rows(ctl, q, v, stance, step=step)
@@ -492,16 +496,15 @@ def gait_reach(controller: ChemoriController, stop_beyond: GaitParameters | None
 
     _, q0, v0, stance = standing_start(ctl.dyn, ctl.gait)
     first = effort(q0, v0, stance, 0)
-    if stop_beyond is not None and first.binding(stop_beyond):
+    if not cycle or (stop_beyond is not None and first.binding(stop_beyond)):
         return Reach(first_step=first, cycle_step=None)
     # the cycle's step starts at the post-impact state of Zf, the new stance leg 1 − stance
     qc, vc = state_from_z(ctl.biped, ctl.dyn.data, ctl.final_state.z_post, 1 - stance, 0.0)
-    cycle = effort(qc, vc, 1 - stance, 1)
-    return Reach(first_step=first, cycle_step=cycle)
+    return Reach(first_step=first, cycle_step=effort(qc, vc, 1 - stance, 1))
 
 
 def reach_verdict(biped: Biped, gait: GaitParameters, least: bool = True,
-                  ) -> tuple[Reach | None, str]:
+                  cycle: bool = True) -> tuple[Reach | None, str]:
     """:func:`gait_reach` of ``gait`` on ``biped``, and why the gait is beyond it (or ``""``).
 
     What ``rabbit-pin walk`` (which refuses a gait beyond reach: ``least=False``, a proof
@@ -523,7 +526,7 @@ def reach_verdict(biped: Biped, gait: GaitParameters, least: bool = True,
     if outside:
         return None, (f"{FINAL_POSE_IN_RANGES}: {outside} (a condition of the reach check, "
                       "which --no-reach-check skips)")
-    reach = gait_reach(controller, stop_beyond=gait, least=least)
+    reach = gait_reach(controller, stop_beyond=gait, least=least, cycle=cycle)
     return reach, reach.binding(gait)
 
 

@@ -110,9 +110,24 @@ def test_a_gait_beyond_the_robot_is_refused_before_walking(tmp_path, capsys):
     assert not (tmp_path / "w.json").exists()
 
 
+def test_a_one_step_walk_checks_the_first_step_only(tmp_path, capsys):
+    """0.35 m/s at 0.8 s: the cycle's step is beyond the robot (it needs a friction ratio
+    above αμ0), the first step is not; a walk of one step takes no step of the cycle, so
+    it is not refused for one, and its step keeps the friction bound."""
+    js = tmp_path / "w.json"
+    args = ["walk", "--speed", "0.35", "--step-time", "0.8", "--json", str(js)]
+    assert main([*args, "--steps", "2"]) == 2
+    assert "a step of the cycle" in capsys.readouterr().err
+    assert main([*args, "--steps", "1"]) == 0
+    summary = json.loads(js.read_text())
+    assert set(summary["reach"]) == {"first_step"}
+    (step,) = summary["steps"]
+    assert step["max_friction_ratio"] <= 0.8 * 0.6 + 1e-3
+
+
 def test_the_reach_check_is_reported_and_can_be_skipped(tmp_path, capsys):
     js = tmp_path / "w.json"
-    assert main(["walk", "--steps", "1", "--json", str(js)]) == 0
+    assert main(["walk", "--steps", "2", "--json", str(js)]) == 0
     assert "within reach: inputs found that meet every row" in capsys.readouterr().out
     reach = json.loads(js.read_text())["reach"]
     assert 0.0 < reach["first_step"]["torque_fraction"] < 1.0

@@ -208,12 +208,11 @@ def test_the_reach_line_says_which_peaks_it_gives():
     assert format_reach({"first_step": proof, "cycle_step": proof}) == (
         "within reach: inputs found that meet every row, first step torque 11.8% of the "
         "limit, |λt|/λn 0.093; a cycle step torque 11.8% of the limit, |λt|/λn 0.093 "
-        "(upper bounds on the least peaks: rabbit-pin check)")
+        "(upper bounds on the least peaks)")
     assert format_reach({"first_step": proof, "cycle_step": least}) == (
-        "within reach: first step (inputs found that meet every row) torque 11.8% of the "
-        "limit, |λt|/λn 0.093; a cycle step (least peaks found over the controller's inputs) "
-        "torque 5.0% of the limit, |λt|/λn 0.054 (upper bounds on the least peaks: "
-        "rabbit-pin check)")
+        "within reach: first step (inputs found that meet every row: upper bounds on the "
+        "least peaks) torque 11.8% of the limit, |λt|/λn 0.093; a cycle step (least peaks "
+        "found over the controller's inputs) torque 5.0% of the limit, |λt|/λn 0.054")
     # a summary written before the entry existed: least peaks
     old = {k: v for k, v in least.items() if k != "least"}
     assert format_reach({"first_step": old}) == format_reach({"first_step": least})
@@ -255,3 +254,22 @@ def test_a_proof_whose_peak_is_over_the_limit_by_the_rows_tolerance_is_not_taken
     assert quick is not None and quick.cycle_step is not None
     for effort in (quick.first_step, quick.cycle_step):
         assert effort.binding(gait) == "" and effort.torque_fraction <= 1.0
+
+
+
+def test_a_step_no_input_ends_at_zf_within_the_rows_is_refused_by_that_miss(biped):
+    """0.4 s steps: the inputs of the cycle's step that meet every row end it a few
+    thousandths from Zf, not at it; the refusal says so, with that miss (the rows, not one
+    limit, bind; the README says the walk settles near Zf without the check)."""
+    import re
+
+    from rabbit_pin.slp import FEASIBILITY
+
+    gait = derive_gait(biped, step_time=0.4).gait
+    reach, why = reach_verdict(biped, gait, least=False)
+    assert reach is not None and reach.cycle_step is not None
+    assert "a step of the cycle: no input found meets the terminal conditions Z_N = Zf " \
+           "together with every other row" in why
+    found = re.search(r"end the step ([0-9.e+-]+) rad or rad/s from Zf", why)
+    assert found is not None and FEASIBILITY < float(found.group(1)) < 1e-2
+    assert reach.cycle_step.torque_unmet and reach.cycle_step.friction_unmet

@@ -35,7 +35,7 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
         "--no-reach-check",
         action="store_true",
         help="skip the check, before walking, that the gait is within the robot's torque "
-        "and friction limits for some input (about 0.1 s; 1-2 s for a gait it refuses)",
+        "and friction limits for some input (about 0.1 s; 1-7 s for a gait it refuses)",
     )
     add_view_options(p)
 
@@ -59,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.plots is not None:
         make_folder(args.plots, "plots folder")
     check_drawable(biped, args)
-    reach = None if args.no_reach_check else check_reach(biped, gait)
+    reach = None if args.no_reach_check else check_reach(biped, gait, steps=steps)
     w = walk(biped, source, steps=steps)
     w.summary["reach"] = None if reach is None else reach.as_dict()  # null: not checked
     print(format_table(w.summary))
