@@ -53,7 +53,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .controller import LIFT_ROW, ChemoriController
-from .conventions import NZ1, state_from_z, z_from_state
+from .conventions import NZ1, state_from_z, xc_joint_names, z_from_state
 from .joint_ranges import FINAL_POSE_IN_RANGES, final_pose_outside_ranges
 from .rows import ROW_DESCRIPTIONS, ROW_NAMES, ROW_UNITS
 from .scenario import standing_start
@@ -105,6 +105,9 @@ class PeakEffort:
     inputs
         Those inputs (the controller's segment inputs of sample 0), when ``least`` is
         ``False``; else ``None``.
+    torque_joint
+        The URDF name of the joint whose torque sets ``torque_fraction`` (``""`` when
+        none was found).
     """
 
     torque_fraction: float
@@ -116,6 +119,7 @@ class PeakEffort:
     linear_programs: int = 0
     least: bool = True
     inputs: np.ndarray | None = dataclasses.field(default=None, compare=False, repr=False)
+    torque_joint: str = ""
 
     def binding(self, gait: GaitParameters) -> str:
         """The limit the gait is beyond, with the number that binds, or ``""``.
@@ -125,8 +129,9 @@ class PeakEffort:
         gait
             The gait whose bounds apply (``μ0``, ``α`` and the torque margin).
         """
+        joint = f" of {self.torque_joint}" if self.torque_joint else ""
         torque = (f"the least peak torque found over the controller's inputs is "
-                  f"{100 * self.torque_fraction:.1f}% of the effort limit "
+                  f"{100 * self.torque_fraction:.1f}% of the effort limit{joint} "
                   f"(at t = {self.torque_time:.3f} s)")
         friction = (f"the least peak friction ratio found over the controller's inputs is "
                     f"{self.friction_ratio:.3f} (at t = {self.friction_time:.3f} s)")
@@ -213,7 +218,8 @@ def least_peak_effort(
     (r, r_t), unmet_r = _answer(best_r, scale)
     s, r = s * (torque_search.unit or 1.0), r * (friction_search.unit or 1.0)
     return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
-                      torque_unmet=unmet_s, friction_unmet=unmet_r, linear_programs=lps)
+                      torque_unmet=unmet_s, friction_unmet=unmet_r, linear_programs=lps,
+                      torque_joint="" if unmet_s else _torque_joint(ctl, stance, best_s))
 
 
 def inputs_within_rows(
@@ -261,10 +267,12 @@ def inputs_within_rows(
     at = found.at
     if not at.feasible():
         return None
-    s, s_t = _torque_forms(at).peak()
+    torques = _torque_forms(at)
+    s, s_t = torques.peak()
     r, r_t = _friction_forms(at, ctl.gait.alpha * ctl.gait.mu0).peak()
     proof = PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
-                       linear_programs=found.linear_programs, least=False, inputs=at.x.copy())
+                       linear_programs=found.linear_programs, least=False, inputs=at.x.copy(),
+                       torque_joint=_torque_joint(ctl, stance, torques))
     # the rows hold to FEASIBILITY, not exactly: with no torque margin a proof's peak can
     # sit a hair above the limit that binding() judges, which proves nothing
     return None if proof.binding(ctl.gait) else proof
@@ -296,6 +304,14 @@ def _torque_forms(at: Linearised) -> Linearised:
     """``at`` with the torque rows as peak forms: ``u_i/limit_i`` (the rows' scaling)."""
     peak = np.isin(at.kind, _TORQUES)
     return _split(at, peak, at.g[peak], at.G[peak])
+
+
+def _torque_joint(ctl: ChemoriController, stance: int, torques: Linearised) -> str:
+    """The URDF name of the joint whose torque row sets the peak of ``torques``."""
+    kind = torques.peak_kind()
+    if kind is None:
+        return ""
+    return xc_joint_names(ctl.biped, stance)[_TORQUES.index(kind)]
 
 
 def _friction_forms(at: Linearised, alpha_mu: float) -> Linearised:
@@ -357,7 +373,8 @@ def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,
     rest = ~peak
     return Linearised(f=f, J=J, f_time=at.time[peak] if f_time is None else f_time,
                       g=at.g[rest], G=at.G[rest], lo=at.lo[rest], hi=at.hi[rest],
-                      kind=at.kind[rest], time=at.time[rest], A=at.A, b=at.b, x=at.x)
+                      kind=at.kind[rest], time=at.time[rest], A=at.A, b=at.b, x=at.x,
+                      f_kind=at.kind[peak] if f_time is None else None)
 
 
 def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str]:
@@ -430,7 +447,7 @@ class Reach:
                 "torque_fraction": num(e.torque_fraction), "torque_time": num(e.torque_time),
                 "friction_ratio": num(e.friction_ratio), "friction_time": num(e.friction_time),
                 "torque_unmet": e.torque_unmet, "friction_unmet": e.friction_unmet,
-                "least": e.least,
+                "least": e.least, "torque_joint": e.torque_joint,
             }
             for name, e in (("first_step", self.first_step), ("cycle_step", self.cycle_step))
             if e is not None

@@ -61,6 +61,9 @@ class Linearised:
         Conditions ``A x = b`` (e, m), (e,): linear in ``x``, ``b`` may move with ``x``.
     x
         The inputs this linearisation is at (m,).
+    f_kind
+        A layout index of each peak form (p,), or ``None`` (the caller's; the LP reads
+        none).
     """
 
     f: np.ndarray
@@ -75,6 +78,7 @@ class Linearised:
     A: np.ndarray
     b: np.ndarray
     x: np.ndarray
+    f_kind: np.ndarray | None = None
 
     def violation(self) -> np.ndarray:
         """How far each row is outside its bounds (0 inside) (q,)."""
@@ -91,6 +95,12 @@ class Linearised:
             return 0.0, float("nan")
         i = int(np.argmax(np.abs(self.f)))
         return float(abs(self.f[i])), float(self.f_time[i])
+
+    def peak_kind(self) -> int | None:
+        """:attr:`f_kind` of the peak form with the largest ``|f|`` (``None`` without)."""
+        if not self.f.size or self.f_kind is None:
+            return None
+        return int(self.f_kind[int(np.argmax(np.abs(self.f)))])
 
     def merit(self) -> float:
         """``max|f| + W (Σ violation + ‖A x − b‖₁)``."""

@@ -273,3 +273,20 @@ def test_a_step_no_input_ends_at_zf_within_the_rows_is_refused_by_that_miss(bipe
     found = re.search(r"end the step ([0-9.e+-]+) rad or rad/s from Zf", why)
     assert found is not None and FEASIBILITY < float(found.group(1)) < 1e-2
     assert reach.cycle_step.torque_unmet and reach.cycle_step.friction_unmet
+
+
+@pytest.mark.parametrize("joint", ["right_knee", "left_hip"])
+def test_a_torque_refusal_names_the_joint_whose_limit_binds(tmp_path, joint):
+    """One joint at 1 N·m, the others at 150: the least peak torque fraction is that joint's
+    (every step needs some torque there), and the refusal names it, whichever leg stands."""
+    import re
+
+    text = urdf_path().read_text()
+    at = text.index(f'<joint name="{joint}"')
+    end = text.index("</joint>", at)
+    path = tmp_path / "one_weak.urdf"
+    path.write_text(text[:at] + text[at:end].replace('effort="150"', 'effort="1"') + text[end:])
+    weak, gait = load_biped(path), GaitParameters()
+    _, why = reach_verdict(weak, gait, least=False)
+    found = re.search(r"% of the effort limit of (\w+) \(at t", why)
+    assert found is not None and found.group(1) == joint, why
