@@ -221,9 +221,9 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False,
     Returns
     -------
     Reach
-        The peaks of the first step from rest and of the cycle's step
-        (:func:`rabbit_pin.effort.gait_reach`; :attr:`~rabbit_pin.effort.PeakEffort.least`
-        says which kind).
+        The peaks of the first step from rest and of the cycle's step (not with
+        ``steps=1``: ``cycle_step`` is ``None``) (:func:`rabbit_pin.effort.gait_reach`;
+        :attr:`~rabbit_pin.effort.PeakEffort.least` says which kind).
 
     Raises
     ------

@@ -23,7 +23,8 @@ searches only a step for which it finds no inputs that meet every row.
 
 The robot is *usable* when it loads, the final state of its derived gait exists (or of the
 paper's literal gait, with ``paper=True``) and that gait is within its reach: what
-``rabbit-pin walk`` would walk rather than refuse.
+``rabbit-pin walk`` of two or more steps would walk rather than refuse (one step checks
+the first step only).
 """
 
 from __future__ import annotations

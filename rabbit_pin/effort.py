@@ -89,7 +89,9 @@ class PeakEffort:
         When that peak occurs [s from the step's start].
     friction_ratio
         ``ρ*``: the least achievable ``max |λt|/λn`` [-], with the torques held within
-        their limits less the torque margin (``inf`` likewise).
+        their limits less the torque margin (``inf`` likewise). Where the friction search
+        met no input but the torque search's inputs hold its rows (``σ* ≤ 1 − margin``) and
+        ``Zf``, the ratio at those inputs, an upper bound on ``ρ*``.
     friction_time
         When that peak occurs [s].
     torque_unmet, friction_unmet
@@ -217,6 +219,12 @@ def least_peak_effort(
     (s, s_t), unmet_s = _answer(best_s, scale)
     (r, r_t), unmet_r = _answer(best_r, scale)
     s, r = s * (torque_search.unit or 1.0), r * (friction_search.unit or 1.0)
+    if unmet_r and not unmet_s and s <= 1.0 - ctl.gait.torque_margin:
+        # the friction search met no input, but the torque search's inputs meet every row
+        # of it (its torques within their limits less the margin) and Zf: their ratio
+        # (≤ αμ0) bounds ρ* from above. Its restart from them re-linearises with another
+        # call history, which can put a row a hair outside (the clearance, by 2.5e-3)
+        (r, r_t), unmet_r = _friction_forms(best_s, alpha_mu).peak(), ""
     return PeakEffort(torque_fraction=s, torque_time=s_t, friction_ratio=r, friction_time=r_t,
                       torque_unmet=unmet_s, friction_unmet=unmet_r, linear_programs=lps,
                       torque_joint="" if unmet_s else _torque_joint(ctl, stance, best_s))
@@ -303,7 +311,7 @@ def _from_sample_zero(ctl: ChemoriController, q: np.ndarray, v: np.ndarray, stan
 def _torque_forms(at: Linearised) -> Linearised:
     """``at`` with the torque rows as peak forms: ``u_i/limit_i`` (the rows' scaling)."""
     peak = np.isin(at.kind, _TORQUES)
-    return _split(at, peak, at.g[peak], at.G[peak])
+    return _split(at, peak, at.g[peak], at.G[peak], f_kind=at.kind[peak])
 
 
 def _torque_joint(ctl: ChemoriController, stance: int, torques: Linearised) -> str:
@@ -368,13 +376,13 @@ def _restart(search: Callable[[np.ndarray], Linearised], stalled: Linearised,
 
 
 def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,
-           f_time: np.ndarray | None = None) -> Linearised:
+           f_time: np.ndarray | None = None, f_kind: np.ndarray | None = None) -> Linearised:
     """``at`` with the rows ``peak`` taken out of the rows and ``(f, J)`` as peak forms."""
     rest = ~peak
     return Linearised(f=f, J=J, f_time=at.time[peak] if f_time is None else f_time,
                       g=at.g[rest], G=at.G[rest], lo=at.lo[rest], hi=at.hi[rest],
                       kind=at.kind[rest], time=at.time[rest], A=at.A, b=at.b, x=at.x,
-                      f_kind=at.kind[peak] if f_time is None else None)
+                      f_kind=f_kind)
 
 
 def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str]:
@@ -412,7 +420,8 @@ class Reach:
         From the standing start (:func:`rabbit_pin.scenario.standing_start`) to ``Zf``.
     cycle_step
         From the post-impact state of ``Zf`` (relabeled) to ``Zf``: every step of the cycle;
-        ``None`` when not searched (the first step already beyond the robot).
+        ``None`` when not searched (the first step already beyond the robot, or
+        ``cycle=False`` in :func:`gait_reach`: a walk of one step).
     """
 
     first_step: PeakEffort

@@ -271,7 +271,8 @@ def test_a_step_no_input_ends_at_zf_within_the_rows_is_refused_by_that_miss(bipe
     assert "a step of the cycle: no input found meets the terminal conditions Z_N = Zf " \
            "together with every other row" in why
     found = re.search(r"end the step ([0-9.e+-]+) rad or rad/s from Zf", why)
-    assert found is not None and FEASIBILITY < float(found.group(1)) < 1e-2
+    assert found is not None and FEASIBILITY < float(found.group(1))
+    assert float(found.group(1)) == pytest.approx(2.45e-3, rel=0.01)  # as the README says
     assert reach.cycle_step.torque_unmet and reach.cycle_step.friction_unmet
 
 
@@ -290,3 +291,54 @@ def test_a_torque_refusal_names_the_joint_whose_limit_binds(tmp_path, joint):
     _, why = reach_verdict(weak, gait, least=False)
     found = re.search(r"% of the effort limit of (\w+) \(at t", why)
     assert found is not None and found.group(1) == joint, why
+
+
+def test_a_proof_names_the_joint_its_torque_peak_is_of(tmp_path):
+    """right_knee at 30 N·m, the others at 150: inputs that meet every row exist for both
+    steps, and the largest torque fraction along them is right_knee's (its limit is a fifth
+    of the others'), in both steps, whose stance legs differ."""
+    text = urdf_path().read_text()
+    at = text.index('<joint name="right_knee"')
+    end = text.index("</joint>", at)
+    path = tmp_path / "knee30.urdf"
+    path.write_text(text[:at] + text[at:end].replace('effort="150"', 'effort="30"') + text[end:])
+    reach, why = reach_verdict(load_biped(path), GaitParameters(), least=False)
+    assert why == "" and reach is not None and reach.cycle_step is not None
+    for name, effort in reach.as_dict().items():
+        assert effort["least"] is False, name
+        assert effort["torque_joint"] == "right_knee", name
+
+
+def test_check_reach_takes_steps_as_a_whole_number_of_steps(biped):
+    from rabbit_pin.app.walk import check_reach
+    from rabbit_pin.exceptions import ParameterError, ParameterTypeError
+
+    for bad in (True, 1.5, "1"):
+        with pytest.raises(ParameterTypeError, match="steps"):
+            check_reach(biped, GaitParameters(), steps=bad)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="steps"):
+        check_reach(biped, GaitParameters(), steps=0)
+    one = check_reach(biped, GaitParameters(), steps=1)
+    assert one.cycle_step is None and not one.first_step.least
+
+
+def test_a_friction_search_that_met_no_input_takes_the_torque_searchs_inputs(tmp_path):
+    """right_hip at 1 N·m: the torque search ends at inputs that meet every row (the
+    friction rows at αμ0) and Zf with σ* < 1 − margin; the friction search, restarted there,
+    re-linearises with another call history and misses a row by a hair. Those inputs hold
+    the friction search's rows, so their ratio bounds ρ* (≤ αμ0): a number, not 'not found'."""
+    from rabbit_pin.slp import FEASIBILITY
+
+    text = urdf_path().read_text()
+    at = text.index('<joint name="right_hip"')
+    end = text.index("</joint>", at)
+    path = tmp_path / "hip1.urdf"
+    path.write_text(text[:at] + text[at:end].replace('effort="150"', 'effort="1"') + text[end:])
+    gait = GaitParameters()
+    reach, why = reach_verdict(load_biped(path), gait, least=False, cycle=False)
+    assert why == "" and reach is not None
+    first = reach.first_step
+    assert first.least and first.torque_unmet == "" and first.friction_unmet == ""
+    assert first.torque_fraction <= 1.0 - gait.torque_margin
+    assert 0.0 < first.friction_ratio <= (gait.alpha * gait.mu0
+                                          + FEASIBILITY / gait.min_normal_force_ratio)
