@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -224,6 +224,18 @@ def require_gait(value: Any, name: str = "gait") -> GaitParameters:
     from .gait import GaitParameters
 
     return require_instance(value, name, GaitParameters, "GaitParameters(**values)")
+
+
+def resolved_path(path: Path, refuse: Callable[[str], Exception]) -> Path:
+    """``path`` made absolute, its links followed (``~`` expanded).
+
+    A link loop or an unreadable component raises ``refuse(reason)``: each caller's own
+    error type and message (a viewer's, a result file's).
+    """
+    try:
+        return path.expanduser().resolve()
+    except (OSError, RuntimeError) as exc:  # Python < 3.13 raises RuntimeError on a loop
+        raise refuse(str(exc)) from None
 
 
 def require_path(value: Any, name: str) -> Path:

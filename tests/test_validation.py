@@ -87,3 +87,18 @@ def test_the_initial_torso_rate_is_bounded_by_a_turn_a_second(capsys) -> None:
     # refused in °/s, the unit of --torso-rate
     assert err.count("\n") == 1 and err.startswith("rabbit-pin: error: --torso-rate=5000.0: "
                                                     "must be at most 360°/s")
+
+
+def test_resolved_path_follows_links_and_refuses_a_loop_with_the_callers_error(tmp_path):
+    from pathlib import Path
+
+    from rabbit_pin.exceptions import ViewerError
+    from rabbit_pin.validation import resolved_path
+
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to("real")
+    got = resolved_path(Path(tmp_path / "link" / "page.html"), ViewerError)
+    assert got == (tmp_path / "real" / "page.html").resolve() and got.is_absolute()
+    (tmp_path / "loop").symlink_to("loop")
+    with pytest.raises(ViewerError, match="loop"):
+        resolved_path(tmp_path / "loop", lambda why: ViewerError(f"no: {why}"))

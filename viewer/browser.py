@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 
 from rabbit_pin.exceptions import ParameterError, ViewerError
-from rabbit_pin.validation import require_int, require_number, require_path
+from rabbit_pin.validation import require_int, require_number, require_path, resolved_path
 
 #: Largest window side of a screenshot [px]. With the software renderer a 4096 × 4096
 #: window took 25 s (measured) and an 8192 × 8192 one did not finish in 90 s; 0 or less
@@ -45,10 +45,7 @@ _FLAGS = (
 
 def _resolved(path: Path, what: str) -> Path:
     """``path`` made absolute, its links followed; a link loop is a :class:`ViewerError`."""
-    try:
-        return path.expanduser().resolve()
-    except (OSError, RuntimeError) as exc:  # Python < 3.13 raises RuntimeError on a loop
-        raise ViewerError(f"cannot use {what} {str(path)!r}: {exc}") from None
+    return resolved_path(path, lambda why: ViewerError(f"cannot use {what} {str(path)!r}: {why}"))
 
 
 def _window_side(value: object, name: str) -> int:

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, NoReturn
 
 from rabbit_pin.exceptions import ParameterError, ResultFileError
+from rabbit_pin.validation import resolved_path
 
 if TYPE_CHECKING:
     from rabbit_pin.model import Biped
@@ -357,10 +358,8 @@ def check_view_options(args: argparse.Namespace, duration: float) -> None:
 
 def _resolved(path: Path, what: str) -> Path:
     """``path`` made absolute, its links followed; a link loop is a :class:`ResultFileError`."""
-    try:
-        return path.expanduser().resolve()
-    except (OSError, RuntimeError) as exc:  # Python < 3.13 raises RuntimeError on a loop
-        raise ResultFileError(f"cannot write the {what} {str(path)!r}: {exc}") from None
+    return resolved_path(
+        path, lambda why: ResultFileError(f"cannot write the {what} {str(path)!r}: {why}"))
 
 
 def writable(path: Path, what: str) -> None:
