@@ -14,8 +14,13 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   the later holds at their ends, with the input on either side of each sample instant.
   Every row is linearised along the predicted trajectory with the exact
   derivatives of :class:`~rabbit_pin.pinned.PinnedChain` (no finite differences): the
-  applied hold at every sample, around the input planned for it; the later sample
-  instants along the plan, the next one, one more in turn and every one the plan has left
+  applied hold's points at its states from the measured ``Z(k)`` and the input planned for
+  it, each one kept from the sample before (where it was linearised as the next hold's
+  interior point or as a sample instant) unless the measurement or the plan has moved it
+  by more than :data:`REFRESH_TOLERANCE` (a kept point's rows are first order at the new
+  point, and its torso residual is carried there to first order: the QP's answer is off
+  the fresh linearisation's by the square of the move); the later sample instants along
+  the plan, the next one, one more in turn and every one the plan has left
   by more than :data:`REFRESH_TOLERANCE` at every sample (all of them in the last
   :data:`FULL_REFRESH` samples). After the solve, the rows of the
   applied hold that come within :data:`CHECK_MARGIN` of a bound are evaluated on the
@@ -161,6 +166,7 @@ class ControllerStats:
     rows: int = 0  # rows that entered a QP, summed over the samples
     row_rounds: int = 0  # re-solves because the answer broke a row left out
     passes: int = 0  # linearisations of the applied hold (one, plus re-linearisations)
+    hold_points: int = 0  # of the applied holds' collocation points, those linearised anew
     polished: int = 0  # answers that are exact: the exact start's or PIQP's, polished
     unconstrained: int = 0  # QPs with no row to hold: the Cholesky solve alone
     exact_starts: int = 0  # QPs with rows that the exact active-set start solved, no PIQP
@@ -180,13 +186,15 @@ class _Instants:
     G: np.ndarray  # (N+1, R, 14)
     lo: np.ndarray  # (N+1, R)
     hi: np.ndarray  # (N+1, R)
+    qdd1: np.ndarray  # (N+1,) the model's q̈1 there [rad/s²]
+    qdd1_zv: np.ndarray  # (N+1, 14) its gradient in (Z, v)
 
     @classmethod
     def empty(cls, N: int) -> _Instants:
         n = N + 1
         return cls(zv=np.zeros((n, _NX + _NU)), a=np.zeros((n, N_ROWS)),
                    G=np.zeros((n, N_ROWS, _NX + _NU)), lo=np.zeros((n, N_ROWS)),
-                   hi=np.zeros((n, N_ROWS)))
+                   hi=np.zeros((n, N_ROWS)), qdd1=np.zeros(n), qdd1_zv=np.zeros((n, _NX + _NU)))
 
     @property
     def z(self) -> np.ndarray:
@@ -203,6 +211,30 @@ class _Instants:
         f = slice(first, None)
         self.zv[index], self.a[index], self.G[index] = pts.zv[f], block.a[f], block.G[f]
         self.lo[index], self.hi[index] = block.lo[f], block.hi[f]
+        self.qdd1[index], self.qdd1_zv[index] = pts.y[f, QDD1], pts.y_zv[f, QDD1]
+
+
+@dataclass(frozen=True, eq=False)
+class _HoldPoints:
+    """The rows at some of a hold's collocation points, and the model's ``q̈1`` there.
+
+    ``zv`` (P, 14): the states and inputs they were linearised at; ``qdd1`` (P,) and
+    ``qdd1_zv`` (P, 14): ``q̈1`` and its gradient in ``(Z, v)`` there.
+    """
+
+    zv: np.ndarray
+    block: RowBlock
+    qdd1: np.ndarray
+    qdd1_zv: np.ndarray
+
+    @classmethod
+    def of(cls, pts: PointData, block: RowBlock) -> _HoldPoints:
+        return cls(zv=pts.zv, block=block, qdd1=pts.y[:, QDD1], qdd1_zv=pts.y_zv[:, QDD1])
+
+    def take(self, sl: slice) -> _HoldPoints:
+        """Points ``sl`` (views)."""
+        return _HoldPoints(zv=self.zv[sl], block=self.block.part(sl), qdd1=self.qdd1[sl],
+                           qdd1_zv=self.qdd1_zv[sl])
 
 
 @dataclass
@@ -221,6 +253,8 @@ class _StepPlan:
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
     rolling: int = 0
     replanned: bool = False  # the step's one re-plan by SLP is spent
+    # the interior collocation points of the next hold, linearised along the plan: (hold, rows)
+    ahead: tuple[int, _HoldPoints] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -708,34 +742,45 @@ class ChemoriController:
             stale = self._stale(plan, k, later)
             fresh = np.array(sorted({k + 1, plan.rolling, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
-        # one linearisation for the applied hold's points, the next hold's interior points
-        # (_ahead_states) and the refreshed instants, in that order
         C, A = self.fractions.size, lay.ahead_S.shape[0]
-        CA = C + A
-        zvs = np.empty((CA + fresh.size, _NX + _NU))
-        zvs[:C, :_NX] = pr.hold_states(z, v_lin, plan.residual[k])
-        zvs[:C, _NX:] = v_lin
+        hold_zv = np.empty((C, _NX + _NU))
+        hold_zv[:, :_NX] = pr.hold_states(z, v_lin, plan.residual[k])
+        hold_zv[:, _NX:] = v_lin
+        # the applied hold's points linearised before (as instants and as the next hold's
+        # interior points), and those the measurement or the plan has moved from theirs
+        known = self._hold_known(plan, k)
+        redo = (np.flatnonzero((np.abs(hold_zv - known.zv) > _REFRESH_ZV).any(axis=1))
+                if known is not None else np.arange(C))
+        # one linearisation for those of the applied hold's points, the next hold's interior
+        # points (_ahead_states) and the refreshed instants, in that order
+        H = redo.size
+        HA = H + A
+        zvs = np.empty((HA + fresh.size, _NX + _NU))
+        zvs[:H] = hold_zv[redo]
         if A:
-            zvs[C:CA, :_NX] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
-            zvs[C:CA, _NX:] = V[1]
-        zvs[CA:] = later[fresh - k - 1]
-        profile = np.concatenate((lay.hold_profile, lay.ahead_profile,
+            zvs[H:HA, :_NX] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
+            zvs[H:HA, _NX:] = V[1]
+        zvs[HA:] = later[fresh - k - 1]
+        profile = np.concatenate((lay.hold_profile[redo], lay.ahead_profile,
                                   self._instant_profile[fresh]))
         pts = self._points(self.chains[plan.stance], zvs, profile)
         block = self.rows[plan.stance].block(pts)
-        self._store(plan, fresh, block, pts, CA)
-        hold_pts, hold_block = pts.take(slice(0, C)), block.part(slice(0, C))
-        ahead = block.part(slice(C, CA))
+        self._store(plan, fresh, block, pts, HA)
+        new = _HoldPoints.of(pts, block)
+        hold = new.take(slice(0, H)) if known is None else _replaced(known, redo, new, H)
+        plan.ahead = (k + 1, new.take(slice(H, HA))) if A else None
+        ahead = block.part(slice(H, HA))
+        self.stats.hold_points += H
         best: tuple[float, np.ndarray] | None = None
         radius: np.ndarray | None = None
         for attempt in range(MAX_PASSES):
             self.stats.passes += 1
             if attempt:  # re-linearise the applied hold at the input found
-                z_hold = pr.hold_states(z, v_lin, plan.residual[k])
-                hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v_lin),
-                                        lay.hold_profile)
-                hold_block = self.rows[plan.stance].block(hold_pts)
-            rows = self._rows(k, index, z, base, v_lin, hold_pts, hold_block, plan, ahead)
+                hold_zv = _stack(pr.hold_states(z, v_lin, plan.residual[k]), v_lin)
+                hold_pts = self._points(self.chains[plan.stance], hold_zv, lay.hold_profile)
+                hold = _HoldPoints.of(hold_pts, self.rows[plan.stance].block(hold_pts))
+                self.stats.hold_points += C
+            rows = self._rows(k, index, z, base, v_lin, hold_zv, hold, plan, ahead)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
             trust = None if radius is None else (v_lin - radius, v_lin + radius)
             solved = self._solve_rows(k, index, c, rows, x_guess, plan, trust, soften)
@@ -784,13 +829,13 @@ class ChemoriController:
         z_hold = pr.hold_states(z, v0, plan.residual[k])
         lay = self._layout(k, index)
         hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v0), lay.hold_profile)
-        hold_block = self.rows[plan.stance].block(hold_pts)
+        hold = _HoldPoints.of(hold_pts, self.rows[plan.stance].block(hold_pts))
         A = lay.ahead_S.shape[0] if ahead else 0  # without the next hold: none of its points
         z_ahead = self._ahead_states(lay, k, z_pred[:_NX], V[1], plan) if A else np.zeros((0, _NX))
         ahead_pts = self._points(self.chains[plan.stance],
                                  _stack(z_ahead, V[1] if A else np.zeros(_NU)),
                                  lay.ahead_profile[:A])
-        return self._rows(k, index, z, base, v0, hold_pts, hold_block, plan,
+        return self._rows(k, index, z, base, v0, hold_pts.zv, hold, plan,
                           self.rows[plan.stance].block(ahead_pts))
 
     def row_linearisation(
@@ -853,13 +898,16 @@ class ChemoriController:
         z: np.ndarray,
         base: np.ndarray,
         v_lin: np.ndarray,
-        hold_pts: PointData,
-        hold: RowBlock,
+        hold_zv: np.ndarray,
+        points: _HoldPoints,
         plan: _StepPlan,
         ahead: RowBlock,
     ) -> _Rows:
         """The row sets at sample ``k``, the applied hold linearised at ``v_lin``.
 
+        ``hold_zv`` (C, 14): the applied hold's states and input; ``points``: its rows,
+        linearised there or within :data:`REFRESH_TOLERANCE` of there (the torso residual
+        is carried to ``hold_zv`` to first order).
         ``ahead``: the rows at the interior collocation points of hold ``k+1``
         (:meth:`_ahead_states`), linearised along the plan.
         """
@@ -872,8 +920,10 @@ class ChemoriController:
             # y_v[q̈1] − L2 at each point): the applied hold's states to first order in v_k.
             # Its mean over the hold drives the later prediction; the difference at the
             # hold's end is carried on.
-            r = self._torso_residual(hold_pts.zv, hold_pts.y[:, QDD1])
-            slope = hold_pts.y_v[:, QDD1] - self.linear_model.L2  # (C, 4)
+            grad = points.qdd1_zv - self._torso_row  # (C, 14)
+            r = (self._torso_residual(points.zv, points.qdd1)
+                 + np.einsum("pk,pk->p", grad, hold_zv - points.zv))
+            slope = grad[:, _NX:]  # (C, 4): y_v[q̈1] − L2
             plan.residual[k] = float(self._hold_mean @ r)  # trapezoidal mean over the hold
             R = pr.hold_profile  # (C, 10, C)
             hold_gamma = hold_gamma + R @ slope
@@ -883,6 +933,7 @@ class ChemoriController:
         else:
             carry = np.zeros((n, _NX))
         free3 = (base.reshape(n, _NX) + pr.residual.forced(k, plan.residual[k:])) + carry
+        hold = points.block
         inst = plan.instants
         sl = slice(k + 1, N + 1)
         later = RowBlock(a=inst.a[sl], G=inst.G[sl], lo=inst.lo[sl], hi=inst.hi[sl])
@@ -1112,6 +1163,27 @@ class ChemoriController:
             x_u=x_u,
         )
 
+    def _hold_known(self, plan: _StepPlan, k: int) -> _HoldPoints | None:
+        """The applied hold's points as linearised before sample ``k``, or ``None`` (sample 0).
+
+        Its ends as the sample instants ``k`` and ``k+1``, its interior points as the next
+        hold's at sample ``k−1`` (copies: the caller replaces those that have moved).
+        """
+        if plan.ahead is None or plan.ahead[0] != k:
+            return None
+        inner, inst = plan.ahead[1], plan.instants
+        cat = np.concatenate
+
+        def around(middle: np.ndarray, edge: np.ndarray) -> np.ndarray:
+            return cat((edge[k : k + 1], middle, edge[k + 1 : k + 2]))
+
+        b = inner.block
+        return _HoldPoints(
+            zv=around(inner.zv, inst.zv), qdd1=around(inner.qdd1, inst.qdd1),
+            qdd1_zv=around(inner.qdd1_zv, inst.qdd1_zv),
+            block=RowBlock(a=around(b.a, inst.a), G=around(b.G, inst.G),
+                           lo=around(b.lo, inst.lo), hi=around(b.hi, inst.hi)))
+
     def _hold_miss(self, rows: _Rows, x: np.ndarray, vh: np.ndarray, plan: _StepPlan) -> float:
         """How far the applied hold's rows miss their bounds on the nonlinear model at ``v_k``.
 
@@ -1145,6 +1217,17 @@ class ChemoriController:
     def row_names() -> tuple[str, ...]:
         """Names of the rows at every point (:data:`rabbit_pin.rows.ROW_NAMES`)."""
         return ROW_NAMES
+
+
+def _replaced(known: _HoldPoints, redo: np.ndarray, new: _HoldPoints, H: int) -> _HoldPoints:
+    """``known`` with its points ``redo`` replaced by the first ``H`` of ``new`` (in place)."""
+    if H:
+        b, nb = known.block, new.block
+        for mine, theirs in ((known.zv, new.zv), (known.qdd1, new.qdd1),
+                             (known.qdd1_zv, new.qdd1_zv), (b.a, nb.a), (b.G, nb.G),
+                             (b.lo, nb.lo), (b.hi, nb.hi)):
+            mine[redo] = theirs[:H]
+    return known
 
 
 def _stack(z: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -523,6 +523,7 @@ MUTATIONS: tuple[Mutation, ...] = (
 #: (sim/). The lead engineer adds them here; they run with the list above.
 PINNED = ("tests/test_pinned.py",)
 CONTROLLER = ("tests/test_controller.py",)
+HOLD_REUSE = ("tests/test_hold_reuse.py",)
 WALK = ("tests/test_walk.py",)
 QP = ("tests/test_qp.py",)
 SLP = ("tests/test_slp.py",)
@@ -564,10 +565,22 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "target[:, 1:NZ1] = xc_ref[1:]", "target[:, 1:NZ1] = xc_ref[:N]",
        CONTROLLER, "the QP tracks the reference one sample early (the blind spot of issue 13)"),
     _m("later-rows-wrong-block", "rabbit_pin/controller.py",
-       "zvs[CA:] = later[fresh - k - 1]",
-       "zvs[CA:] = later[fresh - k - 1]; "
-       "zvs[CA:, :_NX] = later[np.maximum(fresh - k - 2, 0), :_NX]",
+       "zvs[HA:] = later[fresh - k - 1]",
+       "zvs[HA:] = later[fresh - k - 1]; "
+       "zvs[HA:, :_NX] = later[np.maximum(fresh - k - 2, 0), :_NX]",
        CONTROLLER, "a later instant's rows linearised at the prediction of the instant before"),
+    _m("hold-residual-not-carried", "rabbit_pin/controller.py",
+       '+ np.einsum("pk,pk->p", grad, hold_zv - points.zv))',
+       '+ 0.0 * np.einsum("pk,pk->p", grad, hold_zv - points.zv))',
+       HOLD_REUSE, "a hold kept from the sample before keeps the torso residual of its old points"),
+    _m("hold-kept-beyond-tolerance", "rabbit_pin/controller.py",
+       "(np.abs(hold_zv - known.zv) > _REFRESH_ZV)",
+       "(np.abs(hold_zv - known.zv) > 3 * _REFRESH_ZV)",
+       HOLD_REUSE, "the applied hold's points kept although they moved beyond the tolerance"),
+    _m("hold-known-wrong-end", "rabbit_pin/controller.py",
+       "return cat((edge[k : k + 1], middle, edge[k + 1 : k + 2]))",
+       "return cat((edge[k + 1 : k + 2], middle, edge[k + 1 : k + 2]))",
+       HOLD_REUSE, "the applied hold's first point taken from the instant at its end"),
     _m("clearance-wrong-half", "rabbit_pin/controller.py",
        "np.where(foot[:, 0] < 0.5 * self.gait.step_length,",
        "np.where(foot[:, 0] > 0.5 * self.gait.step_length,",

@@ -1,0 +1,122 @@
+"""The applied hold's points keep the linearisation they got as the next hold's and as instants.
+
+At sample ``k`` the controller re-linearises a collocation point of the applied hold only
+when the measured state or the planned input has moved it more than ``REFRESH_TOLERANCE``
+from where it was linearised at sample ``k−1``. Within that, the rows are first order at
+the new point and the torso residual is carried there to first order: the QP's answer is
+then off the fresh linearisation's by the square of the move.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from rabbit_pin import controller as C
+from rabbit_pin.app.walk import walk
+from rabbit_pin.gait import GaitParameters
+
+STEP, SAMPLE = 1, 10
+
+
+@pytest.fixture(scope="module")
+def mid_step(biped):
+    """A controller, its plan just before the update at (STEP, SAMPLE), and the state there."""
+    caught: dict[str, tuple] = {}
+    update = C.ChemoriController.update
+
+    def catching(self, k, t, q, v, stance):
+        if self._step == STEP and k == SAMPLE and not caught:
+            caught["at"] = (self, copy.deepcopy(self._plan), self._z(q, v, stance))
+        return update(self, k, t, q, v, stance)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(C.ChemoriController, "update", catching)
+    try:
+        walk(biped, GaitParameters(), steps=STEP + 1)
+    finally:
+        mp.undo()
+    return caught["at"]
+
+
+def _solve(ctl, plan, z, known="kept"):
+    """``_solve_sample`` at SAMPLE from a copy of ``plan``; returns ``(x, residual, fresh
+    points)``. ``known``: the hold's points linearised before, as the controller keeps them
+    (``"kept"``), given (a function of the plan) or none (``None``)."""
+    mp = pytest.MonkeyPatch()
+    if known is None:
+        mp.setattr(C.ChemoriController, "_hold_known", lambda self, p, k: None)
+    elif known != "kept":
+        mp.setattr(C.ChemoriController, "_hold_known", lambda self, p, k: known(p))
+    try:
+        p = copy.deepcopy(plan)
+        before = ctl.stats.hold_points
+        x = ctl._solve_sample(SAMPLE, z, p)
+        return x, p.residual[SAMPLE], ctl.stats.hold_points - before
+    finally:
+        mp.undo()
+
+
+def _direction():
+    """Half of REFRESH_TOLERANCE in every entry of Z, alternating in sign."""
+    signs = np.where(np.arange(10) % 2 == 0, 1.0, -1.0)
+    return 0.45 * signs * C._REFRESH_ZV[:10]
+
+
+def test_the_walk_finds_the_hold_linearised_at_the_previous_sample(mid_step):
+    ctl, plan, z = mid_step
+    known = ctl._hold_known(copy.deepcopy(plan), SAMPLE)
+    assert known is not None
+    assert known.zv.shape == (ctl.fractions.size, 14)
+    # its ends are the instants k and k+1, its interior the next hold's points of sample k-1
+    np.testing.assert_array_equal(known.zv[0], plan.instants.zv[SAMPLE])
+    np.testing.assert_array_equal(known.zv[-1], plan.instants.zv[SAMPLE + 1])
+    np.testing.assert_array_equal(known.zv[1:-1], plan.ahead[1].zv)
+    assert ctl._hold_known(copy.deepcopy(plan), SAMPLE + 1) is None  # not that hold's
+    # at the measured state every point is within the tolerance of its old one: none anew
+    assert _solve(ctl, plan, z)[2] == 0
+
+
+def test_a_hold_linearised_nearby_is_off_by_the_square_of_the_move(mid_step):
+    """Rows and residual linearised at the hold's states from ``Z``, used at ``Z + εd``."""
+    ctl, plan, z = mid_step
+    caught = {}
+    rows = C.ChemoriController._rows
+
+    def catching(self, k, index, z_, base, v_lin, hold_zv, points, plan_, ahead):
+        caught["points"] = copy.deepcopy(points)
+        return rows(self, k, index, z_, base, v_lin, hold_zv, points, plan_, ahead)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(C.ChemoriController, "_rows", catching)
+    try:
+        _solve(ctl, plan, z, None)  # the hold linearised at the states from z
+    finally:
+        mp.undo()
+    at_z = caught["points"]
+    d = _direction()
+    dx, dr = [], []
+    for eps in (1.0, 0.5, 0.25, 0.125):
+        x_old, r_old, fresh = _solve(ctl, plan, z + eps * d, lambda p: copy.deepcopy(at_z))
+        assert fresh == 0  # every point within the tolerance: none linearised anew
+        x_new, r_new, _ = _solve(ctl, plan, z + eps * d, None)
+        dx.append(np.abs(x_old - x_new).max())
+        dr.append(abs(r_old - r_new))
+    assert dx[0] > 0 and dr[0] > 0
+    # halving the move divides the difference by four (first order would give two)
+    np.testing.assert_allclose(np.divide(dx[:-1], dx[1:]), 4.0, rtol=0.02)
+    np.testing.assert_allclose(np.divide(dr[:-1], dr[1:]), 4.0, rtol=0.02)
+
+
+def test_a_hold_moved_beyond_the_tolerance_is_linearised_anew(mid_step):
+    ctl, plan, z = mid_step
+    C_ = ctl.fractions.size
+    zz = z + 2.5 * _direction()  # every hold point moves beyond REFRESH_TOLERANCE
+    x_kept, r_kept, fresh = _solve(ctl, plan, zz)
+    x_anew, r_anew, all_fresh = _solve(ctl, plan, zz, None)
+    assert fresh == all_fresh == C_
+    # then nothing of the old linearisation is left: the answer is the fresh one's exactly
+    np.testing.assert_array_equal(x_kept, x_anew)
+    assert r_kept == r_anew
