@@ -19,8 +19,11 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   interior point or as a sample instant) unless the measurement or the plan has moved it
   by more than :data:`REFRESH_TOLERANCE` (a kept point's rows are first order at the new
   point, and its torso residual is carried there to first order: the QP's answer is off
-  the fresh linearisation's by the square of the move); the later sample instants along
-  the plan, the next one, one more in turn and every one the plan has left
+  the fresh linearisation's by the square of the move; a kept point also keeps whether
+  its clearance row applies, decided by the swing foot's place at its old point). All
+  are linearised anew at a step's first sample, after a re-plan, in a re-linearisation
+  pass, and with two points a hold (no interior points to keep); the later sample instants
+  along the plan, the next two and every one the plan has left
   by more than :data:`REFRESH_TOLERANCE` at every sample (all of them in the last
   :data:`FULL_REFRESH` samples). After the solve, the rows of the
   applied hold that come within :data:`CHECK_MARGIN` of a bound are evaluated on the
@@ -166,7 +169,7 @@ class ControllerStats:
     rows: int = 0  # rows that entered a QP, summed over the samples
     row_rounds: int = 0  # re-solves because the answer broke a row left out
     passes: int = 0  # linearisations of the applied hold (one, plus re-linearisations)
-    hold_points: int = 0  # of the applied holds' collocation points, those linearised anew
+    hold_points: int = 0  # applied-hold points linearised anew (re-linearisation passes too)
     polished: int = 0  # answers that are exact: the exact start's or PIQP's, polished
     unconstrained: int = 0  # QPs with no row to hold: the Cholesky solve alone
     exact_starts: int = 0  # QPs with rows that the exact active-set start solved, no PIQP
@@ -229,6 +232,7 @@ class _HoldPoints:
 
     @classmethod
     def of(cls, pts: PointData, block: RowBlock) -> _HoldPoints:
+        """The points of ``pts`` with their rows ``block`` (views)."""
         return cls(zv=pts.zv, block=block, qdd1=pts.y[:, QDD1], qdd1_zv=pts.y_zv[:, QDD1])
 
     def take(self, sl: slice) -> _HoldPoints:
@@ -251,7 +255,6 @@ class _StepPlan:
     V: np.ndarray | None = None  # the last plan: the input of every hold from its sample on
     v_before: np.ndarray | None = None  # the input applied in the hold before
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
-    rolling: int = 0
     replanned: bool = False  # the step's one re-plan by SLP is spent
     # the interior collocation points of the next hold, linearised along the plan: (hold, rows)
     ahead: tuple[int, _HoldPoints] | None = None
@@ -628,7 +631,6 @@ class ChemoriController:
         V = self.cost.segments[index].expand(x)
         self._refresh(plan, np.arange(1, N + 1), z_pred, np.vstack([V[1:], V[-1:]]))
         plan.V = V  # the first plan: the input of every hold
-        plan.rolling = 0
         # a swing foot resting on the ground must not be pushed into it in the first hold
         height, rate, lift = self.chains[stance].swing_foot_lift(z, x[:_NU])
         if height < LIFT_HEIGHT and rate < LIFT_RATE:
@@ -733,14 +735,13 @@ class ChemoriController:
         lay = self._layout(k, index)
         # the plan's state at each later instant, with the input held from it on
         later = _stack(z_pred, V[lay.held])
-        # the later instants to refresh: the next one, one in turn, and every one whose
+        # the later instants to refresh: the next two, and every one whose
         # linearisation point the plan has left (all near the end)
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
         else:
-            plan.rolling = plan.rolling + 1 if k + 2 <= plan.rolling + 1 < N else k + 2
             stale = self._stale(plan, k, later)
-            fresh = np.array(sorted({k + 1, plan.rolling, *stale.tolist()}), dtype=np.intp)
+            fresh = np.array(sorted({k + 1, k + 2, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         hold_zv = np.empty((C, _NX + _NU))
@@ -1164,10 +1165,12 @@ class ChemoriController:
         )
 
     def _hold_known(self, plan: _StepPlan, k: int) -> _HoldPoints | None:
-        """The applied hold's points as linearised before sample ``k``, or ``None`` (sample 0).
+        """The applied hold's points as linearised before sample ``k``, or ``None``.
 
         Its ends as the sample instants ``k`` and ``k+1``, its interior points as the next
         hold's at sample ``k−1`` (copies: the caller replaces those that have moved).
+        ``None`` where sample ``k−1`` left no interior points of this hold: at a step's
+        first sample, after a re-plan at ``k`` and with two points a hold.
         """
         if plan.ahead is None or plan.ahead[0] != k:
             return None
@@ -1220,7 +1223,11 @@ class ChemoriController:
 
 
 def _replaced(known: _HoldPoints, redo: np.ndarray, new: _HoldPoints, H: int) -> _HoldPoints:
-    """``known`` with its points ``redo`` replaced by the first ``H`` of ``new`` (in place)."""
+    """``known``, its points ``redo`` replaced by the first ``H`` of ``new``.
+
+    Modifies ``known``'s arrays in place (copies of :meth:`ChemoriController._hold_known`)
+    and returns it.
+    """
     if H:
         b, nb = known.block, new.block
         for mine, theirs in ((known.zv, new.zv), (known.qdd1, new.qdd1),

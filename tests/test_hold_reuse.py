@@ -65,6 +65,24 @@ def _direction():
     return 0.45 * signs * C._REFRESH_ZV[:10]
 
 
+def _fresh_points(ctl, plan, z):
+    """The applied hold's points linearised at its states from ``z`` (the first pass's)."""
+    caught = {}
+    rows = C.ChemoriController._rows
+
+    def catching(self, k, index, z_, base, v_lin, hold_zv, points, plan_, ahead):
+        caught.setdefault("at", (hold_zv.copy(), copy.deepcopy(points)))
+        return rows(self, k, index, z_, base, v_lin, hold_zv, points, plan_, ahead)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(C.ChemoriController, "_rows", catching)
+    try:
+        _solve(ctl, plan, z, None)
+    finally:
+        mp.undo()
+    return caught["at"]
+
+
 def test_the_walk_finds_the_hold_linearised_at_the_previous_sample(mid_step):
     ctl, plan, z = mid_step
     known = ctl._hold_known(copy.deepcopy(plan), SAMPLE)
@@ -75,27 +93,21 @@ def test_the_walk_finds_the_hold_linearised_at_the_previous_sample(mid_step):
     np.testing.assert_array_equal(known.zv[-1], plan.instants.zv[SAMPLE + 1])
     np.testing.assert_array_equal(known.zv[1:-1], plan.ahead[1].zv)
     assert ctl._hold_known(copy.deepcopy(plan), SAMPLE + 1) is None  # not that hold's
-    # at the measured state every point is within the tolerance of its old one: none anew
+    # they are the applied hold's points: each within the tolerance of the hold's state
+    # and input from the measured state, with the bounds a fresh linearisation gives there
+    hold_zv, fresh = _fresh_points(ctl, plan, z)
+    assert np.all(np.abs(known.zv - hold_zv) <= C._REFRESH_ZV)
+    assert np.abs(known.zv - hold_zv).max() > 0
+    np.testing.assert_array_equal(known.block.lo, fresh.block.lo)
+    np.testing.assert_array_equal(known.block.hi, fresh.block.hi)
+    # so none is linearised anew
     assert _solve(ctl, plan, z)[2] == 0
 
 
 def test_a_hold_linearised_nearby_is_off_by_the_square_of_the_move(mid_step):
     """Rows and residual linearised at the hold's states from ``Z``, used at ``Z + εd``."""
     ctl, plan, z = mid_step
-    caught = {}
-    rows = C.ChemoriController._rows
-
-    def catching(self, k, index, z_, base, v_lin, hold_zv, points, plan_, ahead):
-        caught["points"] = copy.deepcopy(points)
-        return rows(self, k, index, z_, base, v_lin, hold_zv, points, plan_, ahead)
-
-    mp = pytest.MonkeyPatch()
-    mp.setattr(C.ChemoriController, "_rows", catching)
-    try:
-        _solve(ctl, plan, z, None)  # the hold linearised at the states from z
-    finally:
-        mp.undo()
-    at_z = caught["points"]
+    _, at_z = _fresh_points(ctl, plan, z)  # the hold linearised at the states from z
     d = _direction()
     dx, dr = [], []
     for eps in (1.0, 0.5, 0.25, 0.125):
@@ -118,5 +130,17 @@ def test_a_hold_moved_beyond_the_tolerance_is_linearised_anew(mid_step):
     x_anew, r_anew, all_fresh = _solve(ctl, plan, zz, None)
     assert fresh == all_fresh == C_
     # then nothing of the old linearisation is left: the answer is the fresh one's exactly
+    np.testing.assert_array_equal(x_kept, x_anew)
+    assert r_kept == r_anew
+
+
+def test_a_hold_whose_planned_input_moved_beyond_the_tolerance_is_linearised_anew(mid_step):
+    ctl, plan, z = mid_step
+    moved = copy.deepcopy(plan)
+    assert moved.V is not None
+    moved.V[1] += 2.5 * C.REFRESH_TOLERANCE[2]  # the input planned for hold k, every entry
+    x_kept, r_kept, fresh = _solve(ctl, moved, z)
+    x_anew, r_anew, _ = _solve(ctl, moved, z, None)
+    assert fresh == ctl.fractions.size
     np.testing.assert_array_equal(x_kept, x_anew)
     assert r_kept == r_anew
