@@ -15,14 +15,12 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   Every row is linearised along the predicted trajectory with the exact
   derivatives of :class:`~rabbit_pin.pinned.PinnedChain` (no finite differences): the
   applied hold's points at its states from the measured ``Z(k)`` and the input planned for
-  it, each one kept from an earlier sample (the interior points from the sample before,
-  where they were linearised as the next hold's; the ends as the stored sample instants,
-  which may be older) unless the measurement or the plan has moved it by more than
-  :data:`REFRESH_TOLERANCE` from where it was linearised (a kept point's rows are first
-  order at the new point, and its torso residual is carried there to first order: the
-  QP's answer is off the fresh linearisation's by the square of the move; a kept point
-  also keeps whether its clearance row applies, decided by the swing foot's place at its
-  old point). All
+  it, each one kept from the sample before (where it was linearised as the next hold's
+  interior point or as a sample instant) unless the measurement or the plan has moved it
+  by more than :data:`REFRESH_TOLERANCE` (a kept point's rows are first order at the new
+  point, and its torso residual is carried there to first order: the QP's answer is off
+  the fresh linearisation's by the square of the move; a kept point also keeps whether
+  its clearance row applies, decided by the swing foot's place at its old point). All
   are linearised anew at a step's first sample, after a re-plan, in a re-linearisation
   pass, and with two points a hold (no interior points to keep); the later sample instants
   along the plan, every one the plan has left
