@@ -23,7 +23,7 @@ cost) under the constraints of :mod:`rabbit_pin.rows`: friction cone with the ma
   its clearance row applies, decided by the swing foot's place at its old point). All
   are linearised anew at a step's first sample, after a re-plan, in a re-linearisation
   pass, and with two points a hold (no interior points to keep); the later sample instants
-  along the plan, every one the plan has left
+  along the plan, the next two and every one the plan has left
   by more than :data:`REFRESH_TOLERANCE` at every sample (all of them in the last
   :data:`FULL_REFRESH` samples). After the solve, the rows of the
   applied hold that come within :data:`CHECK_MARGIN` of a bound are evaluated on the
@@ -735,9 +735,13 @@ class ChemoriController:
         lay = self._layout(k, index)
         # the plan's state at each later instant, with the input held from it on
         later = _stack(z_pred, V[lay.held])
-        # the later instants to refresh: every one whose linearisation point the plan has
-        # left (all near the end)
-        fresh = np.arange(k + 1, N + 1) if n <= FULL_REFRESH else self._stale(plan, k, later)
+        # the later instants to refresh: the next two, and every one whose
+        # linearisation point the plan has left (all near the end)
+        if n <= FULL_REFRESH:
+            fresh = np.arange(k + 1, N + 1)
+        else:
+            stale = self._stale(plan, k, later)
+            fresh = np.array(sorted({k + 1, k + 2, *stale.tolist()}), dtype=np.intp)
         v_lin = V[0].copy()
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         hold_zv = np.empty((C, _NX + _NU))

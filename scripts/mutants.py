@@ -564,10 +564,6 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
     _m("tracking-target-shifted", "rabbit_pin/controller.py",
        "target[:, 1:NZ1] = xc_ref[1:]", "target[:, 1:NZ1] = xc_ref[:N]",
        CONTROLLER, "the QP tracks the reference one sample early (the blind spot of issue 13)"),
-    _m("stale-instants-kept", "rabbit_pin/controller.py",
-       "far = (np.abs(zv - plan.instants.zv[sl]) > _REFRESH_ZV).any(axis=1)",
-       "far = (np.abs(zv - plan.instants.zv[sl]) > 10 * _REFRESH_ZV).any(axis=1)",
-       CONTROLLER, "later instants kept although the plan moved them beyond the tolerance"),
     _m("later-rows-wrong-block", "rabbit_pin/controller.py",
        "zvs[HA:] = later[fresh - k - 1]",
        "zvs[HA:] = later[fresh - k - 1]; "

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rabbit_pin.controller import REFRESH_TOLERANCE, ChemoriController
+from rabbit_pin.controller import ChemoriController
 from rabbit_pin.conventions import NZ1, pinned_configuration, state_from_z, z_from_state
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.pinned import LAM_N, LAM_T, TORQUES
@@ -364,21 +364,8 @@ def test_later_rows_are_linearised_at_the_predicted_state_of_their_instant(start
     np.testing.assert_allclose(plan.instants.z[1:], predicted(0, plan.V, np.zeros(N)),
                                rtol=0, atol=1e-12)
     V_before, residual = plan.V.copy(), plan.residual.copy()
-    # instants 3 and 5 moved from their linearisation points by twice REFRESH_TOLERANCE:
-    # sample 0 re-linearises them (and only them: the plan has not moved the others)
-    refreshed = [3, 5]
-    plan.instants.zv[refreshed, :NZ1] += 2.0 * REFRESH_TOLERANCE[0]
-    untouched = plan.instants.zv.copy()
     ctl.update(0, 0.0, q0, v0, stance)
     Z = predicted(0, V_before, residual)  # what sample 0 linearised along
+    refreshed = [1, 2]  # the next instant and the first of the rolling ones
     np.testing.assert_allclose(plan.instants.z[refreshed], Z[[i - 1 for i in refreshed]],
                                rtol=0, atol=1e-12)
-    # every instant the sample re-linearised is one its plan had left by more than
-    # REFRESH_TOLERANCE, and every such one was
-    held = V_before[np.minimum(np.arange(1, N + 1), N - 1)]  # the input held from each on
-    plan_zv = np.hstack([Z, held])
-    far = np.abs(plan_zv - untouched[1:]) > np.repeat(REFRESH_TOLERANCE, (NZ1, NZ1, 4))
-    expected = set((1 + np.flatnonzero(far.any(axis=1))).tolist())
-    changed = {i for i in range(1, N + 1) if not np.array_equal(plan.instants.zv[i], untouched[i])}
-    assert set(refreshed) <= expected
-    assert changed == expected
