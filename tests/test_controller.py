@@ -366,6 +366,6 @@ def test_later_rows_are_linearised_at_the_predicted_state_of_their_instant(start
     V_before, residual = plan.V.copy(), plan.residual.copy()
     ctl.update(0, 0.0, q0, v0, stance)
     Z = predicted(0, V_before, residual)  # what sample 0 linearised along
-    refreshed = [1, 2]  # the next instant and the first of the rolling ones
+    refreshed = [1, 2]  # the next two instants, re-linearised at every sample
     np.testing.assert_allclose(plan.instants.z[refreshed], Z[[i - 1 for i in refreshed]],
                                rtol=0, atol=1e-12)
