@@ -212,9 +212,12 @@ class _Instants:
     def store(self, index: np.ndarray, block: RowBlock, pts: PointData, first: int = 0) -> None:
         """The points ``first, first + 1, …`` of ``block`` and ``pts`` as the instants ``index``."""
         f = slice(first, None)
-        self.zv[index], self.a[index], self.G[index] = pts.zv[f], block.a[f], block.G[f]
-        self.lo[index], self.hi[index] = block.lo[f], block.hi[f]
-        self.qdd1[index], self.qdd1_zv[index] = pts.y[f, QDD1], pts.y_zv[f, QDD1]
+        i: np.ndarray | slice = index
+        if index.size and index[-1] - index[0] == index.size - 1:  # a range: copy, not scatter
+            i = slice(int(index[0]), int(index[-1]) + 1)
+        self.zv[i], self.a[i], self.G[i] = pts.zv[f], block.a[f], block.G[f]
+        self.lo[i], self.hi[i] = block.lo[f], block.hi[f]
+        self.qdd1[i], self.qdd1_zv[i] = pts.y[f, QDD1], pts.y_zv[f, QDD1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,6 +243,14 @@ class _HoldPoints:
         return _HoldPoints(zv=self.zv[sl], block=self.block.part(sl), qdd1=self.qdd1[sl],
                            qdd1_zv=self.qdd1_zv[sl])
 
+    def gather(self, index: np.ndarray) -> _HoldPoints:
+        """Points ``index`` (copies), in that order."""
+        b = self.block
+        return _HoldPoints(zv=self.zv[index], qdd1=self.qdd1[index],
+                           qdd1_zv=self.qdd1_zv[index],
+                           block=RowBlock(a=b.a[index], G=b.G[index], lo=b.lo[index],
+                                          hi=b.hi[index]))
+
 
 @dataclass
 class _StepPlan:
@@ -256,7 +267,7 @@ class _StepPlan:
     v_before: np.ndarray | None = None  # the input applied in the hold before
     lift: np.ndarray | None = None  # z̈ of a resting swing foot as (a, b): a + b·v_0 ≥ 0
     replanned: bool = False  # the step's one re-plan by SLP is spent
-    # the interior collocation points of the next hold, linearised along the plan: (hold, rows)
+    # the collocation points of the next hold, linearised along the plan: (hold, points)
     ahead: tuple[int, _HoldPoints] | None = None
 
 
@@ -489,7 +500,13 @@ class ChemoriController:
         self._torso_row[1:NZ1] = -lm.L0
         self._torso_row[_NX:] = lm.L2
         self.transitions = self.prediction.transitions
+        self._Phi_rows = self.transitions.Phi.reshape(-1, _NX)  # Φ_0, Φ_1, … stacked (a view)
         self.fractions = self.prediction.fractions
+        # where the next hold's points are among those one sample linearises (after the H
+        # applied-hold points redone, add H): its interior ones come first, its ends (the
+        # instants k+1 and k+2) follow them (:meth:`_hold_known`)
+        A = self.fractions.size - 2
+        self._next_hold_order = np.concatenate(([A], np.arange(A), [A + 1]))
         # the trapezoidal rule on the hold's points (fractions of the hold, 0 … 1)
         w = np.zeros(self.fractions.size)
         dw = 0.5 * np.diff(self.fractions)
@@ -538,7 +555,7 @@ class ChemoriController:
         ahead of the stance foot: a ground contact there is a scuff (the simulator's
         touchdown rule); farther ahead the foot is landing (``-inf``: no clearance row).
         """
-        y, y_zv, foot, hz = chain.linearize_points(zv[:, :_NX], zv[:, _NX:])
+        y, y_zv, foot, hz = chain.linearize_points(zv)
         need = np.where(foot[:, 0] < 0.5 * self.gait.step_length, profile, -np.inf)
         return PointData(zv=zv, y=y, y_zv=y_zv, height=foot[:, 1], height_z1=hz,
                          clearance=need)
@@ -556,16 +573,17 @@ class ChemoriController:
         return qdd1 - (zv @ self._torso_row + self.linear_model.c0)
 
     @staticmethod
-    def _stale(plan: _StepPlan, k: int, zv: np.ndarray) -> np.ndarray:
-        """The sample instants ``k+1 …`` whose linearisation point the plan has left.
+    def _to_refresh(plan: _StepPlan, k: int, zv: np.ndarray) -> np.ndarray:
+        """The sample instants ``k+1 …`` to re-linearise: the next two, and the stale ones.
 
         ``zv`` (n, 14) holds the plan's states and inputs there (:func:`_stack`); an
         instant is stale when one of them is farther from its linearisation point than
-        :data:`REFRESH_TOLERANCE` (positions, velocities, inputs).
+        :data:`REFRESH_TOLERANCE` (positions, velocities, inputs). Increasing.
         """
         sl = slice(k + 1, k + 1 + zv.shape[0])
         # each difference against its own tolerance, in one comparison
         far = (np.abs(zv - plan.instants.zv[sl]) > _REFRESH_ZV).any(axis=1)
+        far[:2] = True
         return k + 1 + far.nonzero()[0]
 
     @staticmethod
@@ -740,8 +758,7 @@ class ChemoriController:
         if n <= FULL_REFRESH:
             fresh = np.arange(k + 1, N + 1)
         else:
-            stale = self._stale(plan, k, later)
-            fresh = np.array(sorted({k + 1, k + 2, *stale.tolist()}), dtype=np.intp)
+            fresh = self._to_refresh(plan, k, later)
         v_lin = V[0].copy()
         C, A = self.fractions.size, lay.ahead_S.shape[0]
         hold_zv = np.empty((C, _NX + _NU))
@@ -769,7 +786,9 @@ class ChemoriController:
         self._store(plan, fresh, block, pts, HA)
         new = _HoldPoints.of(pts, block)
         hold = new.take(slice(0, H)) if known is None else _replaced(known, redo, new, H)
-        plan.ahead = (k + 1, new.take(slice(H, HA))) if A else None
+        # the next hold's points: its interior ones, and the instants k+1 and k+2 (the first
+        # two refreshed, stored above)
+        plan.ahead = (k + 1, new.gather(self._next_hold_order + H)) if A else None
         ahead = block.part(slice(H, HA))
         self.stats.hold_points += H
         best: tuple[float, np.ndarray] | None = None
@@ -914,7 +933,7 @@ class ChemoriController:
         """
         g, N, n = self.gait, self.N, self.N - k
         pr = self.prediction
-        hold_z0 = pr.hold_phi @ z + pr.hold_drift
+        hold_z0 = (pr.hold_phi_rows @ z).reshape(-1, _NX) + pr.hold_drift
         hold_gamma = pr.hold_gamma
         if g.correct_prediction:
             # the residual at the hold's points, linear in between and in v_k (its slope
@@ -926,11 +945,12 @@ class ChemoriController:
                  + np.einsum("pk,pk->p", grad, hold_zv - points.zv))
             slope = grad[:, _NX:]  # (C, 4): y_v[q̈1] − L2
             plan.residual[k] = float(self._hold_mean @ r)  # trapezoidal mean over the hold
-            R = pr.hold_profile  # (C, 10, C)
-            hold_gamma = hold_gamma + R @ slope
-            hold_z0 = hold_z0 + R @ (r - slope @ v_lin)
-            delta = R[-1] @ r - pr.hold_residual[-1] * plan.residual[k]
-            carry = self.transitions.Phi[:n] @ delta
+            R = pr.hold_profile_rows  # (C·10, C): the profile (C, 10, C), one row per state
+            C = hold_z0.shape[0]
+            hold_gamma = hold_gamma + (R @ slope).reshape(C, _NX, _NU)
+            hold_z0 = hold_z0 + (R @ (r - slope @ v_lin)).reshape(C, _NX)
+            delta = pr.hold_profile[-1] @ r - pr.hold_residual[-1] * plan.residual[k]
+            carry = (self._Phi_rows[: n * _NX] @ delta).reshape(n, _NX)
         else:
             carry = np.zeros((n, _NX))
         free3 = (base.reshape(n, _NX) + pr.residual.forced(k, plan.residual[k:])) + carry
@@ -1165,27 +1185,17 @@ class ChemoriController:
         )
 
     def _hold_known(self, plan: _StepPlan, k: int) -> _HoldPoints | None:
-        """The applied hold's points as linearised before sample ``k``, or ``None``.
+        """The applied hold's points as linearised at sample ``k−1``, or ``None``.
 
-        Its ends as the sample instants ``k`` and ``k+1``, its interior points as the next
-        hold's at sample ``k−1`` (copies: the caller replaces those that have moved).
-        ``None`` where sample ``k−1`` left no interior points of this hold: at a step's
-        first sample, after a re-plan at ``k`` and with two points a hold.
+        Its interior points as the next hold's, its ends as the sample instants ``k`` and
+        ``k+1`` (the two instants every sample refreshes: those of :attr:`_StepPlan.
+        instants` still); copies, as the caller replaces those that have moved.
+        ``None`` where sample ``k−1`` left no points of this hold: at a step's first sample,
+        after a re-plan at ``k`` and with two points a hold.
         """
         if plan.ahead is None or plan.ahead[0] != k:
             return None
-        inner, inst = plan.ahead[1], plan.instants
-        cat = np.concatenate
-
-        def around(middle: np.ndarray, edge: np.ndarray) -> np.ndarray:
-            return cat((edge[k : k + 1], middle, edge[k + 1 : k + 2]))
-
-        b = inner.block
-        return _HoldPoints(
-            zv=around(inner.zv, inst.zv), qdd1=around(inner.qdd1, inst.qdd1),
-            qdd1_zv=around(inner.qdd1_zv, inst.qdd1_zv),
-            block=RowBlock(a=around(b.a, inst.a), G=around(b.G, inst.G),
-                           lo=around(b.lo, inst.lo), hi=around(b.hi, inst.hi)))
+        return plan.ahead[1]
 
     def _hold_miss(self, rows: _Rows, x: np.ndarray, vh: np.ndarray, plan: _StepPlan) -> float:
         """How far the applied hold's rows miss their bounds on the nonlinear model at ``v_k``.

@@ -34,7 +34,7 @@ they take the numbers :math:`a`, :math:`L_0`, :math:`L_2` as inputs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -256,6 +256,21 @@ class Transitions:
     Phi: np.ndarray
     Psi: np.ndarray
     gamma: np.ndarray
+    # Φ_1 … Φ_n, Ψ_1 … Ψ_n and γ_1 … γ_n stacked as 2-D views (no copies): the horizon's
+    # blocks are then one matrix–vector product (a batched one costs twice as much)
+    _Phi_rows: np.ndarray = field(init=False, repr=False)
+    _Psi_rows: np.ndarray = field(init=False, repr=False)
+    _gamma_rows: np.ndarray = field(init=False, repr=False)
+    _nx: int = field(init=False, repr=False)
+    _m: int = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        nx, n = self.Phi.shape[1], self.Phi.shape[0] - 1
+        object.__setattr__(self, "_Phi_rows", self.Phi[1:].reshape(n * nx, nx))
+        object.__setattr__(self, "_Psi_rows", self.Psi[1:].reshape(n * nx, self.Psi.shape[2]))
+        object.__setattr__(self, "_gamma_rows", self.gamma[1:].reshape(-1))
+        object.__setattr__(self, "_nx", int(nx))
+        object.__setattr__(self, "_m", int(self.Psi.shape[2]) // n if n else 0)
 
     @property
     def horizon(self) -> int:
@@ -309,7 +324,8 @@ class Transitions:
         ``S_z Z_k + s_d`` of :meth:`stacked`, without copies.
         """
         _, h = self._check_k(k, N)
-        return self.Phi[1 : h + 1] @ z + self.gamma[1 : h + 1]
+        rows = self._nx * h
+        return (self._Phi_rows[:rows] @ z + self._gamma_rows[:rows]).reshape(h, -1)
 
     def forced(self, k: int, v: np.ndarray, N: int | None = None) -> np.ndarray:
         """The inputs' share of ``Z_{k+1} … Z_N``: ``Ψ_i ṽ``, (N − k, nx).
@@ -318,7 +334,7 @@ class Transitions:
         flattened, of length ``m (N − k)``.
         """
         _, h = self._check_k(k, N)
-        return self.Psi[1 : h + 1, :, : self.input_dim * h] @ v
+        return (self._Psi_rows[: self._nx * h, : self._m * h] @ v).reshape(h, -1)
 
     def stacked(self, k: int, N: int | None = None) -> StackedPrediction:
         """Stacked prediction of ``Z_{k+1} .. Z_N`` for a step at sample ``k``.

@@ -23,7 +23,7 @@ depends on ``k`` only; ``c`` is formed at every sample (:meth:`HorizonCost.linea
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -65,6 +65,9 @@ class Prediction:
         ``Z(sτ)`` for a residual linear between the collocation points, ``Σ_c R_{s,c} r_c``,
         shape (C, 10, C): the residual's effect inside the applied hold, where it is known
         at every point.
+    hold_phi_rows, hold_gamma_rows, hold_profile_rows
+        ``hold_phi``, ``hold_gamma`` and ``hold_profile`` as 2-D views, one row per state
+        entry of each point (C·10, ·): one matrix product for the C points.
     """
 
     transitions: Transitions
@@ -75,6 +78,17 @@ class Prediction:
     hold_drift: np.ndarray
     hold_residual: np.ndarray
     hold_profile: np.ndarray
+    # hold_phi, hold_gamma and hold_profile as 2-D views (C·10 rows): one matrix product
+    # in place of C small ones
+    hold_phi_rows: np.ndarray = field(init=False, repr=False)
+    hold_gamma_rows: np.ndarray = field(init=False, repr=False)
+    hold_profile_rows: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        C = self.fractions.size
+        for name, arr in (("hold_phi_rows", self.hold_phi), ("hold_gamma_rows", self.hold_gamma),
+                          ("hold_profile_rows", self.hold_profile)):
+            object.__setattr__(self, name, arr.reshape(C * _NX, -1))
 
     @classmethod
     def build(cls, lm: TorsoLinearModel, gait: GaitParameters) -> Prediction:
@@ -106,10 +120,11 @@ class Prediction:
         ``r`` is the torso residual: one value for the hold, or its values at the
         collocation points (C,), linear in between.
         """
-        base = self.hold_phi @ z + self.hold_gamma @ v + self.hold_drift
+        base = ((self.hold_phi_rows @ z + self.hold_gamma_rows @ v).reshape(-1, _NX)
+                + self.hold_drift)
         if np.ndim(r) == 0:
             return base + self.hold_residual * r
-        return base + self.hold_profile @ np.asarray(r)
+        return base + (self.hold_profile_rows @ np.asarray(r)).reshape(-1, _NX)
 
 
 def _hat_response(a: float, tau: float, fractions: np.ndarray) -> np.ndarray:

@@ -307,14 +307,14 @@ class PinnedChain:
         return PinnedLinearization(y=y, y_z=y_z, y_v=y_v)
 
     def linearize_points(
-        self, z: np.ndarray, v: np.ndarray
+        self, zv: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`linearize` and :meth:`swing_foot` (its height's gradient) at ``P`` points.
 
         Parameters
         ----------
-        z, v
-            States (P, 10) and inputs (P, 4).
+        zv
+            States and inputs side by side (P, 14): ``Z`` (10), then ``v`` (4).
 
         Returns
         -------
@@ -327,13 +327,14 @@ class PinnedChain:
             Gradient of the swing-foot height in ``Z1`` (P, 5).
         """
         model, data, R = self._r_model, self._r_data, self._r_offset
-        P = z.shape[0]
+        P = zv.shape[0]
         n = R + NZ1
         # the sliders held at rest: (q, q̇, q̈) = (0, θ; 0, θ̇; 0, θ̈), θ̈ without the torso's
         # share (T[:, 0] = e_0 adds q̈1 to the first joint of the chain)
-        q = z[:, :NZ1] @ self._Tq
-        qd = z[:, NZ1:] @ self._Tq
-        qdd = v @ self._T1q
+        Tq = self._Tq
+        q = zv[:, :NZ1] @ Tq
+        qd = zv[:, NZ1 : 2 * NZ1] @ Tq
+        qdd = zv[:, 2 * NZ1 :] @ self._T1q
         # per point: ∂(λn, λt, τ)/∂q, ∂/∂q̇ and ∂/∂q̈ (the mass matrix), the values, and the
         # swing foot's Jacobian
         K = np.empty((P, 3, n, n))

@@ -88,10 +88,18 @@ def test_the_walk_finds_the_hold_linearised_at_the_previous_sample(mid_step):
     known = ctl._hold_known(copy.deepcopy(plan), SAMPLE)
     assert known is not None
     assert known.zv.shape == (ctl.fractions.size, 14)
-    # its ends are the instants k and k+1, its interior the next hold's points of sample k-1
-    np.testing.assert_array_equal(known.zv[0], plan.instants.zv[SAMPLE])
-    np.testing.assert_array_equal(known.zv[-1], plan.instants.zv[SAMPLE + 1])
-    np.testing.assert_array_equal(known.zv[1:-1], plan.ahead[1].zv)
+    # its ends are the instants k and k+1 as stored (rows, residual and all), its interior
+    # the next hold's points of sample k-1
+    inst = plan.instants
+    for end, i in ((0, SAMPLE), (-1, SAMPLE + 1)):
+        np.testing.assert_array_equal(known.zv[end], inst.zv[i])
+        np.testing.assert_array_equal(known.block.G[end], inst.G[i])
+        np.testing.assert_array_equal(known.block.a[end], inst.a[i])
+        np.testing.assert_array_equal(known.block.lo[end], inst.lo[i])
+        np.testing.assert_array_equal(known.qdd1_zv[end], inst.qdd1_zv[i])
+        assert known.qdd1[end] == inst.qdd1[i]
+    # the interior points with the input planned for the hold, as its first instant
+    assert (known.zv[1:-1, 10:] == known.zv[0, 10:]).all()
     assert ctl._hold_known(copy.deepcopy(plan), SAMPLE + 1) is None  # not that hold's
     # they are the applied hold's points: each within the tolerance of the hold's state
     # and input from the measured state, with the bounds a fresh linearisation gives there

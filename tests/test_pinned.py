@@ -98,7 +98,7 @@ def test_batched_linearisation_equals_the_single_one(every_biped, stance):
     rng = np.random.default_rng(7)
     zs = 0.3 * rng.standard_normal((6, 2 * NZ1))
     vs = rng.standard_normal((6, 4))
-    y, y_zv, foot, foot_z1 = chain.linearize_points(zs, vs)
+    y, y_zv, foot, foot_z1 = chain.linearize_points(np.hstack([zs, vs]))
     y_z, y_v = y_zv[:, :, :10], y_zv[:, :, 10:]
     for i in range(6):
         lin = chain.linearize(zs[i], vs[i])
@@ -168,6 +168,6 @@ def test_the_torque_law_is_the_torques_of_the_outputs(biped):
 def test_an_empty_batch_gives_empty_arrays_of_the_right_shapes(biped):
     # the re-planning rows ask for no next-hold points (``ahead=False``): zero points
     chain = PinnedChain(biped, 0)
-    y, y_zv, foot, foot_z1 = chain.linearize_points(np.zeros((0, 2 * NZ1)), np.zeros((0, 4)))
+    y, y_zv, foot, foot_z1 = chain.linearize_points(np.zeros((0, 2 * NZ1 + 4)))
     assert (y.shape, y_zv.shape, foot.shape, foot_z1.shape) == ((0, 7), (0, 7, 14), (0, 2),
                                                                (0, NZ1))
