@@ -79,7 +79,19 @@ from .model import Biped
 from .pinned import QDD1, PinnedChain
 from .qp import QPWorkspace, QuadraticProgram, polish, solve_through_dual
 from .reference import StepReference
-from .rows import CLEARANCE, N_ROWS, OUTPUT_ROWS, ROW_NAMES, ConstraintRows, PointData, RowBlock
+from .rows import (
+    CLEARANCE,
+    N_ROWS,
+    OUTPUT_ROWS,
+    REC_QDD1,
+    REC_QDD1_ZV,
+    REC_ZV,
+    RECORD_WIDTH,
+    ROW_NAMES,
+    ConstraintRows,
+    PointData,
+    RowBlock,
+)
 from .slp import Linearised, minimise_peak
 from .validation import require_biped, require_gait
 
@@ -182,8 +194,13 @@ class ControllerStats:
 
 @dataclass
 class _Instants:
-    """Linearisations and rows at the sample instants ``i = 0 … N`` of the step."""
+    """Linearisations and rows at the sample instants ``i = 0 … N`` of the step.
 
+    ``rows`` keeps them as one record per instant (:class:`~rabbit_pin.rows.RowBlock`);
+    the other attributes are views of it.
+    """
+
+    rows: RowBlock  # (N+1) points
     zv: np.ndarray  # (N+1, 14) linearisation states and inputs (the one held from the instant on)
     a: np.ndarray  # (N+1, R) rows
     G: np.ndarray  # (N+1, R, 14)
@@ -194,10 +211,18 @@ class _Instants:
 
     @classmethod
     def empty(cls, N: int) -> _Instants:
-        n = N + 1
-        return cls(zv=np.zeros((n, _NX + _NU)), a=np.zeros((n, N_ROWS)),
-                   G=np.zeros((n, N_ROWS, _NX + _NU)), lo=np.zeros((n, N_ROWS)),
-                   hi=np.zeros((n, N_ROWS)), qdd1=np.zeros(n), qdd1_zv=np.zeros((n, _NX + _NU)))
+        return cls.of(RowBlock.of_record(np.zeros((N + 1, RECORD_WIDTH))))
+
+    @classmethod
+    def of(cls, rows: RowBlock) -> _Instants:
+        """The instants kept in ``rows`` (views of its records)."""
+        rec = rows.record
+        return cls(rows=rows, zv=rec[:, REC_ZV], a=rows.a, G=rows.G, lo=rows.lo, hi=rows.hi,
+                   qdd1=rec[:, REC_QDD1], qdd1_zv=rec[:, REC_QDD1_ZV])
+
+    def __reduce__(self) -> tuple[object, tuple[RowBlock]]:
+        # a copy or a pickle keeps the arrays views of the records
+        return _Instants.of, (self.rows,)
 
     @property
     def z(self) -> np.ndarray:
@@ -209,15 +234,12 @@ class _Instants:
         """(N+1, 4) linearisation inputs (a view)."""
         return self.zv[:, _NX:]
 
-    def store(self, index: np.ndarray, block: RowBlock, pts: PointData, first: int = 0) -> None:
-        """The points ``first, first + 1, …`` of ``block`` and ``pts`` as the instants ``index``."""
-        f = slice(first, None)
+    def store(self, index: np.ndarray, block: RowBlock, first: int = 0) -> None:
+        """The points ``first, first + 1, …`` of ``block`` as the instants ``index``."""
         i: np.ndarray | slice = index
         if index.size and index[-1] - index[0] == index.size - 1:  # a range: copy, not scatter
             i = slice(int(index[0]), int(index[-1]) + 1)
-        self.zv[i], self.a[i], self.G[i] = pts.zv[f], block.a[f], block.G[f]
-        self.lo[i], self.hi[i] = block.lo[f], block.hi[f]
-        self.qdd1[i], self.qdd1_zv[i] = pts.y[f, QDD1], pts.y_zv[f, QDD1]
+        self.rows.record[i] = block.record[first:]
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,7 +247,8 @@ class _HoldPoints:
     """The rows at some of a hold's collocation points, and the model's ``q̈1`` there.
 
     ``zv`` (P, 14): the states and inputs they were linearised at; ``qdd1`` (P,) and
-    ``qdd1_zv`` (P, 14): ``q̈1`` and its gradient in ``(Z, v)`` there.
+    ``qdd1_zv`` (P, 14): ``q̈1`` and its gradient in ``(Z, v)`` there. All views of the
+    points' records (``block.record``).
     """
 
     zv: np.ndarray
@@ -234,22 +257,23 @@ class _HoldPoints:
     qdd1_zv: np.ndarray
 
     @classmethod
-    def of(cls, pts: PointData, block: RowBlock) -> _HoldPoints:
-        """The points of ``pts`` with their rows ``block`` (views)."""
-        return cls(zv=pts.zv, block=block, qdd1=pts.y[:, QDD1], qdd1_zv=pts.y_zv[:, QDD1])
+    def of(cls, block: RowBlock) -> _HoldPoints:
+        """The points of ``block`` (views of its records)."""
+        rec = block.record
+        return cls(zv=rec[:, REC_ZV], block=block, qdd1=rec[:, REC_QDD1],
+                   qdd1_zv=rec[:, REC_QDD1_ZV])
+
+    def __reduce__(self) -> tuple[object, tuple[RowBlock]]:
+        # a copy or a pickle keeps the arrays views of the records
+        return _HoldPoints.of, (self.block,)
 
     def take(self, sl: slice) -> _HoldPoints:
         """Points ``sl`` (views)."""
-        return _HoldPoints(zv=self.zv[sl], block=self.block.part(sl), qdd1=self.qdd1[sl],
-                           qdd1_zv=self.qdd1_zv[sl])
+        return _HoldPoints.of(self.block.part(sl))
 
     def gather(self, index: np.ndarray) -> _HoldPoints:
         """Points ``index`` (copies), in that order."""
-        b = self.block
-        return _HoldPoints(zv=self.zv[index], qdd1=self.qdd1[index],
-                           qdd1_zv=self.qdd1_zv[index],
-                           block=RowBlock(a=b.a[index], G=b.G[index], lo=b.lo[index],
-                                          hi=b.hi[index]))
+        return _HoldPoints.of(RowBlock.of_record(self.block.record[index]))
 
 
 @dataclass
@@ -283,7 +307,8 @@ class _Layout:
     (A,) [s], and the clearance profile at the first and the last
     (:meth:`ChemoriController._clearance_profile`); and the next hold's interior states
     ``ahead_phi Z_{k+1} + ahead_gamma v_{k+1} + ahead_drift + ahead_residual r_{k+1}``,
-    and ``ahead_S`` their sensitivity to the segment inputs ``x``.
+    and ``ahead_S`` (A, 14, 4s) the sensitivity of their states and input to the segment
+    inputs ``x``.
     """
 
     S_v3: np.ndarray
@@ -345,10 +370,13 @@ class _Rows:
     mask_all: np.ndarray
     # scratch of values_all: each later instant's state and its two inputs, (n, 14, 2)
     later_zv: np.ndarray
+    single: bool  # every hold its own segment: of_hold is the identity
 
     def values_all(self, x: np.ndarray) -> np.ndarray:
         """Row values of the four sets at ``x``, stacked (C + 2n + A, R) as :meth:`values`."""
-        V = x.reshape(-1, _NU)[self.of_hold]  # the input of every hold
+        V = x.reshape(-1, _NU)  # the input of every hold
+        if not self.single:
+            V = V[self.of_hold]
         C, n, A = self.hold_c.shape[0], V.shape[0], self.ahead_c.shape[0]
         out = np.empty((C + 2 * n + A, N_ROWS))
         out[:C] = self.hold_c + self.hold_G @ V[0]
@@ -428,10 +456,10 @@ class _Rows:
             g = lt.G[j, rr]
             Gz = g[:, :_NX]
             part = G[sl]
-            part[:] = np.einsum("qk,qkn->qn", Gz, self.S_v3[j])
+            part[:] = np.matmul(Gz[:, None, :], self.S_v3[j])[:, 0]
             seg = self.of_hold[np.where(end, j, j + 1)]
             part.reshape(j.size, -1, _NU)[np.arange(j.size), seg] += g[:, _NX:]
-            const[sl] = lt.a[j, rr] + np.einsum("qk,qk->q", Gz, self.free3[j])
+            const[sl] = lt.a[j, rr] + np.matmul(Gz[:, None, :], self.free3[j][:, :, None])[:, 0, 0]
         if cut[2] < q:  # the next hold's interior points: affine in x
             pp, rr = p[cut[2] :] - (C + 2 * n), r[cut[2] :]
             G[cut[2] :] = self.ahead_G[pp, rr]
@@ -533,6 +561,7 @@ class ChemoriController:
         self._clipped = False
         self._plan: _StepPlan | None = None
         self._layouts: dict[tuple[int, int], _Layout] = {}
+        self._bounds: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
 
     # --- helpers ---------------------------------------------------------------------------
     def _clearance_profile(self, t: np.ndarray) -> np.ndarray:
@@ -615,7 +644,7 @@ class ChemoriController:
 
         The instants are the points ``first, first + 1, …`` of ``block`` and ``pts``.
         """
-        plan.instants.store(index, block, pts, first)
+        plan.instants.store(index, block, first)
         if self.gait.correct_prediction:
             # the instants that start a hold: all but N (``index`` is increasing)
             holds = index.size - int(index[-1] >= self.N) if index.size else 0
@@ -747,8 +776,8 @@ class ChemoriController:
         seg = self.cost.segments[index]
         x_guess = seg.gather(self._planned_inputs(k, plan))
         V = seg.expand(x_guess)
-        base = self.transitions.free(k, z).reshape(-1)
-        z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
+        base = self.transitions.free_flat(n, z)
+        z_pred = (base + pr.residual.forced_flat(n, plan.residual[k:])
                   + self.cost.sensitivity[index] @ x_guess).reshape(n, _NX)
         lay = self._layout(k, index)
         # the plan's state at each later instant, with the input held from it on
@@ -784,7 +813,7 @@ class ChemoriController:
         pts = self._points(self.chains[plan.stance], zvs, profile)
         block = self.rows[plan.stance].block(pts)
         self._store(plan, fresh, block, pts, HA)
-        new = _HoldPoints.of(pts, block)
+        new = _HoldPoints.of(block)
         hold = new.take(slice(0, H)) if known is None else _replaced(known, redo, new, H)
         # the next hold's points: its interior ones, and the instants k+1 and k+2 (the first
         # two refreshed, stored above)
@@ -798,7 +827,7 @@ class ChemoriController:
             if attempt:  # re-linearise the applied hold at the input found
                 hold_zv = _stack(pr.hold_states(z, v_lin, plan.residual[k]), v_lin)
                 hold_pts = self._points(self.chains[plan.stance], hold_zv, lay.hold_profile)
-                hold = _HoldPoints.of(hold_pts, self.rows[plan.stance].block(hold_pts))
+                hold = _HoldPoints.of(self.rows[plan.stance].block(hold_pts))
                 self.stats.hold_points += C
             rows = self._rows(k, index, z, base, v_lin, hold_zv, hold, plan, ahead)
             c = self._linear_cost(k, index, rows.free3.reshape(-1), plan)
@@ -839,8 +868,8 @@ class ChemoriController:
         n = N - k
         index = self._cost_index(k, plan)
         seg = self.cost.segments[index]
-        base = self.transitions.free(k, z).reshape(-1)
-        z_pred = (base + pr.residual.forced(k, plan.residual[k:]).reshape(-1)
+        base = self.transitions.free_flat(n, z)
+        z_pred = (base + pr.residual.forced_flat(n, plan.residual[k:])
                   + self.cost.sensitivity[index] @ x)
         V = seg.expand(x)
         self._refresh(plan, np.arange(k + 1, N + 1), z_pred.reshape(n, _NX),
@@ -849,7 +878,7 @@ class ChemoriController:
         z_hold = pr.hold_states(z, v0, plan.residual[k])
         lay = self._layout(k, index)
         hold_pts = self._points(self.chains[plan.stance], _stack(z_hold, v0), lay.hold_profile)
-        hold = _HoldPoints.of(hold_pts, self.rows[plan.stance].block(hold_pts))
+        hold = _HoldPoints.of(self.rows[plan.stance].block(hold_pts))
         A = lay.ahead_S.shape[0] if ahead else 0  # without the next hold: none of its points
         z_ahead = self._ahead_states(lay, k, z_pred[:_NX], V[1], plan) if A else np.zeros((0, _NX))
         ahead_pts = self._points(self.chains[plan.stance],
@@ -942,7 +971,7 @@ class ChemoriController:
             # hold's end is carried on.
             grad = points.qdd1_zv - self._torso_row  # (C, 14)
             r = (self._torso_residual(points.zv, points.qdd1)
-                 + np.einsum("pk,pk->p", grad, hold_zv - points.zv))
+                 + np.matmul(grad[:, None, :], (hold_zv - points.zv)[:, :, None])[:, 0, 0])
             slope = grad[:, _NX:]  # (C, 4): y_v[q̈1] − L2
             plan.residual[k] = float(self._hold_mean @ r)  # trapezoidal mean over the hold
             R = pr.hold_profile_rows  # (C·10, C): the profile (C, 10, C), one row per state
@@ -953,11 +982,11 @@ class ChemoriController:
             carry = (self._Phi_rows[: n * _NX] @ delta).reshape(n, _NX)
         else:
             carry = np.zeros((n, _NX))
-        free3 = (base.reshape(n, _NX) + pr.residual.forced(k, plan.residual[k:])) + carry
+        free3 = (base + pr.residual.forced_flat(n, plan.residual[k:])).reshape(n, _NX) + carry
         hold = points.block
         inst = plan.instants
         sl = slice(k + 1, N + 1)
-        later = RowBlock(a=inst.a[sl], G=inst.G[sl], lo=inst.lo[sl], hi=inst.hi[sl])
+        later = inst.rows.part(sl)
         lay = self._layout(k, index)
         A = ahead.a.shape[0]
         assert A in (0, lay.ahead_S.shape[0]), "the next hold's points are the layout's"
@@ -972,19 +1001,15 @@ class ChemoriController:
         Gz = hold.Gz
         hold_c = hold.a + (Gz @ hold_z0[:, :, None])[:, :, 0]
         hold_G = Gz @ hold_gamma + hold.Gv
-        Gz = ahead.Gz
-        ahead_c = ahead.a + (Gz @ ahead_z0[:, :, None])[:, :, 0]
-        ahead_G = Gz @ ahead_S
-        if A:
-            first = _NU * int(lay.of_hold[1])
-            ahead_G[:, :, first : first + _NU] += ahead.Gv
+        ahead_c = ahead.a + (ahead.Gz @ ahead_z0[:, :, None])[:, :, 0]
+        ahead_G = ahead.G @ ahead_S
         # the rows the layout has, where a bound is finite: every row's bounds are those of
         # ConstraintRows but the clearance's lower one, -inf where none applies
-        cat = np.concatenate
-        lo_all = cat((hold.lo, later.lo, later.lo, ahead.lo))
+        lo_all = np.concatenate((hold.lo, later.lo, later.lo, ahead.lo))
         P = lo_all.shape[0]
-        mask_all = lay.mask_all[:P] & self.rows[plan.stance].finite
-        mask_all[:, CLEARANCE] = lay.mask_all[:P, CLEARANCE] & np.isfinite(lo_all[:, CLEARANCE])
+        hi_all, finite = self._bounds_of(k, index, plan.stance)
+        mask_all = finite[:P].copy()
+        mask_all[:, CLEARANCE] &= np.isfinite(lo_all[:, CLEARANCE])
         C = hold.a.shape[0]
         hold_mask, start_mask = mask_all[:C], mask_all[C : C + n]
         end_mask, ahead_mask = mask_all[C + n : C + 2 * n], mask_all[C + 2 * n :]
@@ -996,9 +1021,31 @@ class ChemoriController:
             ahead=ahead, ahead_mask=ahead_mask,
             ahead_times=ahead_times, hold_c=hold_c, hold_G=hold_G, ahead_c=ahead_c,
             ahead_G=ahead_G,
-            lo_all=lo_all, hi_all=cat((hold.hi, later.hi, later.hi, ahead.hi)),
+            lo_all=lo_all, hi_all=hi_all[:P],
             mask_all=mask_all, later_zv=np.zeros((n, _NX + _NU, 2)),
+            single=self.cost.segments[index].single,
         )
+
+    def _bounds_of(self, k: int, index: int, stance: int) -> tuple[np.ndarray, np.ndarray]:
+        """The upper bounds of every row of sample ``k`` and which rows it has (cached).
+
+        Stacked as :meth:`_Rows.values_all` (the next hold's points included): the upper
+        bounds are :class:`~rabbit_pin.rows.ConstraintRows`' at every point; a row is had
+        where the layout has it and a bound is finite, the clearance where the layout has
+        it (its lower bound, -inf where none applies, is the point's).
+        """
+        key = (k, index, stance)
+        got = self._bounds.get(key)
+        if got is None:
+            mask = self._layout(k, index).mask_all
+            rows = self.rows[stance]
+            finite = mask & rows.finite
+            finite[:, CLEARANCE] = mask[:, CLEARANCE]
+            hi = np.broadcast_to(rows.hi, finite.shape).copy()
+            for arr in (hi, finite):
+                arr.flags.writeable = False
+            got = self._bounds[key] = (hi, finite)
+        return got
 
     def _layout(self, k: int, index: int) -> _Layout:
         """What the rows of sample ``k`` (cost index ``index``) share with every walk."""
@@ -1011,9 +1058,14 @@ class ChemoriController:
         of_hold = self.cost.segments[index].of_hold
         A = self.fractions.size - 2 if n >= 2 else 0
         inner = slice(1, 1 + A)  # the interior collocation points of a hold
-        ahead_S = pr.hold_phi[inner] @ S_v3[0]
+        # ∂(Z, v)/∂x at those points: their states through Z_{k+1} and v_{k+1}, their input
+        # v_{k+1} itself
+        ahead_S = np.zeros((A, _NX + _NU, S_v3.shape[2]))
+        ahead_S[:, :_NX] = pr.hold_phi[inner] @ S_v3[0]
         if A:
-            ahead_S[:, :, _NU * of_hold[1] + np.arange(_NU)] += pr.hold_gamma[inner]
+            cols = _NU * of_hold[1] + np.arange(_NU)
+            ahead_S[:, :_NX, cols] += pr.hold_gamma[inner]
+            ahead_S[:, _NX + np.arange(_NU), cols] = 1.0
         hold_mask, start_mask, end_mask = self._masks(n)
         ahead_times = (k + 1 + self.fractions[inner]) * g.sample_time
         lay = _Layout(
@@ -1235,15 +1287,11 @@ class ChemoriController:
 def _replaced(known: _HoldPoints, redo: np.ndarray, new: _HoldPoints, H: int) -> _HoldPoints:
     """``known``, its points ``redo`` replaced by the first ``H`` of ``new``.
 
-    Modifies ``known``'s arrays in place (copies of :meth:`ChemoriController._hold_known`)
-    and returns it.
+    Modifies ``known``'s records in place (a copy: :meth:`_HoldPoints.gather`) and
+    returns it.
     """
     if H:
-        b, nb = known.block, new.block
-        for mine, theirs in ((known.zv, new.zv), (known.qdd1, new.qdd1),
-                             (known.qdd1_zv, new.qdd1_zv), (b.a, nb.a), (b.G, nb.G),
-                             (b.lo, nb.lo), (b.hi, nb.hi)):
-            mine[redo] = theirs[:H]
+        known.block.record[redo] = new.block.record[:H]
     return known
 
 

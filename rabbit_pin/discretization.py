@@ -324,8 +324,16 @@ class Transitions:
         ``S_z Z_k + s_d`` of :meth:`stacked`, without copies.
         """
         _, h = self._check_k(k, N)
+        return self.free_flat(h, z).reshape(h, -1)
+
+    def free_flat(self, h: int, z: np.ndarray) -> np.ndarray:
+        """:meth:`free` over ``h`` samples, flattened (10h,), unchecked (the hot path)."""
         rows = self._nx * h
-        return (self._Phi_rows[:rows] @ z + self._gamma_rows[:rows]).reshape(h, -1)
+        return self._Phi_rows[:rows] @ z + self._gamma_rows[:rows]
+
+    def forced_flat(self, h: int, v: np.ndarray) -> np.ndarray:
+        """:meth:`forced` over ``h`` samples, flattened (10h,), unchecked (the hot path)."""
+        return self._Psi_rows[: self._nx * h, : self._m * h] @ v
 
     def forced(self, k: int, v: np.ndarray, N: int | None = None) -> np.ndarray:
         """The inputs' share of ``Z_{k+1} … Z_N``: ``Ψ_i ṽ``, (N − k, nx).
@@ -334,7 +342,7 @@ class Transitions:
         flattened, of length ``m (N − k)``.
         """
         _, h = self._check_k(k, N)
-        return (self._Psi_rows[: self._nx * h, : self._m * h] @ v).reshape(h, -1)
+        return self.forced_flat(h, v).reshape(h, -1)
 
     def stacked(self, k: int, N: int | None = None) -> StackedPrediction:
         """Stacked prediction of ``Z_{k+1} .. Z_N`` for a step at sample ``k``.

@@ -34,7 +34,7 @@ import numpy as np
 
 from .conventions import NZ1, XcLimits
 from .gait import GaitParameters
-from .pinned import LAM_N, LAM_T, N_OUTPUTS, TORQUES
+from .pinned import LAM_N, LAM_T, N_OUTPUTS, QDD1, TORQUES
 
 #: The row layout at every point.
 ROW_NAMES = (
@@ -77,6 +77,19 @@ RANGES = slice(8, 12)
 CLEARANCE_SCALE = 0.01
 RANGE_SCALE = 0.1
 NZ = 2 * NZ1  # entries of Z = (Z1, Z2)
+_NZV = NZ + 4  # entries of (Z, v)
+#: Columns of a point's record (:attr:`RowBlock.record`), one row of floats per point: the
+#: linearisation point ``(Z̄, v̄)``, the model's ``q̈1`` there and its gradient in ``(Z, v)``,
+#: then the rows' constants, gradients (row by row) and bounds. A point is then copied,
+#: stored or gathered as one row.
+REC_ZV = slice(0, _NZV)
+REC_QDD1 = _NZV
+REC_QDD1_ZV = slice(_NZV + 1, 2 * _NZV + 1)
+REC_A = slice(REC_QDD1_ZV.stop, REC_QDD1_ZV.stop + N_ROWS)
+REC_G = slice(REC_A.stop, REC_A.stop + N_ROWS * _NZV)
+REC_LO = slice(REC_G.stop, REC_G.stop + N_ROWS)
+REC_HI = slice(REC_LO.stop, REC_LO.stop + N_ROWS)
+RECORD_WIDTH = REC_HI.stop
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,8 +147,12 @@ class PointData:
 class RowBlock:
     """Rows ``lo ≤ a + G (Z, v) ≤ hi`` at ``P`` points, in the layout :data:`ROW_NAMES`.
 
+    Build with :meth:`of_record`: every array is a view of ``record``.
+
     Attributes
     ----------
+    record
+        (P, :data:`RECORD_WIDTH`): each point's data as one row (columns ``REC_*``).
     a
         (P, R) constants.
     G
@@ -144,10 +161,22 @@ class RowBlock:
         (P, R) bounds, ``±inf`` where a side is free.
     """
 
+    record: np.ndarray
     a: np.ndarray
     G: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
+
+    @classmethod
+    def of_record(cls, record: np.ndarray) -> RowBlock:
+        """The rows kept in ``record`` (P, :data:`RECORD_WIDTH`), as views."""
+        return cls(record=record, a=record[:, REC_A],
+                   G=record[:, REC_G].reshape(record.shape[0], N_ROWS, _NZV),
+                   lo=record[:, REC_LO], hi=record[:, REC_HI])
+
+    def __reduce__(self) -> tuple[object, tuple[np.ndarray]]:
+        # a copy or a pickle keeps the arrays views of the record
+        return RowBlock.of_record, (self.record,)
 
     @property
     def Gz(self) -> np.ndarray:
@@ -169,17 +198,8 @@ class RowBlock:
 
     def part(self, sl: slice) -> RowBlock:
         """Points ``sl`` (views)."""
-        return RowBlock(a=self.a[sl], G=self.G[sl], lo=self.lo[sl], hi=self.hi[sl])
-
-
-def _stacked(row: np.ndarray, P: int) -> np.ndarray:
-    """``P`` copies of ``row`` (1, …) stacked, (P, …).
-
-    A broadcast copy: ``np.repeat`` costs several times as much on the per-sample path.
-    """
-    out = np.empty((P, *row.shape[1:]))
-    out[:] = row
-    return out
+        return RowBlock(record=self.record[sl], a=self.a[sl], G=self.G[sl], lo=self.lo[sl],
+                        hi=self.hi[sl])
 
 
 class ConstraintRows:
@@ -217,19 +237,25 @@ class ConstraintRows:
         self.finite = np.isfinite(lo) | np.isfinite(hi)
         self.limits = limits
         self.weight = float(weight)
-        # every point's rows start from these: the joint ranges Xc = Z[1:5] exactly, the
-        # bounds of the layout (the clearance's set per point)
-        self._G = np.zeros((1, N_ROWS, NZ + 4))
-        self._G[0, RANGES, 1:NZ1] = np.eye(4) / RANGE_SCALE
-        self._lo, self._hi = lo[None].copy(), hi[None].copy()
+        # every point's record starts from this one: the joint ranges Xc = Z[1:5] exactly
+        # (constants 0), the bounds of the layout (the clearance's set per point)
+        start = RowBlock.of_record(np.zeros((1, RECORD_WIDTH)))
+        start.G[0, RANGES, 1:NZ1] = np.eye(4) / RANGE_SCALE
+        start.lo[0], start.hi[0] = lo, hi
+        self._record = start.record
         #: What one unit of each row is, in :data:`ROW_UNITS`.
         self.scale = np.concatenate([scale, [CLEARANCE_SCALE], np.full(4, RANGE_SCALE)])
 
     def block(self, pts: PointData) -> RowBlock:
-        """The rows at every point of ``pts``, linearised there."""
+        """The rows at every point of ``pts``, linearised there (with the points' records)."""
         P = pts.zv.shape[0]
-        G = _stacked(self._G, P)
-        a = np.zeros((P, N_ROWS))  # the joint ranges' constants are 0
+        rec = np.empty((P, RECORD_WIDTH))
+        rec[:] = self._record  # a broadcast copy: np.repeat costs several times as much
+        rec[:, REC_ZV] = pts.zv
+        rec[:, REC_QDD1] = pts.y[:, QDD1]
+        rec[:, REC_QDD1_ZV] = pts.y_zv[:, QDD1]
+        block = RowBlock.of_record(rec)
+        G, a = block.G, block.a
         # dynamics rows: C (y + (y_z, y_v) ((Z, v) − (z̄, v̄)))
         G[:, OUTPUT_ROWS] = self.C @ pts.y_zv
         y0 = pts.y - (pts.y_zv @ pts.zv[:, :, None])[:, :, 0]
@@ -237,9 +263,7 @@ class ConstraintRows:
         # clearance: h(z̄) + ∂h (Z1 − z̄1) ≥ c
         G[:, CLEARANCE, :NZ1] = pts.height_z1 / CLEARANCE_SCALE
         a[:, CLEARANCE] = (
-            pts.height - np.einsum("pk,pk->p", pts.height_z1, pts.zv[:, :NZ1])
+            pts.height - np.matmul(pts.height_z1[:, None, :], pts.zv[:, :NZ1, None])[:, 0, 0]
         ) / CLEARANCE_SCALE
-        lo = _stacked(self._lo, P)
-        lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
-        hi = _stacked(self._hi, P)
-        return RowBlock(a=a, G=G, lo=lo, hi=hi)
+        block.lo[:, CLEARANCE] = pts.clearance / CLEARANCE_SCALE
+        return block
