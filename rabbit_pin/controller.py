@@ -457,7 +457,9 @@ class _Rows:
             Gz = g[:, :_NX]
             part = G[sl]
             part[:] = np.matmul(Gz[:, None, :], self.S_v3[j])[:, 0]
-            seg = self.of_hold[np.where(end, j, j + 1)]
+            seg = j + 1 - end  # the hold whose input the row takes
+            if not self.single:
+                seg = self.of_hold[seg]
             part.reshape(j.size, -1, _NU)[np.arange(j.size), seg] += g[:, _NX:]
             const[sl] = lt.a[j, rr] + np.matmul(Gz[:, None, :], self.free3[j][:, :, None])[:, 0, 0]
         if cut[2] < q:  # the next hold's interior points: affine in x
@@ -562,6 +564,7 @@ class ChemoriController:
         self._plan: _StepPlan | None = None
         self._layouts: dict[tuple[int, int], _Layout] = {}
         self._bounds: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._scratch: dict[int, np.ndarray] = {}
 
     # --- helpers ---------------------------------------------------------------------------
     def _clearance_profile(self, t: np.ndarray) -> np.ndarray:
@@ -611,7 +614,7 @@ class ChemoriController:
         """
         sl = slice(k + 1, k + 1 + zv.shape[0])
         # each difference against its own tolerance, in one comparison
-        far = (np.abs(zv - plan.instants.zv[sl]) > _REFRESH_ZV).any(axis=1)
+        far = np.logical_or.reduce(np.abs(zv - plan.instants.zv[sl]) > _REFRESH_ZV, axis=1)
         far[:2] = True
         return k + 1 + far.nonzero()[0]
 
@@ -796,7 +799,7 @@ class ChemoriController:
         # the applied hold's points linearised before (as instants and as the next hold's
         # interior points), and those the measurement or the plan has moved from theirs
         known = self._hold_known(plan, k)
-        redo = (np.flatnonzero((np.abs(hold_zv - known.zv) > _REFRESH_ZV).any(axis=1))
+        redo = (np.logical_or.reduce(np.abs(hold_zv - known.zv) > _REFRESH_ZV, axis=1).nonzero()[0]
                 if known is not None else np.arange(C))
         # one linearisation for those of the applied hold's points, the next hold's interior
         # points (_ahead_states) and the refreshed instants, in that order
@@ -1022,9 +1025,20 @@ class ChemoriController:
             ahead_times=ahead_times, hold_c=hold_c, hold_G=hold_G, ahead_c=ahead_c,
             ahead_G=ahead_G,
             lo_all=lo_all, hi_all=hi_all[:P],
-            mask_all=mask_all, later_zv=np.zeros((n, _NX + _NU, 2)),
+            mask_all=mask_all, later_zv=self._later_zv(n),
             single=self.cost.segments[index].single,
         )
+
+    def _later_zv(self, n: int) -> np.ndarray:
+        """The scratch of :meth:`_Rows.values_all` for ``n`` later instants (n, 14, 2).
+
+        One per ``n``, shared: ``values_all`` writes all of it before it reads it but
+        ``[-1, 10:, 0]`` (the last instant starts no hold), which stays 0.
+        """
+        zv = self._scratch.get(n)
+        if zv is None:
+            zv = self._scratch[n] = np.zeros((n, _NX + _NU, 2))
+        return zv
 
     def _bounds_of(self, k: int, index: int, stance: int) -> tuple[np.ndarray, np.ndarray]:
         """The upper bounds of every row of sample ``k`` and which rows it has (cached).
@@ -1260,7 +1274,7 @@ class ChemoriController:
         near = rows.hold_mask & _DYNAMIC & (np.minimum(vh - h.lo, h.hi - vh) < CHECK_MARGIN)
         if not np.count_nonzero(near):
             return 0.0
-        points = np.flatnonzero(near.any(axis=1))
+        points = np.logical_or.reduce(near, axis=1).nonzero()[0]
         v_k = x[:_NU]
         z_hold = rows.hold_z0 + rows.hold_gamma @ v_k
         chain = self.chains[plan.stance]

@@ -734,7 +734,8 @@ class _Bounds(NamedTuple):
         fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
         up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
         rows = np.concatenate((up, down))
-        sign = np.ones(rows.size)  # np.repeat would cost four times as much
+        sign = np.empty(rows.size)  # np.repeat or np.ones would cost several times as much
+        sign[: up.size] = 1.0
         sign[up.size :] = -1.0
         h = np.concatenate((h_u[up], h_l[down]))
         Qb = Q[rows[:, None], rows]
@@ -784,7 +785,7 @@ def _exact_multipliers(
             if info != 0:
                 return None
             slack = q + Ha @ wa
-            bad = wa < -tol * (1.0 + float(np.abs(wa).max()))
+            bad = wa < -tol * (1.0 + float(np.maximum.reduce(np.abs(wa))))
             broken = slack < floor
             broken &= ~active
         else:
@@ -813,10 +814,10 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
     Stationarity holds by construction (``x = x_u − P⁻¹G_bᵀw``), and the multipliers'
     signs were checked by the search.
     """
-    x_max = float(np.abs(x).max(initial=0.0))
+    x_max = float(np.maximum.reduce(np.abs(x), initial=0.0))
     if not np.isfinite(x_max):
         return False
-    size = np.abs(G).sum(axis=1)[b.rows]
+    size = np.add.reduce(np.abs(G), axis=1)[b.rows]
     allow = tol * (b.h_abs + size * max(1.0, x_max))
     slack = b.sign * (b.h - (G @ x)[b.rows])
     # every bound met, and the active ones (w > 0) exactly: -allow ≤ slack ≤ allow there
