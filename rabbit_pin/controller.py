@@ -877,6 +877,7 @@ class ChemoriController:
         V = seg.expand(x)
         self._refresh(plan, np.arange(k + 1, N + 1), z_pred.reshape(n, _NX),
                       np.vstack([V[1:], V[-1:]]))
+        plan.ahead = None  # the instants have moved: the next hold's ends are not these
         v0 = V[0]
         z_hold = pr.hold_states(z, v0, plan.residual[k])
         lay = self._layout(k, index)

@@ -272,6 +272,10 @@ class Transitions:
         object.__setattr__(self, "_nx", int(nx))
         object.__setattr__(self, "_m", int(self.Psi.shape[2]) // n if n else 0)
 
+    def __reduce__(self) -> tuple[object, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        # a copy or a pickle rebuilds the views instead of copying them
+        return Transitions, (self.Phi, self.Psi, self.gamma)
+
     @property
     def horizon(self) -> int:
         """Number of samples ``n`` covered by the matrices."""

@@ -90,6 +90,12 @@ class Prediction:
                           ("hold_profile_rows", self.hold_profile)):
             object.__setattr__(self, name, arr.reshape(C * _NX, -1))
 
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        # a copy or a pickle rebuilds the views instead of copying them
+        return Prediction, (self.transitions, self.residual, self.fractions, self.hold_phi,
+                            self.hold_gamma, self.hold_drift, self.hold_residual,
+                            self.hold_profile)
+
     @classmethod
     def build(cls, lm: TorsoLinearModel, gait: GaitParameters) -> Prediction:
         """The predictions of (20) sampled at ``gait.sample_time`` over ``N`` samples."""

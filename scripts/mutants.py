@@ -586,6 +586,10 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "b = RowBlock.of_record(self.block.record[index]); b.lo[0] = b.lo[-1]; "
        "return _HoldPoints.of(b)",
        HOLD_REUSE, "a kept first point given the clearance bound of the hold's end"),
+    _m("record-copy-detaches-views", "rabbit_pin/rows.py",
+       "return RowBlock.of_record, (self.record,)",
+       "return object.__reduce_ex__(self, 2)",
+       HOLD_REUSE, "a copied block's arrays no longer views of its record (stale after a store)"),
     _m("hold-known-wrong-end", "rabbit_pin/controller.py",
        "np.concatenate(([A], np.arange(A), [A + 1]))",
        "np.concatenate(([A + 1], np.arange(A), [A + 1]))",

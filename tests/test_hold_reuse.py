@@ -152,3 +152,23 @@ def test_a_hold_whose_planned_input_moved_beyond_the_tolerance_is_linearised_ane
     assert fresh == ctl.fractions.size
     np.testing.assert_array_equal(x_kept, x_anew)
     assert r_kept == r_anew
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_plan_keeps_its_rows_views_of_their_records(mid_step, how):
+    """Each point's data is one record row; a copy must keep the arrays views of it, or a
+    point replaced in the record (``_replaced``, ``_Instants.store``) would leave them stale."""
+    import pickle
+
+    _, plan, _ = mid_step
+    p = copy.deepcopy(plan) if how == "deepcopy" else pickle.loads(pickle.dumps(plan))
+    inst, known = p.instants, p.ahead[1]
+    inst.rows.record[SAMPLE] = 7.0
+    known.block.record[0] = 3.0
+    for arr in (inst.zv, inst.a, inst.G, inst.lo, inst.hi, inst.qdd1_zv):
+        assert np.all(arr[SAMPLE] == 7.0)
+    assert inst.qdd1[SAMPLE] == 7.0
+    for arr in (known.zv, known.qdd1_zv, known.block.a, known.block.G, known.block.lo):
+        assert np.all(arr[0] == 3.0)
+    # and the original is untouched
+    assert not np.any(plan.instants.zv[SAMPLE] == 7.0)
