@@ -354,6 +354,7 @@ class _Rows:
     end_mask: np.ndarray  # (n, R)
     free3: np.ndarray  # (n, 10)
     S_v3: np.ndarray  # (n, 10, 4s): ∂Z_{k+j}/∂x
+    S_v: np.ndarray  # (10n, 4s): the same, 2-D
     of_hold: np.ndarray  # (n,) the segment of each hold k … N−1
     hold_times: np.ndarray  # (C,) step time of the hold's points [s]
     later_times: np.ndarray  # (n,) step time of Z_{k+1} … Z_N [s]
@@ -383,8 +384,7 @@ class _Rows:
         # row i is state Z_{k+i+1}: the start of hold i + 1 (input V[i + 1]; the last
         # instant starts none) and the end of hold i (input V[i]), as in forms
         zv = self.later_zv  # zv[-1, _NX:, 0] stays 0
-        zv[:, :_NX] = (self.free3 + (self.S_v3.reshape(n * _NX, -1) @ x).reshape(n, _NX))[
-            :, :, None]
+        zv[:, :_NX] = (self.free3 + (self.S_v @ x).reshape(n, _NX))[:, :, None]
         zv[:-1, _NX:, 0] = V[1:]
         zv[:, _NX:, 1] = V
         lt = self.later
@@ -530,6 +530,8 @@ class ChemoriController:
         self._torso_row[1:NZ1] = -lm.L0
         self._torso_row[_NX:] = lm.L2
         self.transitions = self.prediction.transitions
+        # where the swing foot stops needing clearance: half a step ahead [m] (_points)
+        self._half_step = 0.5 * self.gait.step_length
         self._Phi_rows = self.transitions.Phi.reshape(-1, _NX)  # Φ_0, Φ_1, … stacked (a view)
         self.fractions = self.prediction.fractions
         # where the next hold's points are among those one sample linearises (after the H
@@ -588,7 +590,7 @@ class ChemoriController:
         touchdown rule); farther ahead the foot is landing (``-inf``: no clearance row).
         """
         y, y_zv, foot, hz = chain.linearize_points(zv)
-        need = np.where(foot[:, 0] < 0.5 * self.gait.step_length, profile, -np.inf)
+        need = np.where(foot[:, 0] < self._half_step, profile, -np.inf)
         return PointData(zv=zv, y=y, y_zv=y_zv, height=foot[:, 1], height_z1=hz,
                          clearance=need)
 
@@ -806,13 +808,16 @@ class ChemoriController:
         H = redo.size
         HA = H + A
         zvs = np.empty((HA + fresh.size, _NX + _NU))
-        zvs[:H] = hold_zv[redo]
+        if H:
+            zvs[:H] = hold_zv[redo]
+            profile = np.concatenate((lay.hold_profile[redo], lay.ahead_profile,
+                                      self._instant_profile[fresh]))
+        else:  # the common case: every point of the applied hold kept
+            profile = np.concatenate((lay.ahead_profile, self._instant_profile[fresh]))
         if A:
             zvs[H:HA, :_NX] = self._ahead_states(lay, k, z_pred[0], V[1], plan)
             zvs[H:HA, _NX:] = V[1]
         zvs[HA:] = later[fresh - k - 1]
-        profile = np.concatenate((lay.hold_profile[redo], lay.ahead_profile,
-                                  self._instant_profile[fresh]))
         pts = self._points(self.chains[plan.stance], zvs, profile)
         block = self.rows[plan.stance].block(pts)
         self._store(plan, fresh, block, pts, HA)
@@ -1020,7 +1025,7 @@ class ChemoriController:
         return _Rows(
             hold=hold, hold_z0=hold_z0, hold_gamma=hold_gamma, hold_mask=hold_mask,
             later=later, start_mask=start_mask, end_mask=end_mask,
-            free3=free3, S_v3=lay.S_v3, of_hold=lay.of_hold,
+            free3=free3, S_v3=lay.S_v3, S_v=self.cost.sensitivity[index], of_hold=lay.of_hold,
             hold_times=lay.hold_times, later_times=lay.later_times,
             ahead=ahead, ahead_mask=ahead_mask,
             ahead_times=ahead_times, hold_c=hold_c, hold_G=hold_G, ahead_c=ahead_c,
@@ -1165,8 +1170,8 @@ class ChemoriController:
             if x is None:
                 return None
             values = rows.values_all(x)
-            broken = mask & ~chosen & ((values < lo - ROW_TOLERANCE)
-                                       | (values > hi + ROW_TOLERANCE))
+            broken = (mask > chosen) & ((values < lo - ROW_TOLERANCE)  # mask and not chosen
+                                        | (values > hi + ROW_TOLERANCE))
             if not np.count_nonzero(broken):
                 break
             self.stats.row_rounds += 1
