@@ -284,13 +284,12 @@ class Transitions:
     @property
     def state_dim(self) -> int:
         """Dimension ``nx`` of the state."""
-        return int(self.Phi.shape[1])
+        return self._nx
 
     @property
     def input_dim(self) -> int:
         """Dimension ``m`` of one input sample."""
-        n = self.horizon
-        return int(self.Psi.shape[2]) // n
+        return self._m
 
     def _check_k(self, k: int, N: int | None) -> tuple[int, int]:
         n_total = self.horizon if N is None else int(N)
