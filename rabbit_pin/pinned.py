@@ -82,6 +82,9 @@ CHAIN_FROM_Z1 = np.array(
 CHAIN_FROM_Z1.setflags(write=False)
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: The swing foot ``(x, z)`` from the pivot's Jacobian column ``(p_z, 0, −p_x)``: rows, signs.
+_FOOT_FROM_PIVOT = np.array([2, 0])
+_FOOT_SIGN = np.array([-1.0, 1.0])
 
 
 @dataclass(frozen=True, eq=False)
@@ -336,8 +339,10 @@ class PinnedChain:
         qd = zv[:, NZ1 : 2 * NZ1] @ Tq
         qdd = zv[:, 2 * NZ1 :] @ self._T1q
         # per point: ∂(λn, λt, τ)/∂q, ∂/∂q̇ and ∂/∂q̈ (the mass matrix), the values, and the
-        # swing foot's Jacobian
-        K = np.empty((P, 3, n, n))
+        # swing foot's Jacobian; K (P, n, 3, n) holds each point's three blocks side by side
+        # in each row, so that one product below takes them all (Kt: as (P, 3, n, n))
+        K = np.empty((P, n, 3, n))
+        Kt = K.transpose(0, 2, 1, 3)
         f = np.empty((P, n))
         qdd1 = np.empty(P)
         J = np.empty((P, 6, n))
@@ -351,16 +356,16 @@ class PinnedChain:
             th, thd = qi[R:], qdi[R:]
             qdd1[i] = q1 = -rnea(chain, cdata, th, thd, ai[R:])[0] / crba(chain, cdata, th)[0, 0]
             ai[R] += q1
-            K[i] = rnea_d(model, data, qi, qdi, ai)  # views of data: copied here
+            Kt[i] = rnea_d(model, data, qi, qdi, ai)  # views of data: copied here
             f[i] = data.tau
             # the joint Jacobians are those RNEA's derivatives have just computed at qi
             J[i] = jac(model, data, fid, _LWA)
         # in Z and v: θ = T Z1, θ̇ = T Z2, θ̈ = T (q̈1, v) with T[:, 0] = e_0 (M is full:
         # RNEA derivatives fill both triangles); q̈1 from the torso row τ_0 = 0 (implicit)
-        # (P, 7, 14): ∂/∂Z, then ∂/∂v; one product, each point's three blocks side by side
+        # (P, 7, 14): ∂/∂Z, then ∂/∂v
         TT = self._TTzv
-        Kzv = (K.transpose(0, 2, 1, 3).reshape(P * n, 3 * n) @ TT).reshape(P, n, TT.shape[1])
-        A0 = K[:, 2, :, R]  # (P, 7): ∂/∂q̈1
+        Kzv = (K.reshape(P * n, 3 * n) @ TT).reshape(P, n, TT.shape[1])
+        A0 = K[:, :, 2, R]  # (P, 7): ∂/∂q̈1
         q_zv = Kzv[:, R] / -A0[:, R, None]
         y_zv = self._Wr @ (Kzv + A0[:, :, None] * q_zv[:, None, :])
         y_zv[:, QDD1] = q_zv
@@ -368,9 +373,7 @@ class PinnedChain:
         y[:, QDD1] = qdd1
         # the pivot turns about +y at the origin: its Jacobian column at the foot p is
         # e_y × p = (p_z, 0, −p_x)
-        foot = np.empty((P, 2))
-        foot[:, 0] = -J[:, 2, R]
-        foot[:, 1] = J[:, 0, R]
+        foot = J[:, _FOOT_FROM_PIVOT, R] * _FOOT_SIGN
         return y, y_zv, foot, J[:, 2] @ self._Tq.T
 
     # --- kinematics ----------------------------------------------------------------------

@@ -17,6 +17,7 @@ The solver status is wrapped in :class:`QPSolution` and, on failure, in
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -681,13 +682,12 @@ def polish(
     assert solution.z_lower is not None and solution.z_upper is not None
     Y = solve_P(G.T)
     b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
-    nu = b.upper
-    w = np.concatenate((solution.z_upper[b.rows[:nu]], solution.z_lower[b.rows[nu:]]))
-    slack = b.sign * (b.h - (G @ solution.x)[b.rows])  # the solver's own, at its x
+    w = np.where(b.upper, b.of_rows(solution.z_upper), b.of_rows(solution.z_lower))
+    slack = b.sign * (b.h - b.of_rows(G @ solution.x))  # the solver's own, at its x
     exact = _exact_multipliers(b, w, slack, tol, max_rounds)
     if exact is None:
         return None
-    x = x_u - (Y[:, b.rows] * b.sign) @ exact
+    x = x_u - b.signed(Y) @ exact
     return x if _meets_rows(b, G, x, exact, tol) else None
 
 
@@ -705,17 +705,21 @@ def _cholesky_solver(P: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None
 
 
 class _Bounds(NamedTuple):
-    r"""The finite bounds of the rows of ``h_l ≤ G x ≤ h_u`` as one-sided rows, uppers first.
+    r"""The finite bounds of the rows of ``h_l ≤ G x ≤ h_u`` as one-sided rows.
 
     Bound ``i`` of row ``rows[i]`` reads ``sign_i G_{rows_i} x ≤ sign_i h_i``. With
     ``x = x_u − P^{-1} G_b^T w`` (``G_b`` the signed rows, ``w ≥ 0`` one multiplier per
     bound) its slack is ``q + H w``: ``H = G_b P^{-1} G_b^T`` and ``q`` the slacks at
     ``x_u``; ``½ wᵀHw + qᵀw`` over ``w ≥ 0`` is the QP's Lagrange dual.
+
+    Where every row has exactly one finite bound (the controller's rows nearly always),
+    bound ``i`` is row ``i``'s and ``rows`` is ``None``; else the upper bounds come first,
+    then the lower ones, each in row order (a row with neither has no bound).
     """
 
-    rows: np.ndarray
+    rows: np.ndarray | None  # the row of each bound; None: bound i is row i's
     sign: np.ndarray  # +1 for an upper bound, −1 for a lower one
-    upper: int  # the first ``upper`` bounds are upper bounds
+    upper: np.ndarray  # whether each bound is an upper one
     h: np.ndarray  # each bound's value
     h_abs: np.ndarray  # |h|
     H: np.ndarray
@@ -732,26 +736,39 @@ class _Bounds(NamedTuple):
         ``Q`` is symmetric up to rounding; ``H`` is made symmetric exactly.
         """
         fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
-        up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
-        rows = np.concatenate((up, down))
-        sign = np.empty(rows.size)  # np.repeat or np.ones would cost several times as much
-        sign[: up.size] = 1.0
-        sign[up.size :] = -1.0
-        h = np.concatenate((h_u[up], h_l[down]))
-        Qb = Q[rows[:, None], rows]
-        H = (Qb + Qb.T) * (0.5 * sign[:, None] * sign)
-        h_abs = np.abs(h)
-        scale = 1.0 + h_abs
-        if np.count_nonzero(fin_l[up]):  # rows with both bounds finite
+        if np.count_nonzero(fin_u ^ fin_l) == fin_u.size:  # one bound a row, the row's own
+            rows, upper = None, fin_u
+            sign = np.where(fin_u, 1.0, -1.0)
+            h = np.where(fin_u, h_u, h_l)
+            Qb, g0b = Q, g0
+            pair_u = pair_l = _NO_PAIRS
+        else:
+            up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
+            rows = np.concatenate((up, down))
+            sign = np.empty(rows.size)  # np.repeat or np.ones cost several times as much
+            sign[: up.size] = 1.0
+            sign[up.size :] = -1.0
+            upper = sign > 0.0
+            h = np.concatenate((h_u[up], h_l[down]))
+            Qb, g0b = Q[rows[:, None], rows], g0[rows]
             both = (fin_u & fin_l).nonzero()[0]
             pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
             pair_l = up.size + np.searchsorted(down, both)
-            # the row's scale for both of its bounds
+        H = (Qb + Qb.T) * (0.5 * sign[:, None] * sign)
+        h_abs = np.abs(h)
+        scale = 1.0 + h_abs
+        if pair_u.size:  # the row's scale for both of its bounds
             scale[pair_u] = scale[pair_l] = np.maximum(scale[pair_u], scale[pair_l])
-        else:
-            pair_u = pair_l = _NO_PAIRS
-        return cls(rows=rows, sign=sign, upper=up.size, h=h, h_abs=h_abs, H=H,
-                   q=sign * (h - g0[rows]), scale=scale, pair_u=pair_u, pair_l=pair_l)
+        return cls(rows=rows, sign=sign, upper=upper, h=h, h_abs=h_abs, H=H,
+                   q=sign * (h - g0b), scale=scale, pair_u=pair_u, pair_l=pair_l)
+
+    def of_rows(self, values: np.ndarray) -> np.ndarray:
+        """Each bound's entry of ``values``, given per row (its first axis)."""
+        return values if self.rows is None else values[self.rows]
+
+    def signed(self, Y: np.ndarray) -> np.ndarray:
+        """``Y``'s columns, one per row, as one per bound times its sign."""
+        return Y * self.sign if self.rows is None else Y[:, self.rows] * self.sign
 
 
 def _exact_multipliers(
@@ -815,11 +832,11 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
     signs were checked by the search.
     """
     x_max = float(np.maximum.reduce(np.abs(x), initial=0.0))
-    if not np.isfinite(x_max):
+    if not math.isfinite(x_max):
         return False
-    size = np.add.reduce(np.abs(G), axis=1)[b.rows]
+    size = b.of_rows(np.add.reduce(np.abs(G), axis=1))
     allow = tol * (b.h_abs + size * max(1.0, x_max))
-    slack = b.sign * (b.h - (G @ x)[b.rows])
+    slack = b.sign * (b.h - b.of_rows(G @ x))
     # every bound met, and the active ones (w > 0) exactly: -allow ≤ slack ≤ allow there
     top = np.where(w > 0.0, allow, np.inf)
     return bool(np.count_nonzero((slack >= -allow) & (slack <= top)) == slack.size)
@@ -827,12 +844,138 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
 
 def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     """The multipliers ``w`` of the bounds ``b`` as those of the ``m`` rows' upper and lower."""
-    nu = b.upper
+    if b.rows is None:
+        return np.where(b.upper, w, 0.0), np.where(b.upper, 0.0, w)
     z_u = np.zeros(m)
     z_l = np.zeros(m)
-    z_u[b.rows[:nu]] = w[:nu]
-    z_l[b.rows[nu:]] = w[nu:]
+    z_u[b.rows[b.upper]] = w[b.upper]
+    z_l[b.rows[~b.upper]] = w[~b.upper]
     return z_u, z_l
+
+
+#: Rows up to which :func:`solve_through_dual`'s exact start runs on Python floats
+#: (:func:`_small_exact_start`): with so few, NumPy's cost per call exceeds the arithmetic.
+#: The controller's QPs (54) nearly always have at most this many.
+SMALL_START_ROWS = 4
+
+
+def _solve_small(A: list[list[float]], b: list[float]) -> list[float] | None:
+    """``A x = b`` by Gaussian elimination with partial pivoting (as LAPACK's ``gesv``).
+
+    ``None`` on an exactly zero pivot (``gesv``'s ``info > 0``). ``A`` and ``b`` are
+    overwritten.
+    """
+    n = len(b)
+    for c in range(n):
+        p = max(range(c, n), key=lambda r: abs(A[r][c]))
+        if A[p][c] == 0.0:
+            return None
+        if p != c:
+            A[c], A[p], b[c], b[p] = A[p], A[c], b[p], b[c]
+        pivot = A[c][c]
+        for r in range(c + 1, n):
+            f = A[r][c] / pivot
+            if f != 0.0:
+                row, top = A[r], A[c]
+                for j in range(c + 1, n):
+                    row[j] -= f * top[j]
+                b[r] -= f * b[c]
+    x = [0.0] * n
+    for c in range(n - 1, -1, -1):
+        acc = b[c]
+        row = A[c]
+        for j in range(c + 1, n):
+            acc -= row[j] * x[j]
+        x[c] = acc / row[c]
+    return x
+
+
+def _small_exact_start(
+    G: np.ndarray, Y: np.ndarray, x_u: np.ndarray, h_l: np.ndarray, h_u: np.ndarray,
+    tol: float, max_rounds: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The exact start of :func:`solve_through_dual` for a few rows, on Python floats.
+
+    The same search as :class:`_Bounds` and :func:`_exact_multipliers` from ``w = 0``,
+    then the check of :func:`_meets_rows`, term by term on lists (``Y = P⁻¹Gᵀ``): the
+    bounds (uppers first), ``H``, ``q`` and the scales as there, the active set started
+    at the bounds broken at ``x_u``, the same rules to add and drop bounds. Returns ``x``
+    and the rows' multipliers at their upper and lower bounds, or ``None`` where it does
+    not settle within ``max_rounds``, a pivot is zero or ``G x`` fails the check (the
+    caller then solves by PIQP).
+    """
+    hu, hl = h_u.tolist(), h_l.tolist()
+    rows = [r for r, v in enumerate(hu) if math.isfinite(v)]
+    nu = len(rows)
+    rows += [r for r, v in enumerate(hl) if math.isfinite(v)]
+    sign = [1.0] * nu + [-1.0] * (len(rows) - nu)
+    h = [hu[r] for r in rows[:nu]] + [hl[r] for r in rows[nu:]]
+    nb = len(rows)
+    Q = (G @ Y).tolist()
+    g0 = (G @ x_u).tolist()
+    signed = list(zip(rows, sign, strict=True))
+    H = [[(Q[ri][rj] + Q[rj][ri]) * (0.5 * si * sj) for rj, sj in signed] for ri, si in signed]
+    q = [s * (v - g0[r]) for r, s, v in zip(rows, sign, h, strict=True)]
+    scale = [1.0 + abs(v) for v in h]
+    partner = [-1] * nb  # the other bound of the same row
+    for i in range(nu, nb):
+        if rows[i] in rows[:nu]:
+            j = rows.index(rows[i])
+            partner[i], partner[j] = j, i
+            scale[i] = scale[j] = max(scale[i], scale[j])
+    floor = [-tol * v for v in scale]
+    # w = 0 above a negative slack (a row's two bounds are never both broken at x_u)
+    active = [v < 0.0 for v in q]
+    w: list[float] | None = None
+    for _ in range(max_rounds):
+        idx = [i for i in range(nb) if active[i]]
+        if idx:
+            wa = _solve_small([[H[i][j] for j in idx] for i in idx], [-q[i] for i in idx])
+            if wa is None:
+                return None
+            pairs = list(zip(idx, wa, strict=True))
+            slack = [qi + sum(Hi[j] * v for j, v in pairs) for qi, Hi in zip(q, H, strict=True)]
+            limit = -tol * (1.0 + max(abs(v) for v in wa))
+            bad = [v < limit for v in wa]
+            broken = [s < f and not a for s, f, a in zip(slack, floor, active, strict=True)]
+        else:
+            pairs, bad = [], []
+            broken = [v < f for v, f in zip(q, floor, strict=True)]
+        if not (any(bad) or any(broken)):
+            w = [0.0] * nb
+            for i, v in pairs:
+                w[i] = v
+            break
+        for i, drop in zip(idx, bad, strict=True):
+            if drop:
+                active[i] = False
+        for i in range(nb):
+            if broken[i]:
+                active[i] = True
+        for i in range(nb):
+            if partner[i] >= 0 and broken[partner[i]]:
+                active[i] = False
+    if w is None:
+        return None
+    m = G.shape[0]
+    z_u, z_l = [0.0] * m, [0.0] * m
+    for i in range(nb):
+        (z_u if i < nu else z_l)[rows[i]] = w[i]
+    z_u_a, z_l_a = np.array(z_u), np.array(z_l)
+    x = x_u - Y @ (z_u_a - z_l_a)
+    # the check of _meets_rows, on G x itself
+    x_max = float(np.maximum.reduce(np.abs(x), initial=0.0))
+    if not math.isfinite(x_max):
+        return None
+    gx = (G @ x).tolist()
+    size = np.add.reduce(np.abs(G), axis=1).tolist()
+    reach = max(1.0, x_max)
+    for r, s, v, wi in zip(rows, sign, h, w, strict=True):
+        allow = tol * (abs(v) + size[r] * reach)
+        slack_i = s * (v - gx[r])
+        if slack_i < -allow or (wi > 0.0 and slack_i > allow):
+            return None
+    return x, z_u_a, z_l_a
 
 
 def solve_through_dual(
@@ -898,9 +1041,16 @@ def solve_through_dual(
                           solve_time=0.0, z_lower=np.zeros(0), z_upper=np.zeros(0))
         return done, x_u
     Y = solve_P(G.T)
+    small = start_rounds > 0 and m <= SMALL_START_ROWS
+    if small:
+        start = _small_exact_start(G, Y, x_u, h_l, h_u, tol, start_rounds)
+        if start is not None:
+            return QPSolution(x=start[0], found=True, status="EXACT_ACTIVE_SET", iterations=0,
+                              primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
+                              solve_time=0.0, z_lower=start[2], z_upper=start[1]), start[0]
     b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
-    Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
-    if start_rounds > 0:
+    Yb = b.signed(Y)  # x = x_u − Yb w
+    if start_rounds > 0 and not small:  # (the small start has run the same search)
         w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
         if w0 is not None:
             x = x_u - Yb @ w0

@@ -441,6 +441,74 @@ def test_an_infeasible_qp_is_not_settled_by_the_exact_start():
     assert not sol.found and x is None and sol.status == "PIQP_PRIMAL_INFEASIBLE"
 
 
+def test_the_small_solves_pivot_as_gesv():
+    """:func:`_solve_small` is Gaussian elimination with partial pivoting: a zero leading
+    entry is pivoted away, an exactly singular matrix gives ``None``, and random systems
+    agree with LAPACK to rounding."""
+    from rabbit_pin.qp import _solve_small
+
+    assert _solve_small([[0.0, 1.0], [1.0, 0.0]], [1.0, 2.0]) == [2.0, 1.0]
+    assert _solve_small([[1.0, 2.0], [2.0, 4.0]], [1.0, 2.0]) is None
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 4):
+        for _ in range(20):
+            A, b = rng.standard_normal((n, n)), rng.standard_normal(n)
+            x = _solve_small(A.tolist(), b.tolist())
+            assert x is not None
+            np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-10,
+                                       atol=1e-10 * np.abs(np.linalg.solve(A, b)).max())
+
+
+def test_the_exact_start_of_a_few_rows_is_the_general_one(monkeypatch):
+    """:func:`_small_exact_start` (Python floats, up to ``SMALL_START_ROWS`` rows) is the
+    search of ``_Bounds`` and ``_exact_multipliers`` and the check of ``_meets_rows``: on
+    random QPs of 1–4 rows with an upper bound, a lower one, both, or an equality, it
+    settles where that settles (else PIQP answers both), at the same minimiser and
+    multipliers to rounding."""
+    import scipy.linalg
+
+    import rabbit_pin.qp as qp_module
+    from rabbit_pin.qp import solve_through_dual
+
+    rng = np.random.default_rng(21)
+    counts = {"EXACT_ACTIVE_SET": 0, "other": 0, "both bounds": 0}
+    for _ in range(300):
+        n, m = 6, int(rng.integers(1, qp_module.SMALL_START_ROWS + 1))
+        A = rng.standard_normal((n, n))
+        P = A @ A.T + 0.1 * np.eye(n)
+        c = 2.0 * rng.standard_normal(n)
+        G = rng.standard_normal((m, n))
+        kind = rng.integers(0, 4, m)  # upper, lower, both, equality
+        h_u = np.where(kind == 1, np.inf, rng.uniform(-0.5, 1.0, m))
+        h_l = np.where(kind == 0, -np.inf, np.minimum(h_u, 0.0) - rng.uniform(0.1, 1.0, m))
+        h_l = np.where(kind == 1, rng.uniform(-1.0, 0.5, m), h_l)
+        h_l = np.where(kind == 3, h_u, h_l)
+        counts["both bounds"] += int(np.any(kind >= 2))
+        factor = scipy.linalg.cho_factor(P)
+
+        def solve_P(r, f=factor):
+            return scipy.linalg.cho_solve(f, r)
+
+        answers = []
+        for rows in (qp_module.SMALL_START_ROWS, 0):  # the small start, then the general
+            monkeypatch.setattr(qp_module, "SMALL_START_ROWS", rows)
+            answers.append(solve_through_dual(QPWorkspace(eps_abs=1e-9, eps_rel=1e-9),
+                                              solve_P, c, G, h_l, h_u, start_rounds=3))
+        monkeypatch.undo()
+        (small, x_s), (general, x_g) = answers
+        assert small.status == general.status, (small.status, general.status)
+        counts["EXACT_ACTIVE_SET" if small.status == "EXACT_ACTIVE_SET" else "other"] += 1
+        assert (x_s is None) == (x_g is None)
+        if x_s is not None:
+            scale = 1.0 + np.abs(x_g).max()
+            np.testing.assert_allclose(x_s, x_g, rtol=0, atol=1e-10 * scale)
+        if small.status == "EXACT_ACTIVE_SET":
+            for a, b in ((small.z_upper, general.z_upper), (small.z_lower, general.z_lower)):
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * (1.0 + np.abs(b).max()))
+    assert counts["EXACT_ACTIVE_SET"] >= 150 and counts["other"] >= 10, counts
+    assert counts["both bounds"] >= 100, counts
+
+
 def test_nearly_parallel_rows_do_not_make_an_infeasible_qp_look_solved():
     """``g·x ≥ 1`` and ``s·g·x ≤ 0`` (s > 0) cannot both hold. Their dual system is
     singular, which LAPACK does not detect once ``P ≠ I`` rounds it: the search's own
@@ -508,12 +576,17 @@ def test_the_exact_start_keeps_nearly_parallel_rows_to_the_minimiser():
         assert 0.5 * x @ P @ x + c @ x == pytest.approx(best, abs=1e-9)
 
 
-def test_a_row_with_small_coefficients_is_held_as_tightly_as_a_large_one():
+@pytest.mark.parametrize("small_rows", [None, 0])
+def test_a_row_with_small_coefficients_is_held_as_tightly_as_a_large_one(small_rows, monkeypatch):
     """``−1e-8·x1 ≥ −0.45e-8`` (x1 ≤ 0.45) is broken by only 5e-10 at x = (0.5, 0.5), in
     its own units, within a tolerance of 1e-9·(1 + |h|): the start once stopped there.
-    The rows are held to ``tol·(|h| + ‖G_i‖₁ max(1, ‖x‖∞))``: the answer is (0.45, 0.45)."""
+    The rows are held to ``tol·(|h| + ‖G_i‖₁ max(1, ‖x‖∞))``: the answer is (0.45, 0.45).
+    Both starts: that of a few rows (the default here) and the general one."""
+    import rabbit_pin.qp as qp_module
     from rabbit_pin.qp import solve_through_dual
 
+    if small_rows is not None:
+        monkeypatch.setattr(qp_module, "SMALL_START_ROWS", small_rows)
     G = np.array([[1.0, -1.0], [0.0, -1e-8]])
     h_l, h_u = np.array([-np.inf, -0.45e-8]), np.array([0.0, np.inf])
     for rounds in (0, 3):
@@ -544,6 +617,61 @@ def test_the_bounds_dual_hessian_is_exactly_symmetric_and_signed():
     np.testing.assert_array_equal(b.h_abs, np.abs(b.h))
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_rows_with_one_bound_each_are_their_own_bounds_and_solve_as_the_general_layout(seed):
+    """Where every row has exactly one finite bound, bound ``i`` is row ``i``'s (no
+    reordering): ``H = S ½(Q + Qᵀ) S`` exactly symmetric, ``q = S (h − G x_u)``. The dual
+    route from the exact start then meets the KKT conditions, and gives the same minimiser
+    and multipliers as the general layout (uppers first), which one far row with both
+    bounds finite forces."""
+    import scipy.linalg
+
+    from rabbit_pin.qp import _Bounds, solve_through_dual
+
+    rng = np.random.default_rng(40 + seed)
+    n, m = 12, 6
+    qp = _random_qp(rng, n=n, m=m)
+    upper = np.arange(m) % 2 == 0
+    rng.shuffle(upper)
+    h = rng.uniform(0.1, 1.0, m)
+    h_u, h_l = np.where(upper, h, np.inf), np.where(upper, -np.inf, -h)
+    factor = scipy.linalg.cho_factor(qp.P)
+
+    def solve_P(r):
+        return scipy.linalg.cho_solve(factor, r)
+
+    x_u = -solve_P(qp.c)
+    Q = qp.G @ solve_P(qp.G.T)
+    b = _Bounds.of(Q, qp.G @ x_u, h_l, h_u)
+    assert b.rows is None and np.array_equal(b.upper, upper)
+    np.testing.assert_array_equal(b.sign, np.where(upper, 1.0, -1.0))
+    assert np.array_equal(b.H, b.H.T)
+    S = np.diag(b.sign)
+    np.testing.assert_allclose(b.H, S @ (0.5 * (Q + Q.T)) @ S, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(b.q, b.sign * (np.where(upper, h_u, h_l) - qp.G @ x_u),
+                               rtol=0, atol=1e-14)
+    qp_one = QuadraticProgram(P=qp.P, c=qp.c, G=qp.G, h_l=h_l, h_u=h_u)
+    far = np.vstack([qp.G, rng.standard_normal(n)])  # a row with both bounds, never active
+    results = []
+    for G, lo, hi in ((qp.G, h_l, h_u), (far, np.append(h_l, -1e6), np.append(h_u, 1e6))):
+        for rounds in (0, 8):  # PIQP on the dual, then the exact start (which settles here)
+            sol, x = solve_through_dual(QPWorkspace(eps_abs=1e-8, eps_rel=1e-8), solve_P,
+                                        qp.c, G, lo, hi, start_rounds=rounds)
+            assert sol.found and x is not None
+            assert (sol.status == "EXACT_ACTIVE_SET") == (rounds > 0), sol.status
+            results.append((x, (sol.z_upper - sol.z_lower)[:m]))
+    feasibility, stationarity, sign, n_active = _kkt_residuals(qp_one, results[0][0])
+    assert n_active > 0, "a useful test has active rows"
+    assert feasibility <= 1e-10 and stationarity <= 1e-9 * (1.0 + np.abs(qp.c).max())
+    assert sign <= 1e-9
+    x0, y0 = results[1]  # the exact start, one bound a row
+    for x, _ in results:
+        np.testing.assert_allclose(x, x0, rtol=0, atol=1e-9 * (1.0 + np.abs(x0).max()))
+    # the exact multipliers of both layouts (PIQP's are its tolerance's)
+    for _, y in results[1::2]:
+        np.testing.assert_allclose(y, y0, rtol=0, atol=1e-9 * (1.0 + np.abs(y0).max()))
+
+
 def test_the_rows_check_wants_every_bound_met_and_the_active_ones_exactly():
     """``_meets_rows``: a bound broken by more than its tolerance fails; an active bound
     (multiplier > 0) must hold with equality to that tolerance, an inactive one need not;
@@ -555,7 +683,8 @@ def test_the_rows_check_wants_every_bound_met_and_the_active_ones_exactly():
     h_u = np.array([np.inf, 1.0])
     b = _Bounds.of(G @ G.T, np.zeros(2), h_l, h_u)  # bounds: row 1 upper, row 0 lower
     tol = 1e-9
-    w_none, w_upper, w_lower = np.zeros(2), np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    w_none = np.zeros(2)
+    w_upper, w_lower = b.upper.astype(float), (~b.upper).astype(float)  # one active bound
     assert _meets_rows(b, G, np.array([0.0, 0.5]), w_none, tol)
     assert not _meets_rows(b, G, np.array([0.0, 1.0 + 1e-6]), w_none, tol)  # broken
     assert _meets_rows(b, G, np.array([0.0, 1.0]), w_upper, tol)  # active and exact
