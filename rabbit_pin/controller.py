@@ -567,14 +567,6 @@ class ChemoriController:
         self._layouts: dict[tuple[int, int], _Layout] = {}
         self._bounds: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._scratch: dict[int, np.ndarray] = {}
-        # what every sample of every step reads, built here rather than in the first step's
-        # updates: the layouts of each sample index (k, and N at a start from rest), their
-        # bounds for either stance, and the scratch of each horizon length
-        for k in range(self.N):
-            for index in ((0, self.N) if k == 0 else (k,)):
-                for stance in (0, 1):
-                    self._bounds_of(k, index, stance)  # builds the layout too
-            self._later_zv(self.N - k)
 
     # --- helpers ---------------------------------------------------------------------------
     def _clearance_profile(self, t: np.ndarray) -> np.ndarray:
