@@ -860,9 +860,12 @@ SMALL_START_ROWS = 4
 
 
 def _solve_small(A: list[list[float]], b: list[float]) -> list[float] | None:
-    """``A x = b`` by Gaussian elimination with partial pivoting (as LAPACK's ``gesv``).
+    """``A x = b`` by Gaussian elimination with partial pivoting, as LAPACK's ``gesv``.
 
-    ``None`` on an exactly zero pivot (``gesv``'s ``info > 0``). ``A`` and ``b`` are
+    ``None`` on an exactly zero pivot (``gesv``'s ``info > 0``). The rounding is not
+    LAPACK's everywhere, so an exactly singular ``A`` (dependent rows active together) can
+    be found singular by one and not by the other; the exact start checks every answer
+    against ``G x``, so either way an answer given is the minimiser. ``A`` and ``b`` are
     overwritten.
     """
     n = len(b)
@@ -872,9 +875,9 @@ def _solve_small(A: list[list[float]], b: list[float]) -> list[float] | None:
             return None
         if p != c:
             A[c], A[p], b[c], b[p] = A[p], A[c], b[p], b[c]
-        pivot = A[c][c]
+        inverse = 1.0 / A[c][c]  # getf2 scales the column by the pivot's inverse
         for r in range(c + 1, n):
-            f = A[r][c] / pivot
+            f = A[r][c] * inverse
             if f != 0.0:
                 row, top = A[r], A[c]
                 for j in range(c + 1, n):
@@ -898,11 +901,13 @@ def _small_exact_start(
 
     The same search as :class:`_Bounds` and :func:`_exact_multipliers` from ``w = 0``,
     then the check of :func:`_meets_rows`, term by term on lists (``Y = P⁻¹Gᵀ``): the
-    bounds (uppers first), ``H``, ``q`` and the scales as there, the active set started
-    at the bounds broken at ``x_u``, the same rules to add and drop bounds. Returns ``x``
-    and the rows' multipliers at their upper and lower bounds, or ``None`` where it does
-    not settle within ``max_rounds``, a pivot is zero or ``G x`` fails the check (the
-    caller then solves by PIQP).
+    bounds (here always uppers first, then lowers), ``H``, ``q`` and the scales as there,
+    the active set started at the bounds broken at ``x_u``, the same rules to add and
+    drop bounds. The two agree to rounding (``test_qp.py``), and on the path they take
+    but where ``H_aa`` is exactly singular (:func:`_solve_small`). Returns ``x`` and the
+    rows' multipliers at their upper and lower bounds, or ``None`` where it does not
+    settle within ``max_rounds``, a pivot is zero or ``G x`` fails the check (the caller
+    then solves by PIQP).
     """
     hu, hl = h_u.tolist(), h_l.tolist()
     rows = [r for r, v in enumerate(hu) if math.isfinite(v)]
@@ -913,8 +918,9 @@ def _small_exact_start(
     nb = len(rows)
     Q = (G @ Y).tolist()
     g0 = (G @ x_u).tolist()
-    signed = list(zip(rows, sign, strict=True))
-    H = [[(Q[ri][rj] + Q[rj][ri]) * (0.5 * si * sj) for rj, sj in signed] for ri, si in signed]
+    row_sign = list(zip(rows, sign, strict=True))
+    H = [[(Q[ri][rj] + Q[rj][ri]) * (0.5 * si * sj) for rj, sj in row_sign]
+         for ri, si in row_sign]
     q = [s * (v - g0[r]) for r, s, v in zip(rows, sign, h, strict=True)]
     scale = [1.0 + abs(v) for v in h]
     partner = [-1] * nb  # the other bound of the same row
@@ -933,17 +939,17 @@ def _small_exact_start(
             wa = _solve_small([[H[i][j] for j in idx] for i in idx], [-q[i] for i in idx])
             if wa is None:
                 return None
-            pairs = list(zip(idx, wa, strict=True))
-            slack = [qi + sum(Hi[j] * v for j, v in pairs) for qi, Hi in zip(q, H, strict=True)]
+            found = list(zip(idx, wa, strict=True))  # (bound, multiplier)
+            slack = [qi + sum(Hi[j] * v for j, v in found) for qi, Hi in zip(q, H, strict=True)]
             limit = -tol * (1.0 + max(abs(v) for v in wa))
             bad = [v < limit for v in wa]
             broken = [s < f and not a for s, f, a in zip(slack, floor, active, strict=True)]
         else:
-            pairs, bad = [], []
+            found, bad = [], []
             broken = [v < f for v, f in zip(q, floor, strict=True)]
         if not (any(bad) or any(broken)):
             w = [0.0] * nb
-            for i, v in pairs:
+            for i, v in found:
                 w[i] = v
             break
         for i, drop in zip(idx, bad, strict=True):
@@ -973,7 +979,7 @@ def _small_exact_start(
     for r, s, v, wi in zip(rows, sign, h, w, strict=True):
         allow = tol * (abs(v) + size[r] * reach)
         slack_i = s * (v - gx[r])
-        if slack_i < -allow or (wi > 0.0 and slack_i > allow):
+        if not slack_i >= -allow or (wi > 0.0 and not slack_i <= allow):  # NaN fails
             return None
     return x, z_u_a, z_l_a
 
@@ -1010,7 +1016,10 @@ def solve_through_dual(
     ``x`` is the minimiser: PIQP is not called (status ``"EXACT_ACTIVE_SET"``, no
     iterations). Where it does not, PIQP solves the dual as above. Either answer is
     kept only when ``G x`` itself meets every bound, and the active ones exactly
-    (:func:`_meets_rows`): an infeasible problem is not answered by the start.
+    (:func:`_meets_rows`): an infeasible problem is not answered by the start. With at
+    most :data:`SMALL_START_ROWS` rows the start runs on Python floats
+    (:func:`_small_exact_start`, the same search and check), and where it does not
+    settle PIQP is called without the NumPy start.
 
     Parameters
     ----------
@@ -1045,9 +1054,10 @@ def solve_through_dual(
     if small:
         start = _small_exact_start(G, Y, x_u, h_l, h_u, tol, start_rounds)
         if start is not None:
-            return QPSolution(x=start[0], found=True, status="EXACT_ACTIVE_SET", iterations=0,
+            x, z_u, z_l = start
+            return QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
                               primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
-                              solve_time=0.0, z_lower=start[2], z_upper=start[1]), start[0]
+                              solve_time=0.0, z_lower=z_l, z_upper=z_u), x
     b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
     Yb = b.signed(Y)  # x = x_u − Yb w
     if start_rounds > 0 and not small:  # (the small start has run the same search)

@@ -509,6 +509,74 @@ def test_the_exact_start_of_a_few_rows_is_the_general_one(monkeypatch):
     assert counts["both bounds"] >= 100, counts
 
 
+@pytest.mark.parametrize("small_rows", [None, 0])
+def test_a_row_whose_value_overflows_is_not_met(small_rows, monkeypatch):
+    """``G x`` overflows to NaN (``1e308·x0 − 1e308·x1``): neither start takes that for a
+    met row (a NaN slack fails the check), so the QP is not answered by either."""
+    import scipy.linalg
+
+    import rabbit_pin.qp as qp_module
+    from rabbit_pin.qp import solve_through_dual
+
+    if small_rows is not None:
+        monkeypatch.setattr(qp_module, "SMALL_START_ROWS", small_rows)
+    factor = scipy.linalg.cho_factor(np.eye(2))
+    with np.errstate(over="ignore", invalid="ignore"):  # the overflow is the point
+        sol, x = solve_through_dual(QPWorkspace(), lambda r: scipy.linalg.cho_solve(factor, r),
+                                    np.array([-2.0, -2.0]), np.array([[1e308, -1e308]]),
+                                    np.array([-np.inf]), np.array([1.0]), start_rounds=3)
+    assert sol.status != "EXACT_ACTIVE_SET" and x is None, sol.status
+
+
+def _nearly_dependent_small_qp(seed):
+    """A QP of 5–7 unknowns and 1–4 rows whose second row is nearly minus a multiple of
+    its first (``1e-6`` apart): the degenerate cases of the exact start's rules."""
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(5, 8)), int(rng.integers(1, 5))
+    A = rng.standard_normal((n, n))
+    P = A @ A.T + 0.1 * np.eye(n)
+    c = 2.0 * rng.standard_normal(n)
+    G = rng.standard_normal((m, n))
+    if m >= 2:
+        G[1] = -G[0] * rng.uniform(0.5, 2) + 1e-6 * rng.standard_normal(n)
+    kind = rng.integers(0, 4, m)  # upper, lower, both, equality
+    h_u = np.where(kind == 1, np.inf, rng.uniform(-0.5, 1.0, m))
+    h_l = np.where(kind == 0, -np.inf, h_u - rng.uniform(0.1, 1.0, m))
+    h_l = np.where(kind == 1, rng.uniform(-1.0, 0.5, m), h_l)
+    h_l = np.where(kind == 3, h_u, h_l)
+    return P, c, G, h_l, h_u
+
+
+@pytest.mark.parametrize("seed", [2147, 2487, 3016, 2001, 2011, 2013, 2984, 3493, 3494])
+def test_the_small_start_keeps_the_general_verdict_on_nearly_dependent_rows(seed, monkeypatch):
+    """Nearly dependent rows, where the exact start's rules for a row's two bounds, for
+    bounds already active and for the active ones holding exactly decide the verdict
+    (each of these QPs tells a start without one of them from the general one, also with
+    ``c`` scaled by 1 ± 1e-9): the start of a few rows gives the general start's verdict
+    (settled, PIQP, or infeasible) and answer."""
+    import scipy.linalg
+
+    import rabbit_pin.qp as qp_module
+    from rabbit_pin.qp import solve_through_dual
+
+    P, c, G, h_l, h_u = _nearly_dependent_small_qp(seed)
+    factor = scipy.linalg.cho_factor(P)
+
+    def solve_P(r):
+        return scipy.linalg.cho_solve(factor, r)
+
+    answers = []
+    for rows in (qp_module.SMALL_START_ROWS, 0):
+        monkeypatch.setattr(qp_module, "SMALL_START_ROWS", rows)
+        answers.append(solve_through_dual(QPWorkspace(eps_abs=1e-9, eps_rel=1e-9), solve_P,
+                                          c, G, h_l, h_u, start_rounds=3))
+    (small, x_s), (general, x_g) = answers
+    assert small.status == general.status
+    assert (x_s is None) == (x_g is None)
+    if x_s is not None:
+        np.testing.assert_allclose(x_s, x_g, rtol=0, atol=1e-6 * (1.0 + np.abs(x_g).max()))
+
+
 def test_nearly_parallel_rows_do_not_make_an_infeasible_qp_look_solved():
     """``g·x ≥ 1`` and ``s·g·x ≤ 0`` (s > 0) cannot both hold. Their dual system is
     singular, which LAPACK does not detect once ``P ≠ I`` rounds it: the search's own
