@@ -682,12 +682,13 @@ def polish(
     assert solution.z_lower is not None and solution.z_upper is not None
     Y = solve_P(G.T)
     b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
-    w = np.where(b.upper, b.of_rows(solution.z_upper), b.of_rows(solution.z_lower))
-    slack = b.sign * (b.h - b.of_rows(G @ solution.x))  # the solver's own, at its x
+    nu = b.upper
+    w = np.concatenate((solution.z_upper[b.rows[:nu]], solution.z_lower[b.rows[nu:]]))
+    slack = b.sign * (b.h - (G @ solution.x)[b.rows])  # the solver's own, at its x
     exact = _exact_multipliers(b, w, slack, tol, max_rounds)
     if exact is None:
         return None
-    x = x_u - b.signed(Y) @ exact
+    x = x_u - (Y[:, b.rows] * b.sign) @ exact
     return x if _meets_rows(b, G, x, exact, tol) else None
 
 
@@ -705,21 +706,17 @@ def _cholesky_solver(P: np.ndarray) -> Callable[[np.ndarray], np.ndarray] | None
 
 
 class _Bounds(NamedTuple):
-    r"""The finite bounds of the rows of ``h_l ≤ G x ≤ h_u`` as one-sided rows.
+    r"""The finite bounds of the rows of ``h_l ≤ G x ≤ h_u`` as one-sided rows, uppers first.
 
     Bound ``i`` of row ``rows[i]`` reads ``sign_i G_{rows_i} x ≤ sign_i h_i``. With
     ``x = x_u − P^{-1} G_b^T w`` (``G_b`` the signed rows, ``w ≥ 0`` one multiplier per
     bound) its slack is ``q + H w``: ``H = G_b P^{-1} G_b^T`` and ``q`` the slacks at
     ``x_u``; ``½ wᵀHw + qᵀw`` over ``w ≥ 0`` is the QP's Lagrange dual.
-
-    Where every row has exactly one finite bound (the controller's rows nearly always),
-    bound ``i`` is row ``i``'s and ``rows`` is ``None``; else the upper bounds come first,
-    then the lower ones, each in row order (a row with neither has no bound).
     """
 
-    rows: np.ndarray | None  # the row of each bound; None: bound i is row i's
+    rows: np.ndarray
     sign: np.ndarray  # +1 for an upper bound, −1 for a lower one
-    upper: np.ndarray  # whether each bound is an upper one
+    upper: int  # the first ``upper`` bounds are upper bounds
     h: np.ndarray  # each bound's value
     h_abs: np.ndarray  # |h|
     H: np.ndarray
@@ -736,39 +733,26 @@ class _Bounds(NamedTuple):
         ``Q`` is symmetric up to rounding; ``H`` is made symmetric exactly.
         """
         fin_u, fin_l = np.isfinite(h_u), np.isfinite(h_l)
-        if np.count_nonzero(fin_u ^ fin_l) == fin_u.size:  # one bound a row, the row's own
-            rows, upper = None, fin_u
-            sign = np.where(fin_u, 1.0, -1.0)
-            h = np.where(fin_u, h_u, h_l)
-            Qb, g0b = Q, g0
-            pair_u = pair_l = _NO_PAIRS
-        else:
-            up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
-            rows = np.concatenate((up, down))
-            sign = np.empty(rows.size)  # np.repeat or np.ones cost several times as much
-            sign[: up.size] = 1.0
-            sign[up.size :] = -1.0
-            upper = sign > 0.0
-            h = np.concatenate((h_u[up], h_l[down]))
-            Qb, g0b = Q[rows[:, None], rows], g0[rows]
-            both = (fin_u & fin_l).nonzero()[0]
-            pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
-            pair_l = up.size + np.searchsorted(down, both)
+        up, down = fin_u.nonzero()[0], fin_l.nonzero()[0]
+        rows = np.concatenate((up, down))
+        sign = np.empty(rows.size)  # np.repeat or np.ones would cost several times as much
+        sign[: up.size] = 1.0
+        sign[up.size :] = -1.0
+        h = np.concatenate((h_u[up], h_l[down]))
+        Qb = Q[rows[:, None], rows]
         H = (Qb + Qb.T) * (0.5 * sign[:, None] * sign)
         h_abs = np.abs(h)
         scale = 1.0 + h_abs
-        if pair_u.size:  # the row's scale for both of its bounds
+        if np.count_nonzero(fin_l[up]):  # rows with both bounds finite
+            both = (fin_u & fin_l).nonzero()[0]
+            pair_u = np.searchsorted(up, both)  # where each such row is among the uppers
+            pair_l = up.size + np.searchsorted(down, both)
+            # the row's scale for both of its bounds
             scale[pair_u] = scale[pair_l] = np.maximum(scale[pair_u], scale[pair_l])
-        return cls(rows=rows, sign=sign, upper=upper, h=h, h_abs=h_abs, H=H,
-                   q=sign * (h - g0b), scale=scale, pair_u=pair_u, pair_l=pair_l)
-
-    def of_rows(self, values: np.ndarray) -> np.ndarray:
-        """Each bound's entry of ``values``, given per row (its first axis)."""
-        return values if self.rows is None else values[self.rows]
-
-    def signed(self, Y: np.ndarray) -> np.ndarray:
-        """``Y``'s columns, one per row, as one per bound times its sign."""
-        return Y * self.sign if self.rows is None else Y[:, self.rows] * self.sign
+        else:
+            pair_u = pair_l = _NO_PAIRS
+        return cls(rows=rows, sign=sign, upper=up.size, h=h, h_abs=h_abs, H=H,
+                   q=sign * (h - g0[rows]), scale=scale, pair_u=pair_u, pair_l=pair_l)
 
 
 def _exact_multipliers(
@@ -834,9 +818,9 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
     x_max = float(np.maximum.reduce(np.abs(x), initial=0.0))
     if not math.isfinite(x_max):
         return False
-    size = b.of_rows(np.add.reduce(np.abs(G), axis=1))
+    size = np.add.reduce(np.abs(G), axis=1)[b.rows]
     allow = tol * (b.h_abs + size * max(1.0, x_max))
-    slack = b.sign * (b.h - b.of_rows(G @ x))
+    slack = b.sign * (b.h - (G @ x)[b.rows])
     # every bound met, and the active ones (w > 0) exactly: -allow ≤ slack ≤ allow there
     top = np.where(w > 0.0, allow, np.inf)
     return bool(np.count_nonzero((slack >= -allow) & (slack <= top)) == slack.size)
@@ -844,13 +828,13 @@ def _meets_rows(b: _Bounds, G: np.ndarray, x: np.ndarray, w: np.ndarray, tol: fl
 
 def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     """The multipliers ``w`` of the bounds ``b`` as those of the ``m`` rows' upper and lower."""
-    if b.rows is None:
-        return np.where(b.upper, w, 0.0), np.where(b.upper, 0.0, w)
+    nu = b.upper
     z_u = np.zeros(m)
     z_l = np.zeros(m)
-    z_u[b.rows[b.upper]] = w[b.upper]
-    z_l[b.rows[~b.upper]] = w[~b.upper]
+    z_u[b.rows[:nu]] = w[:nu]
+    z_l[b.rows[nu:]] = w[nu:]
     return z_u, z_l
+
 
 
 #: Rows up to which :func:`solve_through_dual`'s exact start runs on Python floats
@@ -901,7 +885,7 @@ def _small_exact_start(
 
     The same search as :class:`_Bounds` and :func:`_exact_multipliers` from ``w = 0``,
     then the check of :func:`_meets_rows`, term by term on lists (``Y = P⁻¹Gᵀ``): the
-    bounds (here always uppers first, then lowers), ``H``, ``q`` and the scales as there,
+    bounds (uppers first, then lowers), ``H``, ``q`` and the scales as there,
     the active set started at the bounds broken at ``x_u``, the same rules to add and
     drop bounds. The two agree to rounding (``test_qp.py``), and on the path they take
     but where ``H_aa`` is exactly singular (:func:`_solve_small`). Returns ``x`` and the
@@ -1059,7 +1043,7 @@ def solve_through_dual(
                               primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
                               solve_time=0.0, z_lower=z_l, z_upper=z_u), x
     b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
-    Yb = b.signed(Y)  # x = x_u − Yb w
+    Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
     if start_rounds > 0 and not small:  # (the small start has run the same search)
         w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
         if w0 is not None:

@@ -620,7 +620,7 @@ LEAD_MUTATIONS: tuple[Mutation, ...] = (
        "bad = -wa < -tol * (1.0 + float(np.maximum.reduce(np.abs(wa))))",
        QP, "the active-set step keeps multipliers of the wrong sign"),
     _m("dual-linear-sign", "rabbit_pin/qp.py",
-       "q=sign * (h - g0b)", "q=sign * (h + g0b)",
+       "q=sign * (h - g0[rows])", "q=sign * (h + g0[rows])",
        QP, "the bounds' slacks at the free optimum with its row values negated (the dual's "
        "linear term, and the polish of a primal answer)"),
     _m("dual-infeasible-unmapped", "rabbit_pin/qp.py",

@@ -685,61 +685,6 @@ def test_the_bounds_dual_hessian_is_exactly_symmetric_and_signed():
     np.testing.assert_array_equal(b.h_abs, np.abs(b.h))
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_rows_with_one_bound_each_are_their_own_bounds_and_solve_as_the_general_layout(seed):
-    """Where every row has exactly one finite bound, bound ``i`` is row ``i``'s (no
-    reordering): ``H = S ½(Q + Qᵀ) S`` exactly symmetric, ``q = S (h − G x_u)``. The dual
-    route from the exact start then meets the KKT conditions, and gives the same minimiser
-    and multipliers as the general layout (uppers first), which one far row with both
-    bounds finite forces."""
-    import scipy.linalg
-
-    from rabbit_pin.qp import _Bounds, solve_through_dual
-
-    rng = np.random.default_rng(40 + seed)
-    n, m = 12, 6
-    qp = _random_qp(rng, n=n, m=m)
-    upper = np.arange(m) % 2 == 0
-    rng.shuffle(upper)
-    h = rng.uniform(0.1, 1.0, m)
-    h_u, h_l = np.where(upper, h, np.inf), np.where(upper, -np.inf, -h)
-    factor = scipy.linalg.cho_factor(qp.P)
-
-    def solve_P(r):
-        return scipy.linalg.cho_solve(factor, r)
-
-    x_u = -solve_P(qp.c)
-    Q = qp.G @ solve_P(qp.G.T)
-    b = _Bounds.of(Q, qp.G @ x_u, h_l, h_u)
-    assert b.rows is None and np.array_equal(b.upper, upper)
-    np.testing.assert_array_equal(b.sign, np.where(upper, 1.0, -1.0))
-    assert np.array_equal(b.H, b.H.T)
-    S = np.diag(b.sign)
-    np.testing.assert_allclose(b.H, S @ (0.5 * (Q + Q.T)) @ S, rtol=0, atol=1e-14)
-    np.testing.assert_allclose(b.q, b.sign * (np.where(upper, h_u, h_l) - qp.G @ x_u),
-                               rtol=0, atol=1e-14)
-    qp_one = QuadraticProgram(P=qp.P, c=qp.c, G=qp.G, h_l=h_l, h_u=h_u)
-    far = np.vstack([qp.G, rng.standard_normal(n)])  # a row with both bounds, never active
-    results = []
-    for G, lo, hi in ((qp.G, h_l, h_u), (far, np.append(h_l, -1e6), np.append(h_u, 1e6))):
-        for rounds in (0, 8):  # PIQP on the dual, then the exact start (which settles here)
-            sol, x = solve_through_dual(QPWorkspace(eps_abs=1e-8, eps_rel=1e-8), solve_P,
-                                        qp.c, G, lo, hi, start_rounds=rounds)
-            assert sol.found and x is not None
-            assert (sol.status == "EXACT_ACTIVE_SET") == (rounds > 0), sol.status
-            results.append((x, (sol.z_upper - sol.z_lower)[:m]))
-    feasibility, stationarity, sign, n_active = _kkt_residuals(qp_one, results[0][0])
-    assert n_active > 0, "a useful test has active rows"
-    assert feasibility <= 1e-10 and stationarity <= 1e-9 * (1.0 + np.abs(qp.c).max())
-    assert sign <= 1e-9
-    x0, y0 = results[1]  # the exact start, one bound a row
-    for x, _ in results:
-        np.testing.assert_allclose(x, x0, rtol=0, atol=1e-9 * (1.0 + np.abs(x0).max()))
-    # the exact multipliers of both layouts (PIQP's are its tolerance's)
-    for _, y in results[1::2]:
-        np.testing.assert_allclose(y, y0, rtol=0, atol=1e-9 * (1.0 + np.abs(y0).max()))
-
-
 def test_the_rows_check_wants_every_bound_met_and_the_active_ones_exactly():
     """``_meets_rows``: a bound broken by more than its tolerance fails; an active bound
     (multiplier > 0) must hold with equality to that tolerance, an inactive one need not;
@@ -751,8 +696,7 @@ def test_the_rows_check_wants_every_bound_met_and_the_active_ones_exactly():
     h_u = np.array([np.inf, 1.0])
     b = _Bounds.of(G @ G.T, np.zeros(2), h_l, h_u)  # bounds: row 1 upper, row 0 lower
     tol = 1e-9
-    w_none = np.zeros(2)
-    w_upper, w_lower = b.upper.astype(float), (~b.upper).astype(float)  # one active bound
+    w_none, w_upper, w_lower = np.zeros(2), np.array([1.0, 0.0]), np.array([0.0, 1.0])
     assert _meets_rows(b, G, np.array([0.0, 0.5]), w_none, tol)
     assert not _meets_rows(b, G, np.array([0.0, 1.0 + 1e-6]), w_none, tol)  # broken
     assert _meets_rows(b, G, np.array([0.0, 1.0]), w_upper, tol)  # active and exact
