@@ -82,8 +82,9 @@ CHAIN_FROM_Z1 = np.array(
 CHAIN_FROM_Z1.setflags(write=False)
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-#: The swing foot ``(x, z)`` from the pivot's Jacobian column ``(p_z, 0, −p_x)``: rows, signs.
-_FOOT_FROM_PIVOT = np.array([2, 0])
+#: The swing foot ``(x, z)`` from the pivot's Jacobian column ``(p_z, 0, −p_x)``: rows
+#: (2, then 0: a basic slice, cheaper than an index array), signs.
+_FOOT_FROM_PIVOT = slice(2, None, -2)
 _FOOT_SIGN = np.array([-1.0, 1.0])
 
 
@@ -229,6 +230,7 @@ class PinnedChain:
         self._TTzv[:n, :NZ1] = self._Tq.T
         self._TTzv[n : 2 * n, NZ1 : 2 * NZ1] = self._Tq.T
         self._TTzv[2 * n :, 2 * NZ1 :] = self._T1q.T
+        self._Tzv = np.ascontiguousarray(self._TTzv.T)  # (Z, v) ↦ (q, q̇, q̈) at once
         # y from the reaction model's rows (λn, λt, τ (5)): u = T1ᵀ τ; q̈1 set apart
         W = np.zeros((N_OUTPUTS, offset + NZ1))
         W[LAM_N, 0] = W[LAM_T, 1] = 1.0
@@ -334,10 +336,8 @@ class PinnedChain:
         n = R + NZ1
         # the sliders held at rest: (q, q̇, q̈) = (0, θ; 0, θ̇; 0, θ̈), θ̈ without the torso's
         # share (T[:, 0] = e_0 adds q̈1 to the first joint of the chain)
-        Tq = self._Tq
-        q = zv[:, :NZ1] @ Tq
-        qd = zv[:, NZ1 : 2 * NZ1] @ Tq
-        qdd = zv[:, 2 * NZ1 :] @ self._T1q
+        qqq = zv @ self._Tzv  # (q, q̇, q̈) side by side
+        q, qd, qdd = qqq[:, :n], qqq[:, n : 2 * n], qqq[:, 2 * n :]
         # per point: ∂(λn, λt, τ)/∂q, ∂/∂q̇ and ∂/∂q̈ (the mass matrix), the values, and the
         # swing foot's Jacobian; K (P, n, 3, n) holds each point's three blocks side by side
         # in each row, so that one product below takes them all (Kt: as (P, 3, n, n))
