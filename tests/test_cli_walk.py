@@ -75,6 +75,8 @@ def test_failed_walk_exits_1_and_says_so(capsys):
         ["walk", "--steps", "1", "--json", "/proc/x.json"],
         ["walk", "--steps", "1", "--save", "/tmp"],
         ["walk", "--steps", "0"],
+        ["walk", "--mu0", "0"],
+        ["walk", "--mu0", "-0.5"],
     ],
 )
 def test_bad_input_is_one_line_exit_2(argv, capsys):
@@ -150,3 +152,22 @@ def test_two_outputs_naming_one_file_are_refused_before_walking(tmp_path, capsys
     assert "the walk record and the HTML would be one file: give each its own name" in err
     assert "--save, --html" in err
     assert not out.exists() and not (tmp_path / "w.json").exists()
+
+
+def test_the_friction_coefficient_is_the_controller_s_and_the_simulator_s(tmp_path, capsys):
+    """``--mu0`` sets μ0 for the controller's friction rows (αμ0), the reach check and the
+    simulator's slip test: 0.3 walks inside αμ0 = 0.24; 0.1 is refused before walking with
+    the friction ratio the cycle needs whatever the input (0.090 > αμ0 = 0.08)."""
+    js = tmp_path / "w.json"
+    assert main(["walk", "--mu0", "0.3", "--steps", "1", "--json", str(js)]) == 0
+    capsys.readouterr()
+    summary = json.loads(js.read_text())
+    assert summary["gait"]["mu0"] == 0.3 and "mu0" in summary["gait"]["source"]["given"]
+    assert summary["steps"][0]["max_friction_ratio"] <= 0.8 * 0.3 + 1e-3
+    assert main(["walk", "--mu0", "0.1", "--steps", "2"]) == 2  # a step of the cycle
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    err = captured.err.strip()
+    assert err.count("\n") == 0 and "beyond the robot" in err, err
+    assert re.search(r"least peak friction ratio found over the controller's inputs is "
+                     r"0\.09\d* .*> alpha\*mu0 = 0\.08", err), err

@@ -284,6 +284,12 @@ def add_gait_arguments(p: argparse.ArgumentParser) -> None:
         help="centre-of-mass horizontal speed after impact (eq. 43) [m/s]; default derived "
         "from the inverted pendulum",
     )
+    p.add_argument(
+        "--mu0", type=float, default=None, metavar="MU",
+        help=f"friction coefficient of the ground (default {d.mu0:g}): the controller keeps "
+        f"|lambda_t| <= alpha*mu0*lambda_n (alpha = {d.alpha:g}), and a foot that slips "
+        "(|lambda_t| > mu0*lambda_n) ends the walk",
+    )
 
 
 def gait_from(args: argparse.Namespace, biped: Biped) -> DerivedGait:
@@ -317,6 +323,7 @@ def gait_from(args: argparse.Namespace, biped: Biped) -> DerivedGait:
         impact_velocity=args.impact_velocity,
         initial_torso_rate=torso_rate,
         post_impact_speed=args.post_impact_speed,
+        mu0=args.mu0,
     )
 
 
