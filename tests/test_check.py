@@ -229,6 +229,10 @@ def test_check_command_exit_status(capsys, tmp_path, bad_urdfs) -> None:
     assert "--lock FL_HAA=0,FR_HAA=0" in capsys.readouterr().out.splitlines()[-1]
     assert main(["check", bolt, "--lock", "FL_HAA=0,FR_HAA=0", "--feet", "FL_FOOT,FR_FOOT"]) == 0
     capsys.readouterr()
+    # --lock repeated: the joints of every --lock together, as one --lock with them all
+    assert main(["check", bolt, "--lock", "FL_HAA=0", "--lock", "FR_HAA=0", "--feet",
+                 "FL_FOOT,FR_FOOT"]) == 0
+    assert "locked joints [rad]: FL_HAA = 0, FR_HAA = 0" in capsys.readouterr().out
     path = bad_urdfs["three_legs"].materialise(tmp_path)
     assert main(["check", str(path)]) == 2
     assert "exactly two legs" in capsys.readouterr().out.splitlines()[-1]
@@ -243,6 +247,7 @@ def test_check_command_exit_status(capsys, tmp_path, bad_urdfs) -> None:
         ["check", "--lock", "FL_HAA=zero"],
         ["check", "--feet", "FL_FOOT"],
         ["walk", "--robot", "bolt", "--lock", "FL_HAA=0,FL_HAA=1"],
+        ["walk", "--robot", "bolt", "--lock", "FL_HAA=0", "--lock", "FL_HAA=1"],
         ["info", "--robot", "nope"],
     ],
 )

@@ -305,15 +305,18 @@ def test_analyze_gait_never_writes_over_its_urdf(tmp_path: Path) -> None:
          r"cannot create the plots folder 'no_such_folder/figures': its parent folder "
          r"'.*no_such_folder' does not exist; create it first"),
         (["walk", "my robot.urdf"], r"unrecognized arguments: my robot\.urdf; give the robot "
-         r"as --urdf 'my robot\.urdf' \(see 'rabbit-pin --help'\)"),
-        (["walk", "extra"], r"unrecognized arguments: extra \(see 'rabbit-pin --help'\)$"),
+         r"as --urdf 'my robot\.urdf' \(see 'rabbit-pin walk --help'\)"),
+        (["walk", "extra"], r"unrecognized arguments: extra \(see 'rabbit-pin walk --help'\)$"),
+        (["analyze", "gait", "--bogus"],
+         r"unrecognized arguments: --bogus \(see 'rabbit-pin analyze gait --help'\)$"),
         (["walk", "--robot", "heron", "b.urdf"], r"unrecognized arguments: b\.urdf; a command "
          r"takes one robot, and one is given already"),
         (["walk", "--html", ""], r"argument --html: an empty path: give the file or folder"),
         (["view", "", "--html", "x.html"], r"argument RESULT\.npz: an empty path: give the"),
     ],
     ids=["rate-without-view", "speeds-speed", "speeds-step-time", "push-tolerance",
-         "negative-range", "plots-parent", "bare-urdf", "bare-word", "second-urdf",
+         "negative-range", "plots-parent", "bare-urdf", "bare-word", "analysis-word",
+         "second-urdf",
          "empty-html", "empty-record"],
 )
 def test_meaningless_options_are_refused(tmp_path: Path, args: list[str], pattern) -> None:

@@ -74,7 +74,10 @@ class Parser(argparse.ArgumentParser):
             if urdf is not None:
                 message += ("; a command takes one robot, and one is given already" if named
                             else f"; give the robot as --urdf {shlex.quote(urdf)}")
-            self.error(message)
+            # the subcommand's options are what the words were meant for
+            words = [getattr(parsed, key, None) for key in ("command", "analysis")]
+            where = " ".join([self.prog] + [w for w in words if isinstance(w, str)])
+            self.exit(2, f"{PROG}: error: {message} (see '{where} --help')\n")
         return parsed
 
     def error(self, message: str) -> NoReturn:
@@ -128,8 +131,8 @@ def add_robot_arguments(
     """The options that choose and reduce the robot, shared by ``walk``, ``info``, ``check``.
 
     ``--urdf PATH`` (or the positional ``URDF`` with ``positional=True``) or ``--robot
-    NAME``; ``--lock NAME=VALUE,...``, ``--feet A,B`` and ``--package-dir DIR`` (repeatable)
-    are passed to the loader (:func:`load_robot_from`).
+    NAME``; ``--lock NAME=VALUE,...`` (repeatable), ``--feet A,B`` and ``--package-dir DIR``
+    (repeatable) are passed to the loader (:func:`load_robot_from`).
     """
     from rabbit_pin.robots import robots
 
@@ -140,8 +143,9 @@ def add_robot_arguments(
         add_urdf_argument(parser, urdf_help)
     parser.add_argument("--robot", metavar="NAME", default=None,
                         help=f"a built-in robot: {', '.join(robots())}")
-    parser.add_argument("--lock", metavar="JOINT=VALUE,...", default=None,
-                        help="lock joints at values [rad], e.g. FL_HAA=0,FR_HAA=0")
+    parser.add_argument("--lock", metavar="JOINT=VALUE,...", action="append", default=None,
+                        help="lock joints at values [rad], e.g. FL_HAA=0,FR_HAA=0 "
+                        "(repeatable: the joints of every --lock together)")
     parser.add_argument("--feet", metavar="FRAME,FRAME", default=None,
                         help="names of the two foot frames, e.g. FL_FOOT,FR_FOOT")
     parser.add_argument("--package-dir", dest="package_dirs", action="append", type=path_argument,
@@ -149,8 +153,11 @@ def add_robot_arguments(
                         help="folder in which package:// mesh names resolve (repeatable)")
 
 
-def parse_lock(text: str) -> dict[str, float]:
+def parse_lock(text: str | list[str]) -> dict[str, float]:
     """``"FL_HAA=0,FR_HAA=0.1"`` → ``{"FL_HAA": 0.0, "FR_HAA": 0.1}``.
+
+    A list (``--lock`` given several times) is read as its parts joined: every joint of
+    every ``--lock``.
 
     Raises
     ------
@@ -158,7 +165,7 @@ def parse_lock(text: str) -> dict[str, float]:
         A part that is not ``NAME=NUMBER``, or a name given twice.
     """
     locked: dict[str, float] = {}
-    for part in text.split(","):
+    for part in (text if isinstance(text, str) else ",".join(text)).split(","):
         name, sep, raw = part.partition("=")
         name = name.strip()
         try:

@@ -72,7 +72,7 @@ def record_robot(result: WalkResult, args: argparse.Namespace) -> Biped:
     recorded = str(result.metadata["urdf_sha256"])
     if args.robot is None and args.urdf is None and (args.lock or args.feet):
         raise ParameterError(
-            "--lock/--feet", args.lock or args.feet,
+            "--lock/--feet", ",".join(args.lock) if args.lock else args.feet,
             "apply to the robot given by --robot or --urdf; without them the record's robot "
             "is loaded as it was recorded, with its own locked joints and feet",
         )
