@@ -280,7 +280,9 @@ def summarize(
     gait's period: one step when the legs are the same in the sagittal plane and in their
     effort limits and joint ranges, two when they
     differ (:func:`rabbit_pin.symmetry.leg_symmetry`; ``cycle`` says which, and why);
-    ``step_error`` is always the change since the step before.
+    ``step_error`` is always the change since the step before, ``double_period_error``
+    the change over twice the period (below 1e-6 while ``cycle_error`` is not: the walk
+    alternates two different steps, a period doubling).
 
     ``controller`` counts the QPs (54): ``qp_solves`` every solve (a sample's QP after
     each added round of rows counts again), ``qp_without_rows`` those with no row to hold
@@ -298,12 +300,13 @@ def summarize(
             continue
         assert s.z_post_impact is not None and s.v_post is not None and s.q_pre is not None
         posts.append(s.z_post_impact)
-        change = [cycle_error(posts, p) for p in (period, 1)]
+        change = [cycle_error(posts, p) for p in (period, 1, 2 * period)]
         hip_v = dyn.hip_jacobian(s.q_pre) @ s.v_post
         steps.append({
             **_step_peaks(s),
             "cycle_error": change[0],
             "step_error": change[1],
+            "double_period_error": change[2],
             "hip_velocity_after_impact": float(hip_v[0]),
             "torso_rate_after_impact": float(s.v_post[2]),
         })
@@ -457,9 +460,17 @@ def format_table(summary: dict[str, Any]) -> str:
                 else "over the last step" if last == 1 else f"over the last {last} steps")
         line = f"walk succeeded: {steps_txt}, mean speed {speed_txt} {over}"
         errors = [s["cycle_error"] for s in summary["steps"] if s["cycle_error"] is not None]
+        double = summary["steps"][-1].get("double_period_error") if n else None
         if errors and not errors[-1] < CONVERGED_CYCLE_ERROR:
-            line += (f"; not at a cycle yet (cycle error {errors[-1]:.2e} at the last step, "
-                     f"not below {CONVERGED_CYCLE_ERROR:g})")
+            if double is not None and double < CONVERGED_CYCLE_ERROR:
+                # the period doubled: two different steps alternate, each repeating exactly
+                p = summary["cycle"]["period"]
+                line += (f"; at a cycle of {2 * p} steps, not of {p} (it alternates two "
+                         f"different steps: the change over {2 * p} steps is {double:.2e}, "
+                         f"over {p} {errors[-1]:.2e})")
+            else:
+                line += (f"; not at a cycle yet (cycle error {errors[-1]:.2e} at the last step, "
+                         f"not below {CONVERGED_CYCLE_ERROR:g})")
         lines.append(line)
     else:
         fail = summary["failure"] or {}

@@ -244,3 +244,17 @@ def test_difference_steps_too_large_for_the_map_are_named_as_such(biped, monkeyp
                                              r"smaller steps"):
         fp.analyze_gait(biped, GaitParameters(), difference_steps=(2e-3, 4e-3))
     assert issubclass(fp.NoMapAround, InfeasibleGaitError)
+
+
+def test_a_walk_alternating_two_steps_has_no_fixed_point_and_is_told_so(biped):
+    """RABBIT at τ = 0.3 s walks a cycle of two different steps (the period doubles): the
+    one-step map has no fixed point near it, and the refusal says so in words."""
+    gait = dataclasses.replace(GaitParameters(), sample_time=0.3)
+    w = walk(biped, gait, steps=10)
+    last = w.result.steps[-1]
+    z0, stance = last.z_post_impact, 1 - last.stance_leg
+    step_map = StepMap(biped, gait, simulation_options(gait), stance=stance)
+    with pytest.raises(InfeasibleGaitError, match=r"^infeasible gait: no periodic gait found "
+                       r"near the walk \(Newton's method on the step map left a residual of "
+                       r"0\.004\d* after \d+ steps; a walk that settles into a cycle of twice"):
+        find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)

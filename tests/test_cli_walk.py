@@ -171,3 +171,20 @@ def test_the_friction_coefficient_is_the_controller_s_and_the_simulator_s(tmp_pa
     assert err.count("\n") == 0 and "beyond the robot" in err, err
     assert re.search(r"least peak friction ratio found over the controller's inputs is "
                      r"0\.09\d* .*> alpha\*mu0 = 0\.08", err), err
+
+
+def test_a_walk_that_alternates_two_steps_says_so(tmp_path, capsys):
+    """RABBIT at τ = 0.3 s settles into a cycle of two different steps (1.1923 and 1.1930 s):
+    the one-step cycle error stalls at 4.5e-3 while the change over two steps falls below
+    1e-6 by step 7. The last line names the two-step cycle, not "not at a cycle yet"."""
+    js = tmp_path / "w.json"
+    assert main(["walk", "--sample-time", "0.3", "--steps", "10", "--json", str(js)]) == 0
+    last = next(line for line in capsys.readouterr().out.splitlines()
+                if line.startswith("walk succeeded"))
+    assert re.search(r"; at a cycle of 2 steps, not of 1 \(it alternates two different "
+                     r"steps: the change over 2 steps is \d\.\d\de-\d\d, over 1 4\.4\de-03\)$",
+                     last), last
+    steps = json.loads(js.read_text())["steps"]
+    assert steps[-1]["double_period_error"] < 1e-6 < steps[-1]["cycle_error"]
+    assert steps[-1]["duration"] != pytest.approx(steps[-2]["duration"], abs=1e-4)
+    assert steps[-1]["duration"] == pytest.approx(steps[-3]["duration"], abs=1e-9)

@@ -378,9 +378,8 @@ def find_fixed_point(
         out = step_map(z)
         if out.z is None:
             kind = out.failure.kind if out.failure is not None else "no touchdown"
-            raise InfeasibleGaitError(
-                "a periodic gait", f"a step from a Newton iterate fails ({kind})"
-            )
+            raise InfeasibleGaitError("no periodic gait found near the walk",
+                                      f"a step from a Newton iterate fails ({kind})")
         F = chart.coordinates(out.z) - chart.coordinates(z)
         residuals.append(_sup(out.z - z))
         if residuals[-1] <= tolerance:
@@ -389,8 +388,10 @@ def find_fixed_point(
             J = jacobian(step_map, chart, z, h, executor) - np.eye(F.size)
         z = chart.embed(chart.coordinates(z) - np.linalg.solve(J, F))
     raise InfeasibleGaitError(
-        "a periodic gait",
-        f"Newton's method left a residual of {residuals[-1]:.3g} after {MAX_NEWTON_STEPS} steps",
+        "no periodic gait found near the walk",
+        f"Newton's method on the step map left a residual of {residuals[-1]:.3g} after "
+        f"{MAX_NEWTON_STEPS} steps; a walk that settles into a cycle of twice the map's steps "
+        "(rabbit-pin walk says so on its last line) has no fixed point of this map",
     )
 
 
