@@ -230,6 +230,8 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False,
     InfeasibleGaitError
         When no input sequence of the controller keeps a step within the effort limits
         and ``μ0`` (or meets its other rows): the message gives the least peak that binds;
+        when inputs meet every row but none is found that ends a step at ``Zf`` (no limit
+        binds: "no inputs found that end a step at Zf", with how near they end);
         or the final pose is outside the joint ranges (the joint and its angle), or the
         standing start is.
     """
@@ -238,6 +240,8 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False,
     one = steps is not None and require_int(steps, "steps", minimum=1) == 1
     reach, why = reach_verdict(biped, gait, least=require_bool(least, "least"), cycle=not one)
     if why or reach is None:
+        if reach is not None and reach.terminal_only(gait):
+            raise InfeasibleGaitError("no inputs found that end a step at Zf", why)
         raise InfeasibleGaitError("the gait is beyond the robot", why)
     return reach
 

@@ -157,6 +157,12 @@ class PeakEffort:
             return f"{torque}, more than the {100 * usable:.0f}% the controller may use"
         return ""
 
+    @property
+    def terminal_only(self) -> bool:
+        """Whether both searches met every row and missed only ``Z_N = Zf``: no limit binds."""
+        return all(unmet.startswith(_TERMINAL_UNMET)
+                   for unmet in (self.torque_unmet, self.friction_unmet))
+
 
 def least_peak_effort(
     controller: ChemoriController,
@@ -385,6 +391,10 @@ def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,
                       f_kind=f_kind)
 
 
+#: How a search that met every row but not ``Z_N = Zf`` says what it could not meet.
+_TERMINAL_UNMET = "the terminal conditions Z_N = Zf together with every other row"
+
+
 def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str]:
     """The peak at the SLP's answer, or ``inf`` and what it could not meet."""
     if at.feasible():
@@ -393,9 +403,8 @@ def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str
     if violation.max(initial=0.0) <= FEASIBILITY:
         # every row met, Zf not: the rows bind together with the end of the step
         return (np.inf, float("nan")), (
-            f"the terminal conditions Z_N = Zf together with every other row (the inputs "
-            f"found that meet the rows end the step {at.condition_miss():.3g} rad or rad/s "
-            f"from Zf)")
+            f"{_TERMINAL_UNMET} (the inputs found that meet the rows end the step "
+            f"{at.condition_miss():.3g} rad or rad/s from Zf)")
     i = int(np.argmax(violation))
     k = int(at.kind[i])
     name, unit = (("swing-foot lift", "m/s²") if k == LIFT_ROW
@@ -427,19 +436,35 @@ class Reach:
     first_step: PeakEffort
     cycle_step: PeakEffort | None
 
-    def binding(self, gait: GaitParameters) -> str:
-        """Why the gait is beyond the robot, with the numbers, or ``""`` when it is not."""
+    def _binding(self, gait: GaitParameters) -> list[tuple[str, PeakEffort]]:
+        """Each step's reason it is beyond (with its step's name), and the step's peaks."""
         parts = []
         for name, effort in (("the first step from rest", self.first_step),
                              ("a step of the cycle", self.cycle_step)):
-            if effort is None:
-                continue
-            why = effort.binding(gait)
+            why = "" if effort is None else effort.binding(gait)
             if why:
-                parts.append(f"{name}: {why}")
+                assert effort is not None
+                parts.append((f"{name}: {why}", effort))
+        return parts
+
+    def terminal_only(self, gait: GaitParameters) -> bool:
+        """Whether the gait is refused only for ``Z_N = Zf``: every row met, no limit binding."""
+        parts = self._binding(gait)
+        return bool(parts) and all(effort.terminal_only for _, effort in parts)
+
+    def binding(self, gait: GaitParameters) -> str:
+        """Why the gait is beyond the robot, with the numbers, or ``""`` when it is not."""
+        parts = self._binding(gait)
         if not parts:
             return ""
-        return "; ".join(parts) + (
+        why = "; ".join(text for text, _ in parts)
+        if self.terminal_only(gait):  # the rows are met, the end of the step is not
+            return why + (
+                "; no torque or friction limit binds: the controller holds Zf only through "
+                "its cost and may walk this gait to a cycle near Zf (rabbit-pin walk "
+                "--no-reach-check walks it)"
+            )
+        return why + (
             "; a lower speed, another step time, impact velocity or torso rate, or larger "
             "effort limits or friction may bring it within reach (rabbit-pin walk "
             "--no-reach-check walks it anyway, to see where it fails)"

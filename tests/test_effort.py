@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rabbit_pin.app.walk import walk
+from rabbit_pin.app.walk import check_reach, walk
 from rabbit_pin.controller import ChemoriController
 from rabbit_pin.conventions import state_from_z
 from rabbit_pin.effort import inputs_within_rows, least_peak_effort, reach_verdict
+from rabbit_pin.exceptions import InfeasibleGaitError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import load_biped
 from rabbit_pin.resources import urdf_path
@@ -274,6 +275,14 @@ def test_a_step_no_input_ends_at_zf_within_the_rows_is_refused_by_that_miss(bipe
     assert found is not None and FEASIBILITY < float(found.group(1))
     assert float(found.group(1)) == pytest.approx(2.45e-3, rel=0.01)  # as the README says
     assert reach.cycle_step.torque_unmet and reach.cycle_step.friction_unmet
+    # no limit binds, and the advice says so (not "larger effort limits or friction")
+    assert reach.terminal_only(gait) and reach.cycle_step.terminal_only
+    assert why.endswith("; no torque or friction limit binds: the controller holds Zf only "
+                        "through its cost and may walk this gait to a cycle near Zf "
+                        "(rabbit-pin walk --no-reach-check walks it)"), why
+    with pytest.raises(InfeasibleGaitError, match=r"^infeasible gait: no inputs found that "
+                       r"end a step at Zf \(a step of the cycle: no input found meets"):
+        check_reach(biped, gait, least=False)
 
 
 @pytest.mark.parametrize("joint", ["right_knee", "left_hip"])
