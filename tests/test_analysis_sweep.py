@@ -231,7 +231,11 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
          "a grid of 1000000 cells; at most 100000 jobs"),
         (["speeds", "--speeds", "0.05:0.3:1000", "--step-times", "0.8:1.6:101"],
          "a grid of 101000 cells"),
-        (["speeds", "--step-times", "0.61:0.61:1"], "integer"),
+        (["speeds", "--step-times", "0.61:0.61:1"], r"the step time 0\.61 s is no whole number "
+         r"of the sample time 0\.05 s, .*such as 0\.0508333333333 s$"),
+        # one sample time for the whole grid: one that divides every step time is offered
+        (["speeds", "--step-times", "0.8:1.6:4"], r"step time 1\.06667 s is no whole number "
+         r".*divides every step time of the grid, such as 0\.0533333333333 s$"),
         (["mismatch", "--dask", "tcp://127.0.0.1:99999"], "scheduler address"),
         (["mismatch", "--dask", "not an address"], "scheduler address"),
         (["mismatch", "--workers", "-1"], "workers"),

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from rabbit_pin.exceptions import RabbitPinError
-from rabbit_pin.gait import GaitParameters
+from rabbit_pin.exceptions import ParameterError, RabbitPinError
+from rabbit_pin.gait import MAX_SAMPLES_PER_STEP, GaitParameters
 from rabbit_pin.sim import WalkResult
 from rabbit_pin.symmetry import cycle_error
 from rabbit_pin.validation import require_int
@@ -64,6 +64,54 @@ class SpeedsContext:
     setup: Setup
     steps: int
     eigenvalues: bool
+
+
+#: How near a whole number ``t_f/τ`` must be (as :class:`GaitParameters` checks it).
+_WHOLE = 1e-9
+
+
+def _whole(ratio: float) -> bool:
+    return abs(ratio - round(ratio)) <= _WHOLE * max(1.0, ratio) and round(ratio) >= 2
+
+
+def _common_sample_time(step_times: list[float], near: float) -> float | None:
+    """The sample time nearest ``near`` that divides every step time, or ``None``.
+
+    Searched as the shortest step time over a whole number of samples, at most
+    :data:`~rabbit_pin.gait.MAX_SAMPLES_PER_STEP` in the longest step.
+    """
+    shortest, longest = min(step_times), max(step_times)
+    found = [shortest / n for n in range(2, MAX_SAMPLES_PER_STEP + 1)
+             if longest / (shortest / n) < MAX_SAMPLES_PER_STEP + 0.5
+             and all(_whole(t / (shortest / n)) for t in step_times)]
+    return min(found, key=lambda tau: abs(tau - near)) if found else None
+
+
+def check_sample_time(gait: GaitParameters, step_times: Range) -> None:
+    """Refuse a grid with a step time that is no whole number of the setup's ``τ``.
+
+    Every cell keeps the setup's sample time (eq. 53: ``t_f = N τ``); the message
+    suggests one that divides every step time of the grid, where there is one.
+
+    Raises
+    ------
+    ParameterError
+        A step time that ``τ`` does not divide.
+    """
+    values = [float(t) for t in step_times.values()]
+    tau = gait.sample_time
+    bad = next((t for t in values if not _whole(t / tau)), None)
+    if bad is None:
+        return
+    common = _common_sample_time(values, tau)
+    hint = (f"give a --sample-time that divides every step time of the grid, such as "
+            f"{common:.12g} s" if common is not None else
+            "give step times that a common --sample-time divides (none does these)")
+    raise ParameterError(
+        "step_times", str(step_times),
+        f"the step time {bad:.6g} s is no whole number of the sample time {tau:g} s, which "
+        f"every cell keeps (t_f = N·τ, eq. 53); {hint}",
+    )
 
 
 def cell_gait(gait: GaitParameters, speed: float, step_time: float) -> GaitParameters:
@@ -132,6 +180,7 @@ def speeds_sweep(
 
     steps = require_int(steps, "steps", minimum=2, maximum=1000)
     require_cells("speeds, step_times", speeds, step_times)
+    check_sample_time(setup.gait, step_times)
     jobs = []
     for t in step_times.values():
         for v in speeds.values():
