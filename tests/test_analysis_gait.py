@@ -258,3 +258,31 @@ def test_a_walk_alternating_two_steps_has_no_fixed_point_and_is_told_so(biped):
                        r"near the walk \(Newton's method on the step map left a residual of "
                        r"0\.004\d* after \d+ steps; a walk that settles into a cycle of twice"):
         find_fixed_point(step_map, PostImpactChart(biped, stance, z0), z0)
+
+
+def test_an_impact_map_of_lower_rank_than_the_chart_is_noted(tmp_path, capsys):
+    """RABBIT with 0.5 m tibias: at its fixed point the impact map has rank 8 on the guard
+    (least singular value 1.9e-9 against 4.0), one below the chart's 9 coordinates, so DP
+    has an eigenvalue 0 up to the differences' error; the report says so beside the 9."""
+    import re
+
+    from rabbit_pin.app.cli import main
+    from rabbit_pin.resources import urdf_path
+
+    text = urdf_path().read_text()
+    for side in ("left", "right"):  # the ankle (the foot) 0.5 m below the knee, not 0.4
+        old = (f'<child link="{side}_foot"/>\n    <origin xyz="0 0 -0.4" rpy="0 0 0"/>')
+        assert text.count(old) == 1
+        text = text.replace(old, old.replace("-0.4", "-0.5"))
+    path = tmp_path / "long_tibia.urdf"
+    path.write_text(text)
+    assert main(["analyze", "gait", "--workers", "0", "--urdf", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "post-impact manifold: dimension 8 " in out
+    note = re.search(r"note: the impact map has rank 8 here, below the chart's 9 coordinates "
+                     r"\(its least singular value (\S+)\): 1 eigenvalue\(s\) of DP are 0 up to "
+                     r"the differences' error \(here \|λ\| = (\S+)\)", out)
+    assert note is not None, out
+    assert float(note.group(1)) < 1e-6 and float(note.group(2)) < 1e-8
+    assert main(["analyze", "gait", "--workers", "0"]) == 0  # RABBIT: rank 9, no note
+    assert "note: the impact map" not in capsys.readouterr().out

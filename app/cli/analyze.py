@@ -210,6 +210,8 @@ def _print_rows(rows: list[dict[str, str]], columns: tuple[str, ...]) -> None:
 
 # --- the analyses -------------------------------------------------------------------------
 def _gait(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from ..analysis.executors import open_executor
     from ..analysis.fixed_point import EIGENVALUE_AGREEMENT, analyze_gait
 
@@ -234,6 +236,13 @@ def _gait(args: argparse.Namespace) -> int:
         print(f"  {e1.real:+.6e} {e1.imag:+.6e}j   |λ| = {abs(e1):.6e}   |  "
               f"{e2.real:+.6e} {e2.imag:+.6e}j")
     print(f"largest eigenvalue change between the steps: {a.eigenvalue_change:.2e}")
+    lost = len(a.chart_free) - a.manifold_dimension
+    if lost > 0:  # the image of P is thinner than the chart: DP is singular there
+        least = np.sort(np.abs(a.eigenvalues[0]))[:lost]
+        print(f"note: the impact map has rank {a.manifold_dimension} here, below the chart's "
+              f"{len(a.chart_free)} coordinates (its least singular value "
+              f"{a.impact_singular_values[-1]:.2e}): {lost} eigenvalue(s) of DP are 0 up to "
+              f"the differences' error (here |λ| = {', '.join(f'{x:.1e}' for x in least)})")
     if not a.eigenvalues_agree:
         print(f"warning: the two difference steps disagree by more than "
               f"{EIGENVALUE_AGREEMENT:g}: the step map is not smooth at h = {h2:g}; "
