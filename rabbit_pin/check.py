@@ -229,8 +229,8 @@ def _vector(x: np.ndarray) -> str:
     return "(" + ", ".join(f"{v:.4g}" for v in x) + ")"
 
 
-def format_check(report: RobotCheck) -> str:
-    """The ``rabbit-pin check`` report: what was found, then the verdict (last line)."""
+def format_check(report: RobotCheck, notes: Sequence[str] = ()) -> str:
+    """The ``rabbit-pin check`` report: what was found, ``notes``, then the verdict (last line)."""
     lines = [f"checking {report.source}"]
     if report.inspection:
         lines.append(report.inspection)
@@ -270,6 +270,7 @@ def format_check(report: RobotCheck) -> str:
         lines.append("reach check: skipped; whether the gait's final pose is inside the joint "
                      "ranges and its torques and friction are within the robot's reach was "
                      "not searched (rabbit-pin walk searches it)")
+    lines.extend(notes)
     if report.usable:
         lines.append("verdict: usable planar biped")
     else:

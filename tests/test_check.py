@@ -262,3 +262,23 @@ def test_bad_options_are_one_line_exit_2(argv, capsys) -> None:
 def test_check_robot_refuses_both_a_urdf_and_a_name() -> None:
     with pytest.raises(ParameterError, match="not both"):
         check_robot(urdf_path(), robot="rabbit")
+
+
+def test_a_visual_the_viewer_cannot_read_is_noted_before_the_verdict(tmp_path, capsys) -> None:
+    """A package:// mesh that is nowhere: the robot walks, so check finds it usable, but
+    walk --html or --view would fail on it; check says so above its verdict, and says
+    nothing when every visual loads."""
+    box = '<geometry><box size="0.06 0.22 0.625"/></geometry>'
+    text = urdf_path().read_text()
+    assert text.count(box) == 1  # the torso's
+    path = tmp_path / "mesh.urdf"
+    path.write_text(text.replace(
+        box, '<geometry><mesh filename="package://nowhere/meshes/torso.stl"/></geometry>'))
+    assert main(["check", str(path), "--no-reach-check"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == "verdict: usable planar biped"
+    assert lines[-2].startswith("drawing: walk --html or --view would fail (walking would "
+                                "not): cannot read the <visual> elements of"), lines[-2]
+    assert "package://nowhere/meshes/torso.stl" in lines[-2] and "--package-dir" in lines[-2]
+    assert main(["check", "--no-reach-check"]) == 0
+    assert "drawing:" not in capsys.readouterr().out

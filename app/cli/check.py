@@ -46,7 +46,17 @@ def _run(args: argparse.Namespace) -> int:
         args.urdf, robot=args.robot, paper=args.gait == "paper",
         reach=not args.no_reach_check, **robot_options(args)
     )
-    print(format_check(report))
+    notes = []
+    if report.biped is not None:  # what --html and --view need: meshcat and every visual
+        from rabbit_pin import viewer
+        from rabbit_pin.exceptions import RabbitPinError
+
+        try:
+            viewer.check_drawable(report.biped)
+        except RabbitPinError as exc:
+            notes.append(f"drawing: walk --html or --view would fail (walking would not): "
+                         f"{' '.join(str(exc).split())}")
+    print(format_check(report, notes))
     return 0 if report.usable else EXIT_ERROR
 
 
