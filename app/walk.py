@@ -402,6 +402,19 @@ def _cycle_lines(cycle: dict[str, Any] | None) -> list[str]:
             f"{cycle['period']} steps"]
 
 
+def _period_doubled(errors: list[float], double: float | None) -> bool:
+    """Whether the walk has settled into a cycle of twice its period, from its last steps.
+
+    The change over twice the period is below :data:`CONVERGED_CYCLE_ERROR` and a
+    thousandth of the cycle error, and the cycle error has stalled (within 1 % over the last
+    two steps). A walk still converging to its own cycle, whose errors shrink by ``|λ|`` a
+    step, has a two-period change of ``|1 + λ|/|λ|`` times its error (0.25 at λ = −0.8):
+    not that.
+    """
+    return (double is not None and len(errors) >= 2 and double < CONVERGED_CYCLE_ERROR
+            and double < 1e-3 * errors[-1] and abs(errors[-1] - errors[-2]) <= 1e-2 * errors[-1])
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The gait (derived or given), one row per step, then whether the walk succeeded."""
 
@@ -466,12 +479,12 @@ def format_table(summary: dict[str, Any]) -> str:
         errors = [s["cycle_error"] for s in summary["steps"] if s["cycle_error"] is not None]
         double = summary["steps"][-1].get("double_period_error") if n else None
         if errors and not errors[-1] < CONVERGED_CYCLE_ERROR:
-            if double is not None and double < CONVERGED_CYCLE_ERROR:
-                # the period doubled: two different steps alternate, each repeating exactly
+            if _period_doubled(errors, double):
                 p = summary["cycle"]["period"]
-                line += (f"; at a cycle of {2 * p} steps, not of {p} (it alternates two "
-                         f"different steps: the change over {2 * p} steps is {double:.2e}, "
-                         f"over {p} {errors[-1]:.2e})")
+                what = "two different steps" if p == 1 else f"two different {p}-step stretches"
+                line += (f"; at a cycle of {2 * p} steps, not of {p} (it alternates {what}: "
+                         f"the change over {2 * p} steps is {double:.2e}, over {p} "
+                         f"{errors[-1]:.2e})")
             else:
                 line += (f"; not at a cycle yet (cycle error {errors[-1]:.2e} at the last step, "
                          f"not below {CONVERGED_CYCLE_ERROR:g})")

@@ -218,9 +218,12 @@ def check_robot(
         return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
                           f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)
     if why:
+        verdict = (": no inputs found that end a step at Zf"
+                   if found is not None and found.terminal_only(gait.gait)
+                   else " is beyond the robot")
         return RobotCheck(
-            source, inspection, biped, f"its {'paper' if paper else 'derived'} gait is beyond "
-            f"the robot ({why})", InfeasibleGaitError.__name__, lm, gait, fs, found,
+            source, inspection, biped, f"its {'paper' if paper else 'derived'} gait{verdict} "
+            f"({why})", InfeasibleGaitError.__name__, lm, gait, fs, found,
         )
     return RobotCheck(source, inspection, biped, None, None, lm, gait, fs, found)
 

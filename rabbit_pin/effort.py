@@ -459,9 +459,11 @@ class Reach:
             return ""
         why = "; ".join(text for text, _ in parts)
         if self.terminal_only(gait):  # the rows are met, the end of the step is not
+            where = ("" if self.cycle_step is not None else
+                     " in the first step from rest (a step of the cycle was not searched)")
             return why + (
-                "; no torque or friction limit binds: the controller holds Zf only through "
-                "its cost and may walk this gait to a cycle near Zf (rabbit-pin walk "
+                f"; no torque or friction limit binds{where}: the controller holds Zf only "
+                "through its cost and may walk this gait near Zf (rabbit-pin walk "
                 "--no-reach-check walks it)"
             )
         return why + (

@@ -280,8 +280,9 @@ def test_an_impact_map_of_lower_rank_than_the_chart_is_noted(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "post-impact manifold: dimension 8 " in out
     note = re.search(r"note: the impact map has rank 8 here, below the chart's 9 coordinates "
-                     r"\(its least singular value (\S+)\): 1 eigenvalue\(s\) of DP are 0 up to "
-                     r"the differences' error \(here \|λ\| = (\S+)\)", out)
+                     r"\(least singular value\(s\) (\S+)\): 1 eigenvalue\(s\) of DP vanish "
+                     r"in exact arithmetic \(the least \|λ\| here: (\S+); the eigenvalues' "
+                     r"change between the difference steps: \S+\)", out)
     assert note is not None, out
     assert float(note.group(1)) < 1e-6 and float(note.group(2)) < 1e-8
     assert main(["analyze", "gait", "--workers", "0"]) == 0  # RABBIT: rank 9, no note

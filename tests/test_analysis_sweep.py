@@ -232,10 +232,14 @@ def test_ctrl_c_keeps_a_valid_table_and_resume_completes_it(tmp_path: Path) -> N
         (["speeds", "--speeds", "0.05:0.3:1000", "--step-times", "0.8:1.6:101"],
          "a grid of 101000 cells"),
         (["speeds", "--step-times", "0.61:0.61:1"], r"the step time 0\.61 s is no whole number "
-         r"of the sample time 0\.05 s, .*such as 0\.0508333333333 s$"),
-        # one sample time for the whole grid: one that divides every step time is offered
+         r"\(2 to 240\) of the sample time 0\.05 s, .*and the setup's 1\.2 s, such as 0\.01 s$"),
+        # one sample time for the whole grid (and the setup's own step time, 1.2 s): one
+        # that divides them all is offered, or none is
         (["speeds", "--step-times", "0.8:1.6:4"], r"step time 1\.06667 s is no whole number "
-         r".*divides every step time of the grid, such as 0\.0533333333333 s$"),
+         r".*divides every step time of the grid and the setup's 1\.2 s, such as "
+         r"0\.0444444444444 s$"),
+        (["speeds", "--step-times", "1:1.0001:2"], r"step time 1\.0001 s is no whole number .*"
+         r"in at most 240 samples each \(none divides these\)$"),
         (["mismatch", "--dask", "tcp://127.0.0.1:99999"], "scheduler address"),
         (["mismatch", "--dask", "not an address"], "scheduler address"),
         (["mismatch", "--workers", "-1"], "workers"),
@@ -274,3 +278,26 @@ def test_an_unreachable_scheduler_is_an_error_within_ten_seconds(tmp_path: Path)
     with pytest.raises(ClusterError), open_executor(dask=f"127.0.0.1:{port}"):
         pass
     assert os.path.exists(tmp_path)
+
+
+def test_the_sample_time_offered_for_a_grid_is_one_every_cell_and_the_setup_take() -> None:
+    """The τ that the refusal of a grid offers divides the setup's own step time (its gait
+    is built with it) and every step time of the grid: each cell's gait is then valid."""
+    import dataclasses
+    import re
+
+    from rabbit_pin.app.analysis.ranges import Range
+    from rabbit_pin.app.analysis.speeds import cell_gait, check_sample_time
+    from rabbit_pin.exceptions import ParameterError
+    from rabbit_pin.gait import GaitParameters
+
+    gait, grid = GaitParameters(), Range(0.8, 1.6, 4, "step_times")
+    with pytest.raises(ParameterError, match=r"such as \S+ s$") as info:
+        check_sample_time(gait, grid)
+    found = re.search(r"such as (\S+) s$", str(info.value))
+    assert found is not None
+    offered = dataclasses.replace(gait, sample_time=float(found.group(1)))  # the setup takes it
+    check_sample_time(offered, grid)
+    for t in grid.values():
+        assert cell_gait(offered, 0.1, t).samples_per_step * offered.sample_time == \
+            pytest.approx(t, rel=1e-9)

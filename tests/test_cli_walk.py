@@ -188,3 +188,28 @@ def test_a_walk_that_alternates_two_steps_says_so(tmp_path, capsys):
     assert steps[-1]["double_period_error"] < 1e-6 < steps[-1]["cycle_error"]
     assert steps[-1]["duration"] != pytest.approx(steps[-2]["duration"], abs=1e-4)
     assert steps[-1]["duration"] == pytest.approx(steps[-3]["duration"], abs=1e-9)
+
+
+def test_a_walk_still_converging_is_not_called_a_two_step_cycle() -> None:
+    """Near its own cycle with an eigenvalue −0.8 the change over two steps is a quarter of
+    the one-step error (|1 + λ|/|λ|), which shrinks by 0.8 a step: "not at a cycle yet",
+    however small the two-step change. Stalled at 4.47e-3 with the two-step change at
+    8e-12, the walk alternates two steps."""
+    import copy
+
+    from rabbit_pin.app.walk import format_table, walk
+    from rabbit_pin.gait import GaitParameters
+    from rabbit_pin.model import load_biped
+
+    summary = walk(load_biped(), GaitParameters(), steps=4).summary
+    converging, doubled = copy.deepcopy(summary), copy.deepcopy(summary)
+    for k, step in enumerate(converging["steps"][1:], start=1):
+        step["cycle_error"] = 4e-6 * 0.8**k
+        step["double_period_error"] = 0.25 * step["cycle_error"] if k >= 2 else None
+    for step in doubled["steps"][1:]:
+        step["cycle_error"], step["double_period_error"] = 4.47e-3, 8e-12
+    last = format_table(converging).splitlines()[-1]
+    assert "; not at a cycle yet (cycle error 2.05e-06 at the last step" in last, last
+    last = format_table(doubled).splitlines()[-1]
+    assert last.endswith("; at a cycle of 2 steps, not of 1 (it alternates two different "
+                         "steps: the change over 2 steps is 8.00e-12, over 1 4.47e-03)"), last

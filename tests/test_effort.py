@@ -278,7 +278,7 @@ def test_a_step_no_input_ends_at_zf_within_the_rows_is_refused_by_that_miss(bipe
     # no limit binds, and the advice says so (not "larger effort limits or friction")
     assert reach.terminal_only(gait) and reach.cycle_step.terminal_only
     assert why.endswith("; no torque or friction limit binds: the controller holds Zf only "
-                        "through its cost and may walk this gait to a cycle near Zf "
+                        "through its cost and may walk this gait near Zf "
                         "(rabbit-pin walk --no-reach-check walks it)"), why
     with pytest.raises(InfeasibleGaitError, match=r"^infeasible gait: no inputs found that "
                        r"end a step at Zf \(a step of the cycle: no input found meets"):
@@ -351,3 +351,29 @@ def test_a_friction_search_that_met_no_input_takes_the_torque_searchs_inputs(tmp
     assert first.torque_fraction <= 1.0 - gait.torque_margin
     assert 0.0 < first.friction_ratio <= (gait.alpha * gait.mu0
                                           + FEASIBILITY / gait.min_normal_force_ratio)
+
+
+def test_a_terminal_only_refusal_says_which_steps_it_searched() -> None:
+    """Every row met and only Z_N = Zf missed: no limit binds in the steps searched. With
+    the first step refused so, the cycle's step is not searched, and the message says so;
+    a limit that binds in either step keeps the advice about limits."""
+    from rabbit_pin.effort import _TERMINAL_UNMET, PeakEffort, Reach
+
+    gait = GaitParameters()
+    inf = float("inf")
+    miss = f"{_TERMINAL_UNMET} (the inputs found that meet the rows end the step 0.003 rad "
+    terminal = PeakEffort(inf, float("nan"), inf, float("nan"), torque_unmet=miss + "or rad/s "
+                          "from Zf)", friction_unmet=miss + "or rad/s from Zf)")
+    within = PeakEffort(0.2, 0.5, 0.1, 0.5)
+    beyond = PeakEffort(1.5, 0.5, 0.1, 0.5)  # 150 % of an effort limit
+    alone = Reach(first_step=terminal, cycle_step=None)
+    assert terminal.terminal_only and not within.terminal_only and alone.terminal_only(gait)
+    assert "; no torque or friction limit binds in the first step from rest (a step of the " \
+           "cycle was not searched): the controller holds Zf" in alone.binding(gait)
+    cycle = Reach(first_step=within, cycle_step=terminal)
+    assert cycle.terminal_only(gait)
+    assert "; no torque or friction limit binds: the controller" in cycle.binding(gait)
+    both = Reach(first_step=beyond, cycle_step=terminal)
+    assert not both.terminal_only(gait)
+    assert "larger effort limits or friction may bring it within reach" in both.binding(gait)
+    assert Reach(first_step=within, cycle_step=within).binding(gait) == ""

@@ -145,7 +145,8 @@ def cycle_states(
     )(z)
     if out.z is None:
         kind = out.failure.kind if out.failure is not None else "no touchdown"
-        raise InfeasibleGaitError("a periodic gait", f"a step of the cycle fails ({kind})")
+        raise InfeasibleGaitError("no periodic gait found near the walk",
+                                  f"a step of the cycle fails ({kind})")
     return (z, *(np.asarray(step.z) for step in out.steps[:-1]))
 
 

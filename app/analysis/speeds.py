@@ -71,27 +71,29 @@ _WHOLE = 1e-9
 
 
 def _whole(ratio: float) -> bool:
-    return abs(ratio - round(ratio)) <= _WHOLE * max(1.0, ratio) and round(ratio) >= 2
+    """Whether ``t_f/τ`` is a whole number of samples the gait allows (2 … 240)."""
+    return (abs(ratio - round(ratio)) <= _WHOLE * max(1.0, ratio)
+            and 2 <= round(ratio) <= MAX_SAMPLES_PER_STEP)
 
 
 def _common_sample_time(step_times: list[float], near: float) -> float | None:
-    """The sample time nearest ``near`` that divides every step time, or ``None``.
+    """The sample time nearest ``near`` [s] that divides every step time [s], or ``None``.
 
-    Searched as the shortest step time over a whole number of samples, at most
-    :data:`~rabbit_pin.gait.MAX_SAMPLES_PER_STEP` in the longest step.
+    Searched as the shortest step time over a whole number ``n`` of samples (every common
+    one is such), each step at most :data:`~rabbit_pin.gait.MAX_SAMPLES_PER_STEP` samples.
     """
-    shortest, longest = min(step_times), max(step_times)
+    shortest = min(step_times)
     found = [shortest / n for n in range(2, MAX_SAMPLES_PER_STEP + 1)
-             if longest / (shortest / n) < MAX_SAMPLES_PER_STEP + 0.5
-             and all(_whole(t / (shortest / n)) for t in step_times)]
+             if all(_whole(t * n / shortest) for t in step_times)]
     return min(found, key=lambda tau: abs(tau - near)) if found else None
 
 
 def check_sample_time(gait: GaitParameters, step_times: Range) -> None:
     """Refuse a grid with a step time that is no whole number of the setup's ``τ``.
 
-    Every cell keeps the setup's sample time (eq. 53: ``t_f = N τ``); the message
-    suggests one that divides every step time of the grid, where there is one.
+    Every cell keeps the setup's sample time (eq. 53: ``t_f = N τ``, at most
+    :data:`~rabbit_pin.gait.MAX_SAMPLES_PER_STEP` samples); the message suggests one that
+    divides every step time of the grid and the setup's own (its gait is built with it).
 
     Raises
     ------
@@ -103,14 +105,16 @@ def check_sample_time(gait: GaitParameters, step_times: Range) -> None:
     bad = next((t for t in values if not _whole(t / tau)), None)
     if bad is None:
         return
-    common = _common_sample_time(values, tau)
-    hint = (f"give a --sample-time that divides every step time of the grid, such as "
-            f"{common:.12g} s" if common is not None else
-            "give step times that a common --sample-time divides (none does these)")
+    common = _common_sample_time([*values, gait.step_time], tau)
+    hint = (f"give a --sample-time that divides every step time of the grid and the "
+            f"setup's {gait.step_time:g} s, such as {common:.12g} s" if common is not None else
+            f"give step times that one --sample-time divides, with the setup's "
+            f"{gait.step_time:g} s, in at most {MAX_SAMPLES_PER_STEP} samples each "
+            "(none divides these)")
     raise ParameterError(
         "step_times", str(step_times),
-        f"the step time {bad:.6g} s is no whole number of the sample time {tau:g} s, which "
-        f"every cell keeps (t_f = N·τ, eq. 53); {hint}",
+        f"the step time {bad:.6g} s is no whole number (2 to {MAX_SAMPLES_PER_STEP}) of the "
+        f"sample time {tau:g} s, which every cell keeps (t_f = N·τ, eq. 53); {hint}",
     )
 
 

@@ -239,10 +239,12 @@ def _gait(args: argparse.Namespace) -> int:
     lost = len(a.chart_free) - a.manifold_dimension
     if lost > 0:  # the image of P is thinner than the chart: DP is singular there
         least = np.sort(np.abs(a.eigenvalues[0]))[:lost]
+        small = ", ".join(f"{x:.2e}" for x in np.sort(a.impact_singular_values)[:lost])
         print(f"note: the impact map has rank {a.manifold_dimension} here, below the chart's "
-              f"{len(a.chart_free)} coordinates (its least singular value "
-              f"{a.impact_singular_values[-1]:.2e}): {lost} eigenvalue(s) of DP are 0 up to "
-              f"the differences' error (here |λ| = {', '.join(f'{x:.1e}' for x in least)})")
+              f"{len(a.chart_free)} coordinates (least singular value(s) {small}): {lost} "
+              f"eigenvalue(s) of DP vanish in exact arithmetic (the least |λ| here: "
+              f"{', '.join(f'{x:.1e}' for x in least)}; the eigenvalues' change between the "
+              f"difference steps: {a.eigenvalue_change:.1e})")
     if not a.eigenvalues_agree:
         print(f"warning: the two difference steps disagree by more than "
               f"{EIGENVALUE_AGREEMENT:g}: the step map is not smooth at h = {h2:g}; "

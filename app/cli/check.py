@@ -47,12 +47,13 @@ def _run(args: argparse.Namespace) -> int:
         reach=not args.no_reach_check, **robot_options(args)
     )
     notes = []
-    if report.biped is not None:  # what --html and --view need: meshcat and every visual
-        from rabbit_pin import viewer
+    if report.biped is not None:  # what --html and --view read: every <visual> (the
+        # meshcat package they also need is the viewer extra's, not the URDF's concern)
         from rabbit_pin.exceptions import RabbitPinError
+        from rabbit_pin.viewer.geometry import visual_model
 
         try:
-            viewer.check_drawable(report.biped)
+            visual_model(report.biped)
         except RabbitPinError as exc:
             notes.append(f"drawing: walk --html or --view would fail (walking would not): "
                          f"{' '.join(str(exc).split())}")
