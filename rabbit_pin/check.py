@@ -128,7 +128,7 @@ def _inspection(robot: Any) -> str:
 
 
 def check_robot(
-    urdf: str | Path | None = None,
+    urdf: str | Path | Biped | None = None,
     *,
     robot: str | None = None,
     locked: Mapping[str, float] | None = None,
@@ -142,7 +142,10 @@ def check_robot(
     Parameters
     ----------
     urdf
-        The URDF to check (``None`` with no ``robot``: the built-in RABBIT).
+        The URDF to check (``None`` with no ``robot``: the built-in RABBIT), or a robot
+        already loaded (:func:`~rabbit_pin.model.load_biped`, a URDF's or a Pinocchio
+        model's), checked as it is: then no ``robot``, ``locked``, ``feet`` or
+        ``package_dirs``, which its loading has applied.
     robot
         Or a named robot (:mod:`rabbit_pin.robots`); its locks and feet are used, and
         ``locked`` / ``feet`` add to or replace them.
@@ -163,11 +166,27 @@ def check_robot(
     Raises
     ------
     ParameterTypeError
-        ``urdf`` is not a path.
+        ``urdf`` is neither a path nor a :class:`~rabbit_pin.model.Biped`.
     ParameterError
-        ``urdf`` and ``robot`` both given, an unknown robot, or ``urdf`` empty or XML text
-        (:func:`~rabbit_pin.validation.require_path`).
+        ``urdf`` and ``robot`` both given, an unknown robot, ``urdf`` empty or XML text
+        (:func:`~rabbit_pin.validation.require_path`), or loading options with a loaded
+        robot.
     """
+    if isinstance(urdf, Biped):
+        options = {"robot": robot, "locked": locked, "feet": feet,
+                   "package_dirs": package_dirs}
+        given = [name for name, value in options.items() if value]
+        if given:
+            raise ParameterError(given[0], options[given[0]], "applies to a URDF or a robot "
+                                 "name; a loaded Biped is checked as it was loaded")
+        loaded = urdf
+        try:
+            inspection = _inspection(read_urdf(loaded.urdf)) if loaded.description else ""
+        except RabbitPinError:
+            inspection = ""
+        source = (f"loaded biped {loaded.name} ({loaded.urdf})" if loaded.description
+                  else f"loaded biped {loaded.name} (a Pinocchio model given in code)")
+        return _check_loaded(source, inspection, loaded, paper, reach)
     if robot is not None:
         if urdf is not None:
             raise ParameterError("robot", robot, "give a URDF or a robot name, not both")
@@ -189,6 +208,12 @@ def check_robot(
         biped = load_biped(path, locked=locked, feet=feet, package_dirs=package_dirs)
     except RabbitPinError as exc:
         return RobotCheck(source, inspection, None, str(exc), type(exc).__name__)
+    return _check_loaded(source, inspection, biped, paper, reach)
+
+
+def _check_loaded(source: str, inspection: str, biped: Biped, paper: bool,
+                  reach: bool) -> RobotCheck:
+    """:func:`check_robot` from the loaded robot on: its gait, final state and reach."""
     dyn = BipedDynamics(biped)
     lm = linearize_torso(dyn)
     try:

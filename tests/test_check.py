@@ -282,3 +282,31 @@ def test_a_visual_the_viewer_cannot_read_is_noted_before_the_verdict(tmp_path, c
     assert "package://nowhere/meshes/torso.stl" in lines[-2] and "--package-dir" in lines[-2]
     assert main(["check", "--no-reach-check"]) == 0
     assert "drawing:" not in capsys.readouterr().out
+
+
+def test_a_loaded_biped_is_checked_as_it_was_loaded() -> None:
+    """check_robot takes a Biped too (what app.walk takes): a URDF's, with its inspection,
+    or a Pinocchio model's given in code, without one; the verdict and the numbers are
+    those of the URDF checked by path. Loading options with it are refused."""
+    import pinocchio as pin
+
+    from rabbit_pin.model import load_biped
+
+    by_path = check_robot(reach=False)
+    loaded = check_robot(load_biped(), reach=False)
+    assert loaded.usable and loaded.source.startswith("loaded biped rabbit (")
+    assert loaded.inspection == by_path.inspection != ""
+    assert loaded.final_state is not None and by_path.final_state is not None
+    assert loaded.final_state.step_length == by_path.final_state.step_length
+    text = urdf_path().read_text()
+    model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+    in_code = check_robot(load_biped(model), reach=False)
+    assert in_code.usable and in_code.inspection == ""
+    assert in_code.source == "loaded biped rabbit (a Pinocchio model given in code)"
+    assert in_code.final_state is not None
+    assert in_code.final_state.step_length == pytest.approx(by_path.final_state.step_length,
+                                                            rel=1e-12)
+    for kwargs in ({"robot": "rabbit"}, {"locked": {"x": 0.0}}, {"feet": ("a", "b")},
+                   {"package_dirs": ["."]}):
+        with pytest.raises(ParameterError, match="a loaded Biped is checked as it was loaded"):
+            check_robot(load_biped(), **kwargs)
