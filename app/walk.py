@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.controller import ChemoriController
-from rabbit_pin.effort import Reach, format_reach, reach_verdict
+from rabbit_pin.effort import TERMINAL_REFUSAL, Reach, format_reach, reach_verdict
 from rabbit_pin.exceptions import InfeasibleGaitError, ParameterError
 from rabbit_pin.gait import GaitParameters
 from rabbit_pin.model import Biped
@@ -241,7 +241,7 @@ def check_reach(biped: Biped, gait: GaitParameters, least: bool = False,
     reach, why = reach_verdict(biped, gait, least=require_bool(least, "least"), cycle=not one)
     if why or reach is None:
         if reach is not None and reach.terminal_only(gait):
-            raise InfeasibleGaitError("no inputs found that end a step at Zf", why)
+            raise InfeasibleGaitError(TERMINAL_REFUSAL, why)
         raise InfeasibleGaitError("the gait is beyond the robot", why)
     return reach
 

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from .dynamics import BipedDynamics
-from .effort import Reach, format_reach, reach_verdict
+from .effort import TERMINAL_REFUSAL, Reach, format_reach, reach_verdict
 from .exceptions import InfeasibleGaitError, NoSolutionFound, ParameterError, RabbitPinError
 from .final_state import FinalState, solve_final_state
 from .info import format_gait, format_info
@@ -243,8 +243,7 @@ def _check_loaded(source: str, inspection: str, biped: Biped, paper: bool,
         return RobotCheck(source, inspection, biped, f"its {'paper' if paper else 'derived'} "
                           f"gait cannot be walked: {exc}", type(exc).__name__, lm, gait, fs)
     if why:
-        verdict = (": no inputs found that end a step at Zf"
-                   if found is not None and found.terminal_only(gait.gait)
+        verdict = (f": {TERMINAL_REFUSAL}" if found is not None and found.terminal_only(gait.gait)
                    else " is beyond the robot")
         return RobotCheck(
             source, inspection, biped, f"its {'paper' if paper else 'derived'} gait{verdict} "

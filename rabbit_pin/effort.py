@@ -393,6 +393,8 @@ def _split(at: Linearised, peak: np.ndarray, f: np.ndarray, J: np.ndarray,
 
 #: How a search that met every row but not ``Z_N = Zf`` says what it could not meet.
 _TERMINAL_UNMET = "the terminal conditions Z_N = Zf together with every other row"
+#: The refusal of a gait for that alone (:meth:`Reach.terminal_only`): no limit binds.
+TERMINAL_REFUSAL = "no inputs found that end a step at Zf"
 
 
 def _answer(at: Linearised, scale: np.ndarray) -> tuple[tuple[float, float], str]:

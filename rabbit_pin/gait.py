@@ -25,6 +25,17 @@ _INTEGER_TOL = 1e-9
 #: t_f = 1.2 s, ten times the paper's rate), the controller builds in about 0.4 s, and the
 #: longest walk's record (600 s) stays within ``MAX_RECORD_SAMPLES``.
 MAX_SAMPLES_PER_STEP = 240
+
+
+def whole_samples(ratio: float) -> bool:
+    """Whether ``t_f/τ = ratio`` is a whole number of samples a gait takes: 2 … 240 (eq. 53).
+
+    Whole within ``1e-9`` relative (a step time and a sample time typed to 12 digits);
+    the bound is :data:`MAX_SAMPLES_PER_STEP`.
+    """
+    return (ratio < MAX_SAMPLES_PER_STEP + 0.5
+            and abs(ratio - round(ratio)) <= _INTEGER_TOL * max(1.0, ratio)
+            and round(ratio) >= 2)
 #: The largest initial torso rate a gait may ask for [rad/s]: a turn a second.
 MAX_INITIAL_TORSO_RATE = 2.0 * math.pi
 
@@ -169,7 +180,7 @@ class GaitParameters:
                 f"memory grows as N²); use a sample_time of at least "
                 f"{self.step_time / MAX_SAMPLES_PER_STEP:.4g} s for step_time {self.step_time:g} s",
             )
-        if abs(ratio - round(ratio)) > _INTEGER_TOL * max(1.0, ratio) or round(ratio) < 2:
+        if not whole_samples(ratio):  # (within MAX_SAMPLES_PER_STEP: checked above)
             near = sorted({min(max(2, N), MAX_SAMPLES_PER_STEP)
                            for N in (math.floor(ratio), math.ceil(ratio))})
             raise ParameterError(

@@ -836,7 +836,6 @@ def _row_multipliers(b: _Bounds, w: np.ndarray, m: int) -> tuple[np.ndarray, np.
     return z_u, z_l
 
 
-
 #: Rows up to which :func:`solve_through_dual`'s exact start runs on Python floats
 #: (:func:`_small_exact_start`): with so few, NumPy's cost per call exceeds the arithmetic.
 #: The controller's QPs (54) nearly always have at most this many.
@@ -877,14 +876,22 @@ def _solve_small(A: list[list[float]], b: list[float]) -> list[float] | None:
     return x
 
 
+def _exact_start_solution(x: np.ndarray, z_u: np.ndarray, z_l: np.ndarray) -> QPSolution:
+    """The report of an exact start that settled: no PIQP call, KKT to rounding."""
+    return QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
+                      primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
+                      solve_time=0.0, z_lower=z_l, z_upper=z_u)
+
+
 def _small_exact_start(
-    G: np.ndarray, Y: np.ndarray, x_u: np.ndarray, h_l: np.ndarray, h_u: np.ndarray,
-    tol: float, max_rounds: int,
+    G: np.ndarray, Y: np.ndarray, x_u: np.ndarray, GY: np.ndarray, Gx_u: np.ndarray,
+    h_l: np.ndarray, h_u: np.ndarray, tol: float, max_rounds: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The exact start of :func:`solve_through_dual` for a few rows, on Python floats.
 
     The same search as :class:`_Bounds` and :func:`_exact_multipliers` from ``w = 0``,
-    then the check of :func:`_meets_rows`, term by term on lists (``Y = P⁻¹Gᵀ``): the
+    then the check of :func:`_meets_rows`, term by term on lists (``Y = P⁻¹Gᵀ``, ``GY =
+    G Y``, ``Gx_u = G x_u``): the
     bounds (uppers first, then lowers), ``H``, ``q`` and the scales as there,
     the active set started at the bounds broken at ``x_u``, the same rules to add and
     drop bounds. The two agree to rounding (``test_qp.py``), and on the path they take
@@ -900,8 +907,8 @@ def _small_exact_start(
     sign = [1.0] * nu + [-1.0] * (len(rows) - nu)
     h = [hu[r] for r in rows[:nu]] + [hl[r] for r in rows[nu:]]
     nb = len(rows)
-    Q = (G @ Y).tolist()
-    g0 = (G @ x_u).tolist()
+    Q = GY.tolist()
+    g0 = Gx_u.tolist()
     row_sign = list(zip(rows, sign, strict=True))
     H = [[(Q[ri][rj] + Q[rj][ri]) * (0.5 * si * sj) for rj, sj in row_sign]
          for ri, si in row_sign]
@@ -1034,15 +1041,14 @@ def solve_through_dual(
                           solve_time=0.0, z_lower=np.zeros(0), z_upper=np.zeros(0))
         return done, x_u
     Y = solve_P(G.T)
+    GY, Gx_u = G @ Y, G @ x_u  # the small start's and _Bounds' (when the former fails)
     small = start_rounds > 0 and m <= SMALL_START_ROWS
     if small:
-        start = _small_exact_start(G, Y, x_u, h_l, h_u, tol, start_rounds)
+        start = _small_exact_start(G, Y, x_u, GY, Gx_u, h_l, h_u, tol, start_rounds)
         if start is not None:
             x, z_u, z_l = start
-            return QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
-                              primal_residual=0.0, dual_residual=0.0, objective=float("nan"),
-                              solve_time=0.0, z_lower=z_l, z_upper=z_u), x
-    b = _Bounds.of(G @ Y, G @ x_u, h_l, h_u)
+            return _exact_start_solution(x, z_u, z_l), x
+    b = _Bounds.of(GY, Gx_u, h_l, h_u)
     Yb = Y[:, b.rows] * b.sign  # x = x_u − Yb w
     if start_rounds > 0 and not small:  # (the small start has run the same search)
         w0 = _exact_multipliers(b, np.zeros(b.q.size), b.q, tol, start_rounds)
@@ -1050,11 +1056,7 @@ def solve_through_dual(
             x = x_u - Yb @ w0
             if _meets_rows(b, G, x, w0, tol):
                 z_u, z_l = _row_multipliers(b, w0, m)
-                done = QPSolution(x=x, found=True, status="EXACT_ACTIVE_SET", iterations=0,
-                                  primal_residual=0.0, dual_residual=0.0,
-                                  objective=float("nan"), solve_time=0.0, z_lower=z_l,
-                                  z_upper=z_u)
-                return done, x
+                return _exact_start_solution(x, z_u, z_l), x
     # Jacobi scaling w = D ŵ (unit diagonal): a row that barely moves x (a tiny Q_ii, e.g.
     # against the terminal weights) needs a huge multiplier, which PIQP's tolerances
     # would not resolve unscaled; ŵ ≥ 0 ⇔ w ≥ 0

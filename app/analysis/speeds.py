@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from rabbit_pin.exceptions import ParameterError, RabbitPinError
-from rabbit_pin.gait import MAX_SAMPLES_PER_STEP, GaitParameters
+from rabbit_pin.gait import MAX_SAMPLES_PER_STEP, GaitParameters, whole_samples
 from rabbit_pin.sim import WalkResult
 from rabbit_pin.symmetry import cycle_error
 from rabbit_pin.validation import require_int
@@ -66,16 +66,6 @@ class SpeedsContext:
     eigenvalues: bool
 
 
-#: How near a whole number ``t_f/τ`` must be (as :class:`GaitParameters` checks it).
-_WHOLE = 1e-9
-
-
-def _whole(ratio: float) -> bool:
-    """Whether ``t_f/τ`` is a whole number of samples the gait allows (2 … 240)."""
-    return (abs(ratio - round(ratio)) <= _WHOLE * max(1.0, ratio)
-            and 2 <= round(ratio) <= MAX_SAMPLES_PER_STEP)
-
-
 def _common_sample_time(step_times: list[float], near: float) -> float | None:
     """The sample time nearest ``near`` [s] that divides every step time [s], or ``None``.
 
@@ -84,7 +74,7 @@ def _common_sample_time(step_times: list[float], near: float) -> float | None:
     """
     shortest = min(step_times)
     found = [shortest / n for n in range(2, MAX_SAMPLES_PER_STEP + 1)
-             if all(_whole(t * n / shortest) for t in step_times)]
+             if all(whole_samples(t * n / shortest) for t in step_times)]
     return min(found, key=lambda tau: abs(tau - near)) if found else None
 
 
@@ -102,7 +92,7 @@ def check_sample_time(gait: GaitParameters, step_times: Range) -> None:
     """
     values = [float(t) for t in step_times.values()]
     tau = gait.sample_time
-    bad = next((t for t in values if not _whole(t / tau)), None)
+    bad = next((t for t in values if not whole_samples(t / tau)), None)
     if bad is None:
         return
     common = _common_sample_time([*values, gait.step_time], tau)
